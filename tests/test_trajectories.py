@@ -481,10 +481,13 @@ def test_bad_inputs_raise_config_error_naming_the_field(make, match):
         make()
 
 
-@pytest.mark.parametrize("t", [-0.1, 9.01, float("nan")])
+@pytest.mark.parametrize("t", [-0.1, 9.01])
 def test_thrust_schedule_query_outside_range(t):
     with pytest.raises(ConfigError, match=r"t: expected a time in \[0, 9\] s"):
         case("thrust_anisotropic")[0].sample(t)
+    # NaN: refused by the guard of every trajectory (trajectories.base), see tests/test_sample_guard.py
+    with pytest.raises(ConfigError, match=r"ThrustSchedule\.sample: t: expected a finite time in s, got nan"):
+        case("thrust_anisotropic")[0].sample(float("nan"))
 
 
 @pytest.mark.parametrize("t", [-1e-6, 40.5])

@@ -9,13 +9,18 @@ and the twist's time derivative (the pose's second derivative), all exact: the c
 
 from __future__ import annotations
 
+import functools
+import math
+import numbers
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ReferenceSample", "Trajectory", "sample_many"]
+from ..errors import ConfigError, ParameterError, describe
+
+__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time"]
 
 
 class ReferenceSample(NamedTuple):
@@ -39,15 +44,49 @@ class ReferenceSample(NamedTuple):
     domega_r: NDArray[np.float64]
 
 
+def check_sample_time(traj: object, t: object) -> object:
+    """``t`` unchanged if it is a finite real number (int, float, numpy scalar; not a bool);
+    otherwise :class:`~auvtrack.errors.ConfigError` (not a number) or
+    :class:`~auvtrack.errors.ParameterError` (NaN, inf) naming ``<Class>.sample: t``."""
+    if type(t) is float:  # the loop's case, checked first
+        if math.isfinite(t):
+            return t
+    elif isinstance(t, numbers.Real) and not isinstance(t, (bool, np.bool_)):
+        if math.isfinite(t):
+            return t
+    else:
+        raise ConfigError(f"{type(traj).__name__}.sample: t: expected a finite time in s (a real number), "
+                          f"got {describe(t)}")
+    raise ParameterError(f"{type(traj).__name__}.sample: t: expected a finite time in s, got {describe(t)}")
+
+
 class Trajectory(ABC):
-    """A reference trajectory on SE(3). Subclasses are immutable after construction."""
+    """A reference trajectory on SE(3). Subclasses are immutable after construction.
+
+    Every subclass's ``sample`` is wrapped (``__init_subclass__``) so that a time that is
+    not a finite real number (NaN, inf, a string, a bool) raises a ConfigError /
+    ParameterError naming ``t`` (:func:`check_sample_time`) before the subclass sees it.
+    """
 
     #: short identifier used in scenario files (``[trajectory] type = ...``)
     kind: str = "abstract"
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        fn = cls.__dict__.get("sample")
+        if fn is None or getattr(fn, "__isabstractmethod__", False) or getattr(fn, "_checks_time", False):
+            return
+
+        @functools.wraps(fn)
+        def sample(self, t, *args, **kwargs):
+            return fn(self, check_sample_time(self, t), *args, **kwargs)
+
+        sample._checks_time = True
+        cls.sample = sample
+
     @abstractmethod
     def sample(self, t: float) -> ReferenceSample:
-        """Pose, twist and twist derivative at time ``t`` [s]."""
+        """Pose, twist and twist derivative at time ``t`` [s] (a finite real number)."""
 
     def describe(self) -> str:
         """One line for summaries and figure titles."""
