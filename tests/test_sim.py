@@ -91,14 +91,15 @@ def test_results_file_round_trip(result, tmp_path):
 
 
 def test_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
-    import xarray as xr
+    from auvtrack.io.writer import ResultWriter
 
-    def boom(self, path, *a, **k):
-        with open(path, "wb") as fh:
-            fh.write(b"half a file")
+    real_open = ResultWriter._open
+
+    def boom(self, first):
+        real_open(self, first)  # the temporary file exists, its variables defined
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    monkeypatch.setattr(ResultWriter, "_open", boom)
     with pytest.raises(ResultFileError, match="could not be written"):
         result.save(tmp_path / "run.nc")
     assert list(tmp_path.iterdir()) == []
@@ -107,9 +108,15 @@ def test_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
 def test_an_existing_results_file_survives_a_failed_overwrite(result, tmp_path, monkeypatch):
     path = result.save(tmp_path / "run.nc")
     before = path.read_bytes()
-    import xarray as xr
+    from auvtrack.io.writer import ResultWriter
 
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", lambda self, p, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    real_open = ResultWriter._open
+
+    def interrupted(self, first):
+        real_open(self, first)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ResultWriter, "_open", interrupted)
     with pytest.raises(KeyboardInterrupt):
         result.save(path)
     assert path.read_bytes() == before and len(list(tmp_path.iterdir())) == 1

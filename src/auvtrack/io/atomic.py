@@ -1,7 +1,8 @@
 """Atomic file writes that SIGINT / SIGTERM cannot leave half done.
 
 :func:`atomic_write` writes to a hidden temporary file ``.NAME.XXXXXXXX.part`` in the
-target's folder and renames it over the target. Inside it SIGINT and SIGTERM are
+target's folder and renames it over the target (:class:`AtomicFile` is the same in two
+steps, for a file written piece by piece while a run goes on). Inside it SIGINT and SIGTERM are
 *deferred* (:func:`deferred_signals`): a signal that arrives while the file is being
 written is remembered, the write runs to its end (so no library lock is left held, which
 used to hang the process inside xarray), then the temporary file is removed, the old
@@ -28,8 +29,8 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator
 
-__all__ = ["Terminated", "deferred_signals", "atomic_write", "sweep_stale_temp_files", "raise_terminated",
-           "STALE_AFTER_S"]
+__all__ = ["Terminated", "deferred_signals", "atomic_write", "AtomicFile", "sweep_stale_temp_files",
+           "raise_terminated", "STALE_AFTER_S"]
 
 STALE_AFTER_S = 600.0
 """A temporary file of the same target untouched for this long [s] is from a killed run."""
@@ -123,29 +124,72 @@ def _umask() -> int:
     return mask
 
 
+class AtomicFile:
+    """A temporary file ``.NAME.XXXXXXXX.part`` next to ``path`` that becomes ``path`` only
+    by :meth:`commit` (renamed over it, SIGINT / SIGTERM deferred over the rename) or is
+    removed by :meth:`discard`. For writes that last longer than one call (a results file
+    streamed while a run goes on); :func:`atomic_write` is the one-call form.
+
+    Attributes
+    ----------
+    path : Path
+        The target.
+    tmp : Path or None
+        The temporary file (None after commit or discard).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        sweep_stale_temp_files(self.path)
+        self._mode = _new_file_mode(self.path)
+        self.tmp: Path | None = None
+        with deferred_signals() as pending:  # a signal here must not leave the new file behind
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=folder)
+            os.close(fd)
+            self.tmp = Path(tmp)
+            if pending.signum is not None:
+                self.discard()
+
+    def commit(self, finish: Callable[[], None] | None = None) -> Path:
+        """Call ``finish()`` (e.g. close the file being written), then rename the temporary
+        file over the target, both with SIGINT / SIGTERM deferred; a signal received
+        meanwhile discards the temporary file, leaves the target unchanged and is then
+        delivered (``KeyboardInterrupt`` / :class:`Terminated`). On any error the
+        temporary file is removed too."""
+        if self.tmp is None:
+            raise RuntimeError(f"{self.path}: already committed or discarded")
+        try:
+            with deferred_signals() as pending:
+                if finish is not None:
+                    finish()
+                delay = os.environ.get("AUVTRACK_TEST_WRITE_DELAY")
+                if delay:
+                    time.sleep(float(delay))
+                if pending.signum is None:
+                    os.chmod(self.tmp, self._mode)
+                    os.replace(self.tmp, self.path)
+                    self.tmp = None
+        finally:
+            self.discard()
+        return self.path
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing to do after a commit)."""
+        if self.tmp is not None:
+            self.tmp.unlink(missing_ok=True)
+            self.tmp = None
+
+
 def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp)`` to create a temporary file next to ``path``, then rename it over
     ``path``, with SIGINT / SIGTERM deferred (see the module docstring). The new file has
     the old file's permissions, or the umask's. On any error or signal the temporary file
     is removed and ``path`` is unchanged; the exception propagates."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    sweep_stale_temp_files(path)
-    mode = _new_file_mode(path)
-    tmp = None
+    target = None
     try:
-        with deferred_signals() as pending:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-            os.close(fd)
-            write(tmp)
-            delay = os.environ.get("AUVTRACK_TEST_WRITE_DELAY")
-            if delay:
-                time.sleep(float(delay))
-            if pending.signum is None:
-                os.chmod(tmp, mode)
-                os.replace(tmp, path)
-                tmp = None
+        target = AtomicFile(path)
+        return target.commit(lambda: write(str(target.tmp)))
     finally:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-    return path
+        if target is not None:
+            target.discard()

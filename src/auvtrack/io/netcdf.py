@@ -1,39 +1,36 @@
-"""netCDF-4 result files through xarray (the format ocean scientists already read).
+"""netCDF-4 result files (the format ocean scientists already read).
 
 Each array of :class:`~auvtrack.sim.SimulationResult` becomes a variable over ``time``
 (and ``axis`` / ``row, col``) with ``units``, ``frame`` and ``long_name`` attributes; the
 run's metadata (vehicle, controller, step sizes, the scenario text) are global attributes.
-Files are written to a temporary file in the target folder and renamed into place, so an
+Writing and reading go through the netCDF4 library directly (:mod:`auvtrack.io.writer`,
+:func:`read_result`); xarray is imported only by :func:`result_to_dataset`. Files are
+written to a temporary file in the target folder and renamed into place, so an
 interrupted write never leaves a half-written file under the target name.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
 from ..errors import InputFileError, ResultFileError
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES
 from .files import check_input_file
+from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
 
-__all__ = ["result_to_dataset", "save_result", "read_result"]
+__all__ = ["result_to_dataset", "save_result", "read_result", "thin_indices"]
 
-_FORMAT = "auvtrack-result-1"
-
-
-def _variable(arr, var, lead: tuple[str, ...]):
-    attrs = {"units": var.unit, "long_name": var.description}
-    if var.frame:
-        attrs["frame"] = var.frame
-    return (lead + var.dims, np.asarray(arr), attrs)
+_FORMAT = FORMAT
 
 
 def result_to_dataset(result):
     """An :class:`xarray.Dataset` with one variable per row of :data:`auvtrack.schema.RESULT_VARIABLES`
     (over ``time``) and of :data:`~auvtrack.schema.RUN_VARIABLES` (over ``thruster``; only with
-    thrusters). ``result`` is a :class:`~auvtrack.sim.SimulationResult` (read by attribute)."""
+    thrusters). ``result`` is a :class:`~auvtrack.sim.SimulationResult` (read by attribute).
+    The same variables and attributes as the files :func:`save_result` writes."""
     import xarray as xr
 
     names = tuple(result.thrusters["names"])
@@ -41,94 +38,115 @@ def result_to_dataset(result):
     for name, var in RESULT_VARIABLES.items():
         if "thruster" in var.dims and not names:
             continue  # ideal actuation: no thruster dimension
-        data_vars[name] = _variable(getattr(result, name), var, ("time",))
+        data_vars[name] = (("time",) + var.dims, np.asarray(getattr(result, name)), variable_attributes(var))
     if names:
         for name, var in RUN_VARIABLES.items():
-            data_vars[name] = _variable(result.thrusters[name], var, ())
-    attrs = {
-        "title": "auvtrack closed-loop simulation",
-        "Conventions": "CF-1.8",
-        "auvtrack_format": _FORMAT,
-        "references": "Sanyal & Chyba, Robust Feedback Tracking of AUVs with Disturbance Rejection, ACC 2009 (with auvtrack errata)",
-        "frames": "world NED (z down), body FRD with origin at C_G",
-        "status": result.status,
-        "message": result.message,
-        "metadata_json": json.dumps(result.metadata, default=str),
-    }
-    for k, v in result.metadata.items():
-        if isinstance(v, (str, int, float)) and not isinstance(v, bool):
-            attrs[f"run_{k}"] = v
+            data_vars[name] = (var.dims, np.asarray(result.thrusters[name]), variable_attributes(var))
     coords = {"time": ("time", np.asarray(result.t), {"units": "s", "long_name": "simulation time"}),
               "axis": ["x", "y", "z"], "row": [0, 1, 2], "col": [0, 1, 2]}
     if names:
         coords["thruster"] = ("thruster", list(names), {"long_name": "thruster name"})
-    return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+    return xr.Dataset(data_vars, coords=coords, attrs=global_attributes(result.status, result.message,
+                                                                          result.metadata))
 
 
-def save_result(result: SimulationResult, path: str | Path) -> Path:
+def save_result(result, path: str | Path, *, compress: bool | int = False) -> Path:
     """Write ``result`` to ``path`` (netCDF-4) atomically; returns the path.
 
-    SIGINT / SIGTERM are deferred over the write and the rename (:mod:`auvtrack.io.atomic`):
-    an interrupted write leaves the old file, if any, unchanged and no temporary file.
-    The scenario text is stored once, inside ``metadata_json``."""
-    from .atomic import atomic_write
-
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise ResultFileError(f"results file {str(path)!r}: folder {str(folder)!r} does not exist")
-    if path.is_dir():
-        raise ResultFileError(f"results file {str(path)!r}: is a directory, expected a file name")
-    ds = result_to_dataset(result)
-    ds.attrs.pop("run_scenario_toml", None)  # already in metadata_json: store the text once
-    try:
-        atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4"))
-    except Exception as exc:
-        raise ResultFileError(f"results file {str(path)!r}: could not be written: {exc}") from exc
-    return path
+    The streaming :class:`~auvtrack.io.writer.ResultWriter` with one piece. SIGINT /
+    SIGTERM are deferred over the write and the rename (:mod:`auvtrack.io.atomic`): an
+    interrupted write leaves the old file, if any, unchanged and no temporary file. The
+    scenario text is stored once, inside ``metadata_json``. ``compress``: zlib (lossless),
+    ``True`` or a level 0-9."""
+    w = ResultWriter(path, compress=compress, expected_samples=len(result.t) if result is not None else None)
+    if result is None:
+        raise ResultFileError(f"results file {str(path)!r}: expected a SimulationResult, got None")
+    w.append(result)
+    return w.close()
 
 
-def read_result(path: str | Path) -> dict:
-    """Read a file written by :func:`save_result`: the keyword arguments of
+def thin_indices(n: int, max_points: int | None) -> tuple[int, bool]:
+    """Decimation of ``n`` samples to at most ``max_points`` (about): every ``step``-th
+    sample from the first, and the last one (``include_last``) when the step misses it.
+    Returns ``(step, include_last)``; ``(1, False)`` keeps every sample."""
+    if max_points is None or n <= max_points:
+        return 1, False
+    if max_points < 1:
+        raise ValueError(f"max_points: expected a positive integer, got {max_points}")
+    step = -(-n // max_points)
+    return step, (n - 1) % step != 0
+
+
+def _read(v, n: int, step: int, last: bool) -> np.ndarray:
+    a = np.asarray(v[0:n:step]) if step > 1 else np.asarray(v[:])
+    if last:
+        a = np.concatenate([a, np.asarray(v[n - 1:n])])
+    return a
+
+
+def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max_points: int | None = None) -> dict:
+    """Read a file written by :func:`save_result` or :class:`~auvtrack.io.writer.ResultWriter`
+    (or by the xarray writer of earlier versions): the keyword arguments of
     :class:`~auvtrack.sim.SimulationResult` (``t``, ``arrays``, ``thrusters``, ``status``,
-    ``message``, ``metadata``). Use :meth:`SimulationResult.load` for the object."""
-    import xarray as xr
+    ``message``, ``metadata``). Use :meth:`SimulationResult.load` for the object.
+
+    ``variables``: read only these schema variables (the others are left out; the file is
+    still checked to hold all of them); ``max_points``: read about that many samples,
+    every k-th and the last (:func:`thin_indices`), as the figures draw them. Reading
+    goes through netCDF4 directly, one variable at a time."""
+    import json
+
+    import netCDF4
 
     path = Path(path)
+    label = f"results file {str(path)!r}"
     try:
         check_input_file(path, "results file")
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
+    wanted = list(RESULT_VARIABLES) if variables is None else list(dict.fromkeys(variables))
+    unknown = [name for name in wanted if name not in RESULT_VARIABLES]
+    if unknown:
+        raise ResultFileError(f"{label}: variables: {unknown} are not result variables; see auvtrack.schema.RESULT_VARIABLES")
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds.load()
+        ds = netCDF4.Dataset(str(path), "r")
     except Exception as exc:  # netCDF4 raises OSError/ValueError variants
-        raise ResultFileError(f"results file {str(path)!r}: not a readable netCDF file ({exc})") from None
-    if ds.attrs.get("auvtrack_format") != _FORMAT:
-        raise ResultFileError(
-            f"results file {str(path)!r}: expected auvtrack_format = {_FORMAT!r}, got {ds.attrs.get('auvtrack_format')!r}"
-        )
-    required = [name for name, var in RESULT_VARIABLES.items() if "thruster" not in var.dims]
-    missing = [name for name in ("time", *required) if name not in ds.variables]
-    if missing:
-        raise ResultFileError(f"results file {str(path)!r}: missing variable(s) {missing}; not a complete auvtrack result")
-    if "status" not in ds.attrs:
-        raise ResultFileError(f"results file {str(path)!r}: missing global attribute 'status'")
+        raise ResultFileError(f"{label}: not a readable netCDF file ({exc})") from None
     try:
-        metadata = json.loads(ds.attrs.get("metadata_json", "{}"))
-    except (TypeError, ValueError) as exc:
-        raise ResultFileError(f"results file {str(path)!r}: attribute metadata_json: expected a JSON object ({exc})") from None
-    if not isinstance(metadata, dict):
-        raise ResultFileError(f"results file {str(path)!r}: attribute metadata_json: expected a JSON object, "
-                              f"got {type(metadata).__name__}")
-    arrays = {name: ds[name].values for name in RESULT_VARIABLES if name in ds}
-    n = ds["time"].size
-    bad = [name for name, a in arrays.items() if a.ndim == 0 or a.shape[0] != n]
-    if bad:
-        raise ResultFileError(f"results file {str(path)!r}: variable(s) {bad}: expected {n} time samples to match 'time'")
-    thrusters = {}
-    if "thruster" in ds.coords:
-        thrusters = {"names": tuple(str(x) for x in ds["thruster"].values)}
-        thrusters.update({name: ds[name].values for name in RUN_VARIABLES if name in ds})
-    return dict(t=ds["time"].values, arrays=arrays, thrusters=thrusters,
-                status=str(ds.attrs["status"]), message=str(ds.attrs.get("message", "")), metadata=metadata)
+        ds.set_auto_maskandscale(False)
+        attrs = {k: ds.getncattr(k) for k in ds.ncattrs()}
+        if attrs.get("auvtrack_format") != FORMAT:
+            raise ResultFileError(f"{label}: expected auvtrack_format = {FORMAT!r}, got {attrs.get('auvtrack_format')!r}")
+        required = [name for name, var in RESULT_VARIABLES.items() if "thruster" not in var.dims]
+        missing = [name for name in ("time", *required) if name not in ds.variables]
+        if missing:
+            raise ResultFileError(f"{label}: missing variable(s) {missing}; not a complete auvtrack result")
+        if "status" not in attrs:
+            raise ResultFileError(f"{label}: missing global attribute 'status'")
+        try:
+            metadata = json.loads(attrs.get("metadata_json", "{}"))
+        except (TypeError, ValueError) as exc:
+            raise ResultFileError(f"{label}: attribute metadata_json: expected a JSON object ({exc})") from None
+        if not isinstance(metadata, dict):
+            raise ResultFileError(f"{label}: attribute metadata_json: expected a JSON object, "
+                                  f"got {type(metadata).__name__}")
+        n = ds["time"].shape[0] if ds["time"].ndim == 1 else -1
+        bad = [name for name in RESULT_VARIABLES if name in ds.variables
+               and (ds[name].ndim == 0 or ds[name].shape[0] != n or ds[name].dimensions[0] != "time")]
+        if bad or n < 0:
+            raise ResultFileError(f"{label}: variable(s) {bad}: expected {n} time samples to match 'time'")
+        step, last = thin_indices(n, max_points)
+        t = _read(ds["time"], n, step, last)
+        arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
+        thrusters = {}
+        if "thruster" in ds.variables:
+            thrusters = {"names": tuple(str(x) for x in ds["thruster"][:])}
+            thrusters.update({name: np.asarray(ds[name][:]) for name in RUN_VARIABLES if name in ds.variables})
+    except ResultFileError:
+        raise
+    except Exception as exc:
+        raise ResultFileError(f"{label}: could not be read ({exc})") from None
+    finally:
+        ds.close()
+    return dict(t=t, arrays=arrays, thrusters=thrusters, status=str(attrs["status"]),
+                message=str(attrs.get("message", "")), metadata=metadata)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 from ..geometry import rotation_angle
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
-__all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS"]
+__all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
+           "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS"]
 
 #: name -> (unit, frame, description) of every array over time (from :mod:`auvtrack.schema`)
 ARRAY_FIELDS: dict[str, tuple[str, str, str]] = {k: (v.unit, v.frame, v.description) for k, v in RESULT_VARIABLES.items()}
@@ -258,6 +259,39 @@ class TrackingSummary:
         return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
 
 
+#: metadata keys that describe one piece of a streamed run (``auvtrack.kernels`` adds them), not the run
+PIECE_KEYS = ("piece", "first_record", "final")
+#: wall times [s] each piece of a run reports for itself; the run's are their sums
+WALL_TIME_KEYS = ("wall_time_s", "run_wall_time_s", "derive_wall_time_s")
+
+
+def run_metadata(last: Mapping[str, Any], wall_sums: Mapping[str, float]) -> dict[str, Any]:
+    """The metadata of a run given in pieces, from its last piece's.
+
+    A piece streamed by ``auvtrack.kernels`` has ``piece`` in its metadata and reports its
+    own wall times: the run's metadata is then the last piece's without :data:`PIECE_KEYS`,
+    each of :data:`WALL_TIME_KEYS` replaced by its sum over such pieces (``wall_sums``). A
+    piece without ``piece`` (a whole result, or a slice ``res[i:j]`` of one) carries the
+    run's metadata already: it is returned as it is."""
+    if "piece" not in last:
+        return dict(last)
+    meta = {k: v for k, v in last.items() if k not in PIECE_KEYS}
+    for k in WALL_TIME_KEYS:
+        if k in meta and k in wall_sums:
+            meta[k] = wall_sums[k]
+    return meta
+
+
+def _wall_sums(sums: dict[str, float], meta: Mapping[str, Any]) -> None:
+    if "piece" not in meta:  # not a streamed piece: its wall times are the run's (run_metadata)
+        return
+    for k in WALL_TIME_KEYS:
+        try:
+            sums[k] = sums.get(k, 0.0) + float(meta[k])
+        except (KeyError, TypeError, ValueError):
+            pass
+
+
 def _max(a: NDArray, default: float = float("nan")) -> float:
     a = a[np.isfinite(a)]
     return float(a.max()) if a.size else default
@@ -276,15 +310,23 @@ class SimulationResult:
     (:class:`RunInfo`) holds the same facts typed, as the summary and the CLI use them
     (built by :func:`~auvtrack.sim.simulate`, or rebuilt from ``metadata`` when not given,
     e.g. for a result read from a file). All arrays are read-only.
+
+    Pieces: ``res[i:j]`` is the result of samples ``i`` to ``j - 1`` (views, same metadata),
+    :meth:`pieces` cuts a result into consecutive pieces, :meth:`concatenate` joins
+    consecutive pieces of one run back into one result, and :class:`SummaryAccumulator`
+    computes the :meth:`summary` of a run given piece by piece (a streamed run).
+
+    ``copy=False`` takes float64 arrays as they are (read-only views of them) instead of
+    copying; the caller must not change them afterwards.
     """
 
     __slots__ = ("t", "arrays", "thrusters", "status", "message", "metadata", "info")
 
     def __init__(self, t, arrays: Mapping[str, Any], *, attitude_error=None, thrusters: Mapping[str, Any] | None = None,
                  status: str = "completed", message: str = "", metadata: Mapping[str, Any] | None = None,
-                 info: RunInfo | None = None) -> None:
+                 info: RunInfo | None = None, copy: bool = True) -> None:
         def ro(a):
-            arr = np.array(a, dtype=float)
+            arr = np.array(a, dtype=float) if copy else np.asarray(a, dtype=float).view()
             arr.setflags(write=False)
             return arr
 
@@ -337,6 +379,72 @@ class SimulationResult:
         return (f"SimulationResult({len(self.t)} samples, t = {self.t[-1] if len(self.t) else 0:g} s, "
                 f"status={self.status!r}, thrusters={len(self.thrusters['names'])})")
 
+    def __getitem__(self, key) -> "SimulationResult":
+        """The samples ``key`` selects along time (a slice, or increasing integer indices)
+        as a result with the same thrusters, status, message, metadata and info; a slice
+        gives read-only views (no copy)."""
+        if isinstance(key, slice):
+            idx: Any = key
+        else:
+            idx = np.asarray(key)
+            if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
+                raise TypeError(f"SimulationResult[...]: expected a slice or 1-D integer indices, got {key!r}")
+        return SimulationResult(self.t[idx], {k: v[idx] for k, v in self.arrays.items()}, thrusters=self.thrusters,
+                                status=self.status, message=self.message, metadata=self.metadata, info=self.info,
+                                copy=False)
+
+    def pieces(self, samples: int) -> Iterator["SimulationResult"]:
+        """Consecutive pieces of at most ``samples`` samples each (views), in order; an empty
+        result gives one empty piece. ``SimulationResult.concatenate(res.pieces(k))`` equals ``res``."""
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+            raise ValueError(f"pieces: samples: expected a positive integer, got {samples!r}")
+        n = len(self.t)
+        if n == 0:
+            yield self
+            return
+        for start in range(0, n, int(samples)):
+            yield self[start:start + int(samples)]
+
+    @classmethod
+    def concatenate(cls, pieces: Iterable["SimulationResult"]) -> "SimulationResult":
+        """One result from consecutive pieces of one run (the samples of each in order).
+
+        The pieces must have the same thrusters (names and limits) and increasing times
+        across them; the status and message are the last piece's (a run's status is known
+        at its end), the metadata too (:func:`run_metadata`: the wall times summed over the
+        pieces, the per-piece keys dropped) and the info is rebuilt from it. Raises
+        ValueError otherwise."""
+        pieces = list(pieces)
+        if not pieces:
+            raise ValueError("SimulationResult.concatenate: expected at least one piece, got none")
+        if len(pieces) == 1 and isinstance(pieces[0], SimulationResult):
+            return pieces[0]
+        first, last = pieces[0], pieces[-1]
+        names = tuple(first.thrusters["names"])
+        t_prev = None
+        for i, p in enumerate(pieces):
+            if not isinstance(p, SimulationResult):
+                raise TypeError(f"SimulationResult.concatenate: piece {i}: expected a SimulationResult, "
+                                f"got {type(p).__name__}")
+            if tuple(p.thrusters["names"]) != names or any(
+                    not np.array_equal(p.thrusters[k], first.thrusters[k]) for k in RUN_VARIABLES):
+                raise ValueError(f"SimulationResult.concatenate: piece {i}: expected the thrusters of piece 0 "
+                                 f"({names}), got {tuple(p.thrusters['names'])}")
+            if len(p.t):
+                if t_prev is not None and not p.t[0] > t_prev:
+                    raise ValueError(f"SimulationResult.concatenate: piece {i}: expected its first time after "
+                                     f"{t_prev:.9g} s (the previous piece's last), got {p.t[0]:.9g} s")
+                t_prev = float(p.t[-1])
+        t = np.concatenate([p.t for p in pieces])
+        arrays = {k: np.concatenate([p.arrays[k] for p in pieces]) for k in RESULT_VARIABLES}
+        sums: dict[str, float] = {}
+        for p in pieces:
+            _wall_sums(sums, p.metadata)
+        meta = run_metadata(last.metadata, sums)
+        info = _run_info(last.info, meta) if "piece" in last.metadata else last.info
+        return cls(t, arrays, thrusters=first.thrusters, status=last.status, message=last.message,
+                   metadata=meta, info=info, copy=False)
+
     def replace(self, **changes) -> "SimulationResult":
         """A copy with some arrays (by schema name) or ``status``/``message``/``metadata``/``info``
         changed (new ``metadata`` without ``info`` rebuilds ``info`` from it)."""
@@ -367,18 +475,7 @@ class SimulationResult:
 
     def thruster_use(self) -> ThrusterUse | None:
         """Peak thrust against each limit and the fraction of time saturated (None: ideal)."""
-        names = self.thrusters["names"]
-        if not names or len(self.t) == 0:
-            return None
-        u = self.thrust
-        hi, lo = self.thrusters["thrust_max"], self.thrusters["thrust_min"]
-        fwd = np.nan_to_num(np.nanmax(np.maximum(u, 0.0), axis=0))
-        rev = np.nan_to_num(np.nanmin(np.minimum(u, 0.0), axis=0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            use = np.maximum(np.where(hi > 0, fwd / hi, 0.0), np.where(lo < 0, rev / lo, 0.0))
-        sat = self.saturated[np.isfinite(self.saturated)]
-        return ThrusterUse(names, tuple(map(float, fwd)), tuple(map(float, rev)), tuple(map(float, hi)),
-                           tuple(map(float, lo)), float(sat.mean()) if sat.size else 0.0, float(use.max()))
+        return SummaryAccumulator().add(self).thruster_use()
 
     def critical_point(self, tol: float = 1e-3) -> str | None:
         """The saddle of Lemma 1 (``diag(1,-1,-1)``, ...) at which the run ended at rest, if any."""
@@ -393,60 +490,9 @@ class SimulationResult:
         return None
 
     def summary(self, position_tolerance: float = 0.05, attitude_tolerance_deg: float = 2.0) -> TrackingSummary:
-        """Final, RMS and peak errors, settling time, peak force and torque, thruster use."""
-        n = len(self.t)
-        nan = float("nan")
-        if n == 0:
-            return TrackingSummary(nan, nan, nan, nan, nan, nan, None, position_tolerance, attitude_tolerance_deg,
-                                   nan, nan, nan, nan, nan, self.status,
-                                   compensator=self.info.compensator, declared_bounds=self.info.bounds, n_samples=0)
-        pe = self.position_error
-        ae = np.degrees(self.attitude_error)
-        inside = (pe <= position_tolerance) & (ae <= attitude_tolerance_deg)
-        outside = np.nonzero(~inside)[0]
-        if len(outside) == 0:
-            settle: float | None = float(self.t[0])
-        elif outside[-1] == len(inside) - 1:
-            settle = None
-        else:
-            settle = float(self.t[outside[-1] + 1])
-        dV = np.diff(self.V)
-        ratios = np.concatenate([self.disturbance_bound_ratio, self.current_bound_ratio])
-        ratios = ratios[np.isfinite(ratios)]
-        peak_ratio = float(ratios.max()) if len(ratios) else None
-        pt = np.linalg.norm(self.phi_tilde, axis=1)
-        tt = np.linalg.norm(self.tau_tilde, axis=1)
-        norm = lambda a: np.linalg.norm(a, axis=1)  # noqa: E731
-        return TrackingSummary(
-            final_position_error=float(pe[-1]),
-            rms_position_error=float(np.sqrt(np.mean(pe**2))),
-            peak_position_error=_max(pe),
-            final_attitude_error_deg=float(ae[-1]),
-            rms_attitude_error_deg=float(np.sqrt(np.mean(ae**2))),
-            peak_attitude_error_deg=_max(ae),
-            settling_time=settle,
-            position_tolerance=position_tolerance,
-            attitude_tolerance_deg=attitude_tolerance_deg,
-            peak_force=_max(norm(self.force_b)),
-            peak_torque=_max(norm(self.torque_b)),
-            V_initial=float(self.V[0]),
-            V_final=float(self.V[-1]),
-            max_V_increase=_max(dV, 0.0) if len(dV) else 0.0,
-            status=self.status,
-            final_force_comp_error=float(pt[-1]),
-            peak_force_comp_error=_max(pt),
-            final_torque_comp_error=float(tt[-1]),
-            peak_torque_comp_error=_max(tt),
-            declared_bounds=self.info.bounds,
-            peak_bound_ratio=peak_ratio,
-            bound_held=None if peak_ratio is None else bool(peak_ratio <= 1.0 + 1e-9),
-            compensator=self.info.compensator,
-            peak_force_demand=_max(norm(self.force_demand_b)),
-            peak_torque_demand=_max(norm(self.torque_demand_b)),
-            thrusters=self.thruster_use(),
-            critical_point=self.critical_point(),
-            n_samples=n,
-        )
+        """Final, RMS and peak errors, settling time, peak force and torque, thruster use
+        (:class:`SummaryAccumulator` with this one piece)."""
+        return SummaryAccumulator(position_tolerance, attitude_tolerance_deg).add(self).summary()
 
     # -- files ----------------------------------------------------------------------
     def to_dataset(self):
@@ -455,23 +501,235 @@ class SimulationResult:
 
         return result_to_dataset(self)
 
-    def save(self, path: str | Path) -> Path:
-        """Write a netCDF file atomically (a failed write leaves no file behind)."""
+    def save(self, path: str | Path, *, compress: bool | int = False) -> Path:
+        """Write a netCDF file atomically (a failed write leaves no file behind);
+        ``compress``: zlib, lossless (``True`` or a level 0-9)."""
         from ..io.netcdf import save_result
 
-        return save_result(self, path)
+        return save_result(self, path, compress=compress)
 
     @classmethod
-    def load(cls, path: str | Path) -> "SimulationResult":
-        """Read a results file written by :meth:`save`."""
+    def load(cls, path: str | Path, *, variables: Iterable[str] | None = None,
+             max_points: int | None = None) -> "SimulationResult":
+        """Read a results file written by :meth:`save` (or streamed by
+        :class:`~auvtrack.io.writer.ResultWriter`). ``variables``: read only these (the
+        others are NaN); ``max_points``: about that many samples, every k-th and the last
+        (see :func:`auvtrack.io.read_result`)."""
         from ..errors import ResultFileError
         from ..io.netcdf import read_result
 
-        parts = read_result(path)
+        parts = read_result(path, variables=variables, max_points=max_points)
         try:
-            return cls(**parts)
+            return cls(**parts, copy=False)
         except Exception as exc:  # wrong shapes or values: the file is not what save() wrote
             raise ResultFileError(f"results file {str(path)!r}: inconsistent contents: {exc}") from None
+
+
+def _run_info(info: RunInfo, meta: Mapping[str, Any]) -> RunInfo:
+    """``info`` with the run's wall time from ``meta`` (the pieces' sum)."""
+    import dataclasses
+
+    try:
+        return dataclasses.replace(info, wall_time_s=float(meta["wall_time_s"]))
+    except (KeyError, TypeError, ValueError):
+        return info
+
+
+class _BlockSum:
+    """A sum that does not depend on how its terms are cut into pieces: the terms are
+    summed by numpy in fixed blocks of :attr:`BLOCK` consecutive terms, and the block sums
+    added in order, so a run given whole or piece by piece gives the same float."""
+
+    BLOCK = 4096
+
+    def __init__(self) -> None:
+        self.total = 0.0
+        self._buf: list[NDArray] = []
+        self._n = 0
+
+    def add(self, a: NDArray) -> None:
+        while len(a):
+            take = min(self.BLOCK - self._n, len(a))
+            self._buf.append(a[:take])
+            self._n += take
+            a = a[take:]
+            if self._n == self.BLOCK:
+                self.total += float(np.sum(np.concatenate(self._buf)))
+                self._buf, self._n = [], 0
+
+    def value(self) -> float:
+        return self.total + (float(np.sum(np.concatenate(self._buf))) if self._buf else 0.0)
+
+
+class SummaryAccumulator:
+    """The :meth:`SimulationResult.summary` of a run given as consecutive pieces.
+
+    ``add`` each piece in order (:meth:`SimulationResult.pieces`, or the pieces of a
+    streamed run), then call :meth:`summary`: it equals the summary of the concatenated
+    result exactly (every number; tests/test_streaming.py), while keeping O(1) memory:
+    maxima and final values per piece, the mean squares as block sums
+    (:class:`_BlockSum`), the settling time from the last sample outside the tolerances,
+    the last sample for the critical point. ``summary()`` of a whole result is this with
+    one piece. The run's ``status``, ``message``, :meth:`metadata` and ``info`` are the
+    last piece's, with the wall times summed over the pieces (:func:`run_metadata`).
+
+    Parameters
+    ----------
+    position_tolerance : float
+        [m], for the settling time.
+    attitude_tolerance_deg : float
+        [deg].
+    """
+
+    def __init__(self, position_tolerance: float = 0.05, attitude_tolerance_deg: float = 2.0) -> None:
+        self.position_tolerance = position_tolerance
+        self.attitude_tolerance_deg = attitude_tolerance_deg
+        self.n = 0
+        self._pe2, self._ae2 = _BlockSum(), _BlockSum()
+        self._peaks: dict[str, list[float]] = {k: [] for k in ("pe", "ae", "force", "torque", "pt", "tt", "fd", "td",
+                                                              "dV", "ratio")}
+        self._final: dict[str, float] = {}
+        self._V0 = self._V_last = float("nan")
+        self._settle: float | None = None
+        self._settle_pending = False
+        self._fwd = self._rev = None
+        self._sat_sum, self._sat_count = 0.0, 0
+        self._names: tuple[str, ...] = ()
+        self._limits: tuple[NDArray, NDArray] | None = None
+        self._last: SimulationResult | None = None  # the last sample (for the critical point)
+        self._status, self._message, self._info = "completed", "", RunInfo()
+        self._meta: dict[str, Any] = {}
+        self._walls: dict[str, float] = {}
+        self.pieces = 0
+
+    def add(self, piece: SimulationResult) -> "SummaryAccumulator":
+        """Take the next piece; returns self."""
+        if self._limits is None:
+            self._names = tuple(piece.thrusters["names"])
+            self._limits = (piece.thrusters["thrust_max"], piece.thrusters["thrust_min"])
+        self._status, self._message, self._meta = piece.status, piece.message, piece.metadata
+        self._info = piece.info
+        _wall_sums(self._walls, piece.metadata)
+        self.pieces += 1
+        k = len(piece.t)
+        if k == 0:
+            return self
+        norm = lambda a: np.linalg.norm(a, axis=1)  # noqa: E731
+        pe = piece.position_error
+        ae = np.degrees(piece.attitude_error)
+        pt, tt = norm(piece.phi_tilde), norm(piece.tau_tilde)
+        self._pe2.add(pe**2)
+        self._ae2.add(ae**2)
+        V = piece.V
+        dV = np.diff(V) if self.n == 0 else np.diff(np.concatenate([[self._V_last], V]))
+        for key, a in (("pe", pe), ("ae", ae), ("force", norm(piece.force_b)), ("torque", norm(piece.torque_b)),
+                       ("pt", pt), ("tt", tt), ("fd", norm(piece.force_demand_b)), ("td", norm(piece.torque_demand_b)),
+                       ("dV", dV), ("ratio", np.concatenate([piece.disturbance_bound_ratio, piece.current_bound_ratio]))):
+            self._peaks[key].append(_max(a))
+        # settling: the time of the sample after the last one outside the tolerances
+        if self.n == 0:
+            self._settle = float(piece.t[0])
+        elif self._settle_pending:
+            self._settle, self._settle_pending = float(piece.t[0]), False
+        outside = np.nonzero(~((pe <= self.position_tolerance) & (ae <= self.attitude_tolerance_deg)))[0]
+        if len(outside):
+            j = int(outside[-1])
+            if j + 1 < k:
+                self._settle = float(piece.t[j + 1])
+            else:
+                self._settle_pending = True
+        if self._names:
+            u = piece.thrust
+            fwd = np.fmax.reduce(np.maximum(u, 0.0), axis=0)  # NaN only where every sample is NaN
+            rev = np.fmin.reduce(np.minimum(u, 0.0), axis=0)
+            self._fwd = fwd if self._fwd is None else np.fmax(self._fwd, fwd)
+            self._rev = rev if self._rev is None else np.fmin(self._rev, rev)
+            sat = piece.saturated[np.isfinite(piece.saturated)]
+            self._sat_sum += float(np.sum(sat))  # 0/1 flags: an exact integer sum
+            self._sat_count += sat.size
+        if self.n == 0:
+            self._V0 = float(V[0])
+        self._V_last = float(V[-1])
+        self._final = {"pe": float(pe[-1]), "ae": float(ae[-1]), "pt": float(pt[-1]), "tt": float(tt[-1])}
+        self._last = piece[k - 1:]
+        self.n += k
+        return self
+
+    @property
+    def status(self) -> str:
+        """The run's status (the last piece's)."""
+        return self._status
+
+    @property
+    def message(self) -> str:
+        """The run's message (the last piece's)."""
+        return self._message
+
+    def metadata(self) -> dict[str, Any]:
+        """The run's metadata (:func:`run_metadata`: the last piece's, wall times summed)."""
+        return run_metadata(self._meta, self._walls)
+
+    @property
+    def info(self) -> RunInfo:
+        """The run's :class:`RunInfo` (the last piece's, with the run's wall time)."""
+        return _run_info(self._info, self.metadata()) if "piece" in self._meta else self._info
+
+    def thruster_use(self) -> ThrusterUse | None:
+        """Peak thrust against each limit and the fraction of time saturated (None: ideal
+        actuation or no samples)."""
+        if not self._names or self.n == 0:
+            return None
+        hi, lo = self._limits
+        fwd, rev = np.nan_to_num(self._fwd), np.nan_to_num(self._rev)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            use = np.maximum(np.where(hi > 0, fwd / hi, 0.0), np.where(lo < 0, rev / lo, 0.0))
+        frac = self._sat_sum / self._sat_count if self._sat_count else 0.0
+        return ThrusterUse(self._names, tuple(map(float, fwd)), tuple(map(float, rev)), tuple(map(float, hi)),
+                           tuple(map(float, lo)), float(frac), float(use.max()))
+
+    def summary(self) -> TrackingSummary:
+        """The run's :class:`TrackingSummary` (as :meth:`SimulationResult.summary`)."""
+        n = self.n
+        nan = float("nan")
+        ptol, atol = self.position_tolerance, self.attitude_tolerance_deg
+        info = self.info
+        if n == 0:
+            return TrackingSummary(nan, nan, nan, nan, nan, nan, None, ptol, atol, nan, nan, nan, nan, nan, self._status,
+                                   compensator=info.compensator, declared_bounds=info.bounds, n_samples=0)
+        peak = {k: _max(np.array(v)) for k, v in self._peaks.items()}
+        ratios = np.array(self._peaks["ratio"])
+        ratios = ratios[np.isfinite(ratios)]
+        peak_ratio = float(ratios.max()) if len(ratios) else None
+        return TrackingSummary(
+            final_position_error=self._final["pe"],
+            rms_position_error=float(np.sqrt(self._pe2.value() / n)),
+            peak_position_error=peak["pe"],
+            final_attitude_error_deg=self._final["ae"],
+            rms_attitude_error_deg=float(np.sqrt(self._ae2.value() / n)),
+            peak_attitude_error_deg=peak["ae"],
+            settling_time=None if self._settle_pending else self._settle,
+            position_tolerance=ptol,
+            attitude_tolerance_deg=atol,
+            peak_force=peak["force"],
+            peak_torque=peak["torque"],
+            V_initial=self._V0,
+            V_final=self._V_last,
+            max_V_increase=_max(np.array(self._peaks["dV"]), 0.0) if n > 1 else 0.0,
+            status=self._status,
+            final_force_comp_error=self._final["pt"],
+            peak_force_comp_error=peak["pt"],
+            final_torque_comp_error=self._final["tt"],
+            peak_torque_comp_error=peak["tt"],
+            declared_bounds=info.bounds,
+            peak_bound_ratio=peak_ratio,
+            bound_held=None if peak_ratio is None else bool(peak_ratio <= 1.0 + 1e-9),
+            compensator=info.compensator,
+            peak_force_demand=peak["fd"],
+            peak_torque_demand=peak["td"],
+            thrusters=self.thruster_use(),
+            critical_point=self._last.critical_point(),
+            n_samples=n,
+        )
 
 
 def _rebuild(t, arrays, thrusters, status, message, metadata, info=None) -> SimulationResult:
