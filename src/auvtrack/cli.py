@@ -23,7 +23,7 @@ import sys
 import threading
 import warnings
 from pathlib import Path
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from . import __version__
 from .errors import AuvtrackError, ConfigError, InputFileError, NotCompiledError, ResultFileError
@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--engine", choices=("auto", "compiled", "reference"), default="auto",
                      help="auto (default): the compiled loop (numba, the 'fast' extra) when the scenario's parts "
                           "are compiled, else the numpy reference; compiled: require it; reference: numpy")
+    run.add_argument("--compress", action="store_true",
+                     help="compress the results file (zlib level 4, lossless; about 1.5x smaller, slower to write)")
 
     plot = sub.add_parser("plot", help="redraw the figure from a results file",
                           description="Draw the tracking figure from a results file written by 'auvtrack run'.")
@@ -123,25 +125,25 @@ def _cmd_run(args) -> int:
                 bar.update(pct - bar.n)
 
     try:
-        result = _run_with_engine(sc, args.engine, progress)
+        run = stream_run(_run_pieces(sc, args.engine, progress), results, compress=args.compress)
     finally:
         if bar is not None:
             bar.close()
-    summary = result.summary()
+    summary = run.summary
     print(f"scenario   {name}: {sc.scenario.description}")
-    info = result.info
+    info = run.info
     print(f"vehicle    {info.vehicle}    trajectory {info.trajectory}")
     print(f"controller {info.controller}")
-    if "model_mismatch" in result.metadata:  # a scenario fact (run_scenario), not a component's
-        print(f"model      controller's model differs from the plant: {result.metadata['model_mismatch']}")
+    if "model_mismatch" in run.metadata:  # a scenario fact (run_scenario), not a component's
+        print(f"model      controller's model differs from the plant: {run.metadata['model_mismatch']}")
     if info.measurement_noise != "none":
         print(f"noise      {info.measurement_noise}")
     print(f"run        {info.duration:g} s, dt {info.dt:g} s, "
           f"{info.control_mode} at {info.control_rate_hz:g} Hz, "
           f"wall time {info.wall_time_s:.2f} s")
-    why = result.metadata.get("kernel_unsupported")
-    print(f"path       {result.metadata.get('path', 'reference')}"
-          f" (loop {float(result.metadata.get('run_wall_time_s', info.wall_time_s)):.3g} s)"
+    why = run.metadata.get("kernel_unsupported")
+    print(f"path       {run.metadata.get('path', 'reference')}"
+          f" (loop {float(run.metadata.get('run_wall_time_s', info.wall_time_s)):.3g} s)"
           + (f"; not compiled: {why}" if why else ""))
     print(summary.table())
     if summary.thrusters is not None and summary.thrusters.demand_exceeded:
@@ -150,19 +152,58 @@ def _cmd_run(args) -> int:
               f"guarantee (Theorem 1 assumes the demand is applied)")
     if summary.critical_point is not None:
         _warn(f"the run ended at rest at the saddle Q = {summary.critical_point} of Lemma 1, not at Q = I")
-    result.save(results)
     print(f"results    {results}")
     if figure is not None:
-        for path in _draw(result, figure, f"{name}: {sc.scenario.description}"):
+        for path in _draw_file(results, figure, f"{name}: {sc.scenario.description}"):
             print(f"figure     {path}")
-    if result.status != "completed":
-        _err(f"simulation {result.status}: {result.message}")
+    if run.status != "completed":
+        _err(f"simulation {run.status}: {run.message}")
         return EXIT_DIVERGED
     return EXIT_OK
 
 
-def _run_with_engine(sc, engine: str, progress):
-    """``auvtrack run``'s loop: the compiled kernel where it applies (``auto``), or as asked."""
+class StreamedRun(NamedTuple):
+    """What ``auvtrack run`` reports of a run written by :func:`stream_run` (the samples are
+    in the file only)."""
+
+    path: Path
+    summary: object  # TrackingSummary
+    info: object  # RunInfo
+    status: str
+    message: str
+    metadata: dict
+    n_samples: int
+
+
+def stream_run(pieces, results: Path, *, compress: bool = False) -> StreamedRun:
+    """Consume ``pieces`` (an iterator of consecutive :class:`~auvtrack.sim.SimulationResult`
+    pieces of one run): append each to the results file as it comes
+    (:func:`auvtrack.io.write_pieces`, atomic: renamed into place at the end) and add it
+    to the summary (:class:`~auvtrack.sim.result.SummaryAccumulator`); only the piece in
+    hand is kept in memory. Status, message, metadata and info are the last piece's, with
+    the wall times summed over the pieces (:func:`auvtrack.sim.result.run_metadata`)."""
+    from .io.writer import write_pieces
+    from .sim.result import SummaryAccumulator
+
+    acc = SummaryAccumulator()
+    write_pieces(pieces, results, compress=compress, observe=acc.add, metadata=acc.metadata)
+    return StreamedRun(Path(results), acc.summary(), acc.info, acc.status, acc.message, acc.metadata(), acc.n)
+
+
+#: samples per piece of a streamed run (about 1 MB of result per piece)
+CHUNK_RECORDS = 1000
+
+
+def _run_pieces(sc, engine: str, progress):
+    """``auvtrack run``'s loop, as an iterator of consecutive result pieces for
+    :func:`stream_run`: the compiled kernel where it applies (``auto``), or as asked.
+
+    Today the compiled engines give one piece, the whole result. TODO(kcov): stream them by
+    replacing the one line marked below with
+    ``return run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
+    (from ``.kernels``; its pieces concatenate to ``run_scenario_compiled``'s result bit for bit),
+    which bounds the memory by one piece (docs/performance.md, "Memory of long runs").
+    The reference engine (``simulate``) stays one piece: see docs/performance.md."""
     from .kernels import available
     from .sim.scenario import run_scenario
 
@@ -171,20 +212,25 @@ def _run_with_engine(sc, engine: str, progress):
         res = run_scenario(sc, progress=progress)
         if engine == "auto":
             res.metadata["kernel_unsupported"] = ok.reason
-        return res
+        return iter((res,))
     if not ok:
         raise ConfigError(f"--engine compiled: {ok.reason}")
     from .kernels import run_scenario_compiled
 
     try:
-        return run_scenario_compiled(sc, progress, fallback=engine == "auto")
+        return iter((run_scenario_compiled(sc, progress, fallback=engine == "auto"),))  # TODO(kcov): the line
     except NotCompiledError as exc:
         raise ConfigError(f"--engine compiled: {exc}") from None
 
 
-def _cmd_plot(args) -> int:
+def _run_with_engine(sc, engine: str, progress):
+    """``auvtrack run``'s loop as one result (:func:`_run_pieces` joined)."""
     from .sim.result import SimulationResult
 
+    return SimulationResult.concatenate(_run_pieces(sc, engine, progress))
+
+
+def _cmd_plot(args) -> int:
     from .io.files import check_input_file
 
     if args.three_d or args.overlay or args.more:
@@ -195,11 +241,7 @@ def _cmd_plot(args) -> int:
     if _same_path(fig_path, args.result):
         raise ConfigError(f"figure {str(fig_path)!r}: is the results file being read; give another path with -o")
     _check_outputs(None, fig_path)
-    res = SimulationResult.load(args.result)
-    name, desc = res.metadata.get("scenario_name"), res.metadata.get("scenario_description")
-    title = f"{name}: {desc}" if name and desc else name
-    title = str(title) if title is not None else None
-    for path in _draw(res, fig_path, title):
+    for path in _draw_file(args.result, fig_path, None):
         print(f"figure     {path}")
     return EXIT_OK
 
@@ -252,10 +294,26 @@ def _has_disturbances(result) -> bool:
     return result.info.has_disturbances
 
 
+def _draw_file(results: Path, path: Path, title: str | None) -> list[Path]:
+    """The figures of a results file, reading only the variables they draw, decimated to
+    what they draw (:data:`~auvtrack.plotting.figures.FIGURE_VARIABLES`, ``MAX_POINTS``), so
+    a long run's figure does not load the run. ``title`` None: the scenario's name and
+    description from the file."""
+    from .plotting.figures import FIGURE_VARIABLES, MAX_POINTS
+    from .sim.result import SimulationResult
+
+    res = SimulationResult.load(results, variables=FIGURE_VARIABLES, max_points=MAX_POINTS)
+    if title is None:
+        name, desc = res.metadata.get("scenario_name"), res.metadata.get("scenario_description")
+        title = f"{name}: {desc}" if name and desc else name
+        title = str(title) if title is not None else None
+    return _draw(res, path, title)
+
+
 def _draw(result, path: Path, title: str | None) -> list[Path]:
     """The tracking figure, and with disturbances also ``<stem>_disturbance<suffix>``
     (phi_u against phi_u^c, tau_u against tau_u^c, V and V_bar)."""
-    from .plotting import disturbance_figure, save_figure, tracking_figure
+    from .plotting.figures import disturbance_figure, save_figure, tracking_figure
 
     out = [save_figure(tracking_figure(result, title=title), path)]
     if _has_disturbances(result):
