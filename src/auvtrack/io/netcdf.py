@@ -78,6 +78,10 @@ def thin_indices(n: int, max_points: int | None) -> tuple[int, bool]:
 
 
 def _read(v, n: int, step: int, last: bool) -> np.ndarray:
+    chunks = v.chunking()
+    if chunks != "contiguous":  # a cache of two chunks: the library's default (64 MiB per variable) would
+        nbytes = v.dtype.itemsize * int(np.prod(chunks))  # keep a whole long run's variable in memory
+        v.set_var_chunk_cache(size=max(2 * nbytes, 1 << 16), nelems=11, preemption=1.0)
     a = np.asarray(v[0:n:step]) if step > 1 else np.asarray(v[:])
     if last:
         a = np.concatenate([a, np.asarray(v[n - 1:n])])

@@ -268,7 +268,9 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
             raise ResultFileError(f"figure {str(path)!r}: expected a figure format "
                                   f"{sorted(fig.canvas.get_supported_filetypes())}, got {fmt!r}")
         try:
-            atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
+            # PNG: zlib level 1 (the default 6 spends 0.1 s more for files ~8 % smaller)
+            extra = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
+            atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, **extra))
         except Exception as exc:
             raise ResultFileError(f"figure {str(path)!r}: could not be written: {exc}") from exc
     finally:
