@@ -97,7 +97,7 @@ def _err(msg: str) -> None:
 
 
 def _cmd_run(args) -> int:
-    from .sim.scenario import DEFAULT_SCENARIO, load_scenario, run_scenario
+    from .sim.scenario import DEFAULT_SCENARIO, load_scenario
 
     sc = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO)
     out = args.output_dir
@@ -200,10 +200,11 @@ def _run_pieces(sc, engine: str, progress):
 
     Today the compiled engines give one piece, the whole result. TODO(kcov): stream them by
     replacing the one line marked below with
-    ``return run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
-    (from ``.kernels``; its pieces concatenate to ``run_scenario_compiled``'s result bit for bit),
-    which bounds the memory by one piece (docs/performance.md, "Memory of long runs").
-    The reference engine (``simulate``) stays one piece: see docs/performance.md."""
+    ``return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
+    (its pieces concatenate to ``run_scenario_compiled``'s result bit for bit; measured with
+    kcov's branch: a 3600 s run peaks at 254 MiB instead of 996 MiB, docs/performance.md,
+    "Memory of long runs"). The reference engine (``simulate``) stays one piece: see there."""
+    from . import kernels
     from .kernels import available
     from .sim.scenario import run_scenario
 
@@ -215,10 +216,8 @@ def _run_pieces(sc, engine: str, progress):
         return iter((res,))
     if not ok:
         raise ConfigError(f"--engine compiled: {ok.reason}")
-    from .kernels import run_scenario_compiled
-
     try:
-        return iter((run_scenario_compiled(sc, progress, fallback=engine == "auto"),))  # TODO(kcov): the line
+        return iter((kernels.run_scenario_compiled(sc, progress, fallback=engine == "auto"),))  # TODO(kcov): this line
     except NotCompiledError as exc:
         raise ConfigError(f"--engine compiled: {exc}") from None
 

@@ -651,7 +651,7 @@ class SummaryAccumulator:
             self._V0 = float(V[0])
         self._V_last = float(V[-1])
         self._final = {"pe": float(pe[-1]), "ae": float(ae[-1]), "pt": float(pt[-1]), "tt": float(tt[-1])}
-        self._last = piece[k - 1:]
+        self._last = piece[[k - 1]]  # a copy of the last sample: the piece itself is not kept
         self.n += k
         return self
 
