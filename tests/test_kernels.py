@@ -555,9 +555,9 @@ def test_kernel_supports_reasons():
     comps = dict(plant=run.plant, controller=run.controller, trajectory=run.trajectory, actuators=run.actuators)
     from auvtrack.control.baselines import CONTROLLERS
 
-    other = CONTROLLERS["euler_pid"].default_gains(run.plant)
-    ok, why = kernels.kernel_supports({**comps, "controller": other})
-    assert not ok and "EulerPID" in why
+    assert kernels.kernel_supports({**comps, "controller": CONTROLLERS["euler_pid"].default_gains(run.plant)})[0]
+    ok, why = kernels.kernel_supports({**comps, "controller": object()})  # rivals: tests/test_kernels_rivals.py
+    assert not ok and "controller object is not compiled" in why
     ok, why = kernels.kernel_supports({**comps, "current": lambda t, p, dp: (np.zeros(3), np.zeros(3))})
     assert not ok and "current" in why
 

@@ -330,6 +330,18 @@ def body_accelerations(R, nu, om, f_b, t_b, P, has_current, vc):
     return mv(mat(P, 18), f), mv(mat(P, 27), t)
 
 
+@njit(inline="always", **_JIT)
+def nominal_wrench(R, nu, om, P):
+    """``plant.nominal_wrench``: the modelled part of (2) without control and disturbance."""
+    g_b = (R[6], R[7], R[8])
+    f_rest = scl(P[46] - P[47], g_b)
+    t_rest = scl(-P[47], cross(vec(P, 49), g_b))
+    Mnu = mv(mat(P, 0), nu)
+    f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
+    t = add(add(add(cross(mv(mat(P, 9), om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
+    return f, t
+
+
 # ---------------------------------------------------------------------------------
 # the law (8)-(9) and V (12): auvtrack.control.geometric / lyapunov
 # ---------------------------------------------------------------------------------

@@ -37,7 +37,10 @@ from numba import njit, prange
 from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
+from ._core import nominal_wrench  # plant.nominal_wrench; in _core since _rivals uses it too
 from ._driver import REF_ROW, _table_ref, reference_table
+from ._rivals import advance_controller_state, controller_demand, controller_initial_state, controller_kind, \
+    controller_state_ok, uncertified
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _DIVERGENCE_LIMIT = 1e6
@@ -273,18 +276,6 @@ def disturbance_at(R, E):
     if kind == 1.0:
         return (E[6], E[7], E[8]), (E[9], E[10], E[11])
     return mtv(R, (E[6], E[7], E[8])), (E[9], E[10], E[11])
-
-
-@njit(inline="always", **_JIT)
-def nominal_wrench(R, nu, om, P):
-    """``plant.nominal_wrench``: the modelled part of (2) without control and disturbance."""
-    g_b = (R[6], R[7], R[8])
-    f_rest = scl(P[46] - P[47], g_b)
-    t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    Mnu = mv(mat(P, 0), nu)
-    f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-    t = add(add(add(cross(mv(mat(P, 9), om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
-    return f, t
 
 
 @njit(inline="always", **_JIT)
@@ -532,6 +523,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
         xT = scl(-kTq, mv(mat(Pc, 9), om))
     else:
         xF, xT = z3, z3
+    # the controller: G is kernels.rival_packing.pack_controller (kind 0: the corrected law's gains)
+    ck = controller_kind(G)
+    no_cert = uncertified(G)
+    xc = controller_initial_state(G, R, _table_ref(ref_table, 0) if use_table else reference(0.0, Ref))
     cmd = np.zeros(n)
     w6 = np.zeros(6)
     work = np.zeros((6, n))
@@ -581,7 +576,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             phi_c, tau_c = z3, z3
             obs = (0.0, 0.0, 0.0, z3, z3, z3, z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
         mx, mQ, mv_, mw, mnu_r, mdnu_r = tracking_errors(mp, mR, mnu, mom, ref)
-        f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
+        if ck == 0.0:
+            f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
+        else:  # printed forms, rival laws (kernels._rivals)
+            f_d, t_d = controller_demand(G, xc, mx, mQ, mv_, mw, mnu_r, mdnu_r, mp, mR, mnu, mom, ref, Pc)
         if has_comp:
             f_d, t_d = sub(f_d, phi_c), sub(t_d, tau_c)
         if has_noise:
@@ -590,6 +588,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             x, Q, v, w = mx, mQ, mv_, mw
         V = lyapunov_function(x, Q, v, w, Pc, G)
         diss = dissipation_rate(v, w, G)
+        if no_cert:  # no certificate: V, V', dissipation recorded NaN, nothing dissipated (Recorder)
+            V, diss = math.nan, 0.0
         # actuators: commands held over the period
         if mode_act == 0:
             f_fix, t_fix = f_d, t_d
@@ -671,6 +671,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
                 Vd, phi_u, tau_u = recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
                                                         gm_vel, gm_slope)
                 row[70] = Vd
+                if no_cert:
+                    row[40] = row[70] = math.nan
                 _put3(row, 71, phi_u)
                 _put3(row, 74, tau_u)
                 for i in range(9):
@@ -680,7 +682,9 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             break
         R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist,
                                         Pp, TH, lag, f_fix, t_fix)
-        if not _finite_full(R, p, nu, om, xF, xT, TH):
+        if ck != 0.0:  # the controller's state, the measurement and reference held (simulate's field)
+            advance_controller_state(G, xc, dt, n_sub, mp, mR, mnu, mom, ref)
+        if not (_finite_full(R, p, nu, om, xF, xT, TH) and controller_state_ok(xc)):
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
             break

@@ -49,8 +49,11 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     from the Run's scenario (100 Hz when there is none). ``duration`` [s] checks that a
     Gauss-Markov path covers the run (default: the scenario's duration).
 
-    Compiled: the :class:`~auvtrack.GeometricController` (corrected law, linear or log
-    shaping, quadratic or saturated potential; any controller model: mismatch), the
+    Compiled: the :class:`~auvtrack.GeometricController` (corrected law or its printed
+    forms, linear or log shaping, quadratic or saturated potential; any controller model:
+    mismatch) and the rival laws of :mod:`auvtrack.control.baselines` (EulerPIDController,
+    QuaternionController, SlidingModeController, OpenLoopController;
+    :mod:`~auvtrack.kernels.rival_packing`), the
     references StationKeeping, ConstantTwist (line, circle, helix) and CurveTrajectory on a
     Helix or FigureEight; ideal actuation or ThrusterActuators (clipped pseudo-inverse or
     saturating allocation, <= 10 thrusters, with or without lag); current None,
@@ -58,7 +61,6 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     ConstantWorldForce; compensator None or ObserverCompensation; MeasurementNoise;
     sampled (zero-order-hold) control only.
     """
-    from ..control.geometric import GeometricController
     from . import available
 
     sc = _get(run_components, "scenario")
@@ -72,14 +74,11 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     if control_rate is None:
         return False, "continuous control (control_rate_hz = 'continuous') is not compiled"
     ctrl = _get(run_components, "controller")
-    if type(ctrl) is not GeometricController:
-        return False, f"controller {type(ctrl).__name__} is not compiled (only the geometric law)"
-    if ctrl.printed:
-        return False, f"the printed forms {sorted(ctrl.printed)} of the law are not compiled"
-    from .packing import pack_actuators, pack_environment, pack_gains, pack_noise, pack_reference
+    from .packing import pack_actuators, pack_environment, pack_noise, pack_reference
+    from .rival_packing import pack_controller
 
     checks = (("trajectory", lambda: pack_reference(_get(run_components, "trajectory"))),
-              ("controller", lambda: pack_gains(ctrl.gains)),
+              ("controller", lambda: pack_controller(ctrl)),
               ("actuators", lambda: pack_actuators(_get(run_components, "actuators"))),
               ("disturbances", lambda: pack_environment(_get(run_components, "current"),
                                                         _get(run_components, "disturbance"),
@@ -165,8 +164,9 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     from ..geometry import rotation_angle
     from ..sim.result import SimulationResult
     from ._loop import run_full_kernel
-    from .packing import (FULL_FIXED, SUMMARY_SIZE, pack_actuators, pack_environment, pack_gains, pack_noise,
-                          pack_params, pack_reference, pack_state)
+    from .packing import (FULL_FIXED, SUMMARY_SIZE, pack_actuators, pack_environment, pack_noise, pack_params,
+                          pack_reference, pack_state)
+    from .rival_packing import pack_controller
 
     if derive not in ("kernel", "recorder"):
         raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
@@ -181,7 +181,7 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     initial, duration, dt, period, n_sub, rec_every, n_periods = _validate(
         plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, act_obj, compensator,
         check_steps)
-    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains), \
+    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_controller(controller), \
         pack_reference(trajectory)
     act = pack_actuators(actuators)
     E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)
@@ -364,8 +364,8 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     """
     from ._loop import run_full_batch_kernel
     from .api import KernelBatch, batch_buffers
-    from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_gains, pack_noise, pack_params, \
-        pack_reference
+    from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
+    from .rival_packing import pack_controller
     from .api import loop_timing
 
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
@@ -374,7 +374,7 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
     period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt)
-    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains), \
+    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_controller(controller), \
         pack_reference(trajectory)
     act = pack_actuators(actuators)
     E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)

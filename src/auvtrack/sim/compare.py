@@ -4,6 +4,11 @@ Every controller sees the same vehicle, reference, initial state, disturbances, 
 noise and actuators (thruster limits included); only ``[controller] type`` changes. The
 geometric law takes the scenario's gains; a rival law takes its ``default_gains`` with the
 overrides of ``[controller.<type>]``.
+
+Each run goes through the compiled loop (:func:`auvtrack.kernels.run_scenario_compiled`)
+when numba is available and :func:`~auvtrack.kernels.kernel_supports` accepts the run, else
+through :func:`~auvtrack.sim.simulate`; the table's ``path`` column and each result's
+``metadata["path"]`` say which ran (``kernel_unsupported``: why not compiled).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from typing import Callable, Sequence
 from ..errors import ConfigError
 from .result import SimulationResult
 
-__all__ = ["ComparisonRow", "Comparison", "compare_controllers", "COLUMNS"]
+__all__ = ["ComparisonRow", "Comparison", "compare_controllers", "run_with_engine", "COLUMNS"]
 
 #: column key -> (header, unit) of the comparison table
 COLUMNS = {
@@ -32,6 +37,7 @@ COLUMNS = {
     "peak_use": ("peak use", "%"),
     "time_saturated": ("saturated", "%"),
     "status": ("status", ""),
+    "path": ("path", ""),
 }
 
 
@@ -51,6 +57,7 @@ class ComparisonRow:
     peak_use: float | None  # % of the limit (None: ideal actuation)
     time_saturated: float | None  # % of samples
     status: str  # "converged", "not converged" or "diverged"
+    path: str = "reference"  # the loop that ran: "compiled" or "reference" (metadata["path"])
 
     @classmethod
     def from_result(cls, name: str, res: SimulationResult) -> "ComparisonRow":
@@ -64,7 +71,8 @@ class ComparisonRow:
         return cls(name, s.final_position_error, s.rms_position_error, s.peak_position_error,
                    s.final_attitude_error_deg, s.rms_attitude_error_deg, s.peak_attitude_error_deg,
                    s.settling_time, peak, None if th is None else 100 * th.peak_use,
-                   None if th is None else 100 * th.saturated_fraction, status)
+                   None if th is None else 100 * th.saturated_fraction, status,
+                   str(res.metadata.get("path", "reference")))
 
     def cells(self) -> list[str]:
         def f(x, fmt=".3g"):
@@ -73,7 +81,7 @@ class ComparisonRow:
         return [self.controller, f(self.final_position), f(self.rms_position), f(self.peak_position),
                 f(self.final_attitude), f(self.rms_attitude), f(self.peak_attitude),
                 "not settled" if self.settling_time is None else f(self.settling_time, ".2f"),
-                f(self.peak_thrust), f(self.peak_use, ".0f"), f(self.time_saturated, ".1f"), self.status]
+                f(self.peak_thrust), f(self.peak_use, ".0f"), f(self.time_saturated, ".1f"), self.status, self.path]
 
 
 @dataclass(frozen=True)
@@ -90,7 +98,12 @@ class Comparison:
         widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(heads)]
         line = lambda cells: "  ".join(c.rjust(w) if i else c.ljust(w)  # noqa: E731
                                        for i, (c, w) in enumerate(zip(cells, widths)))
-        return "\n".join([line(heads), "  ".join("-" * w for w in widths)] + [line(b) for b in body])
+        why: dict[str, list[str]] = {}
+        for name, res in self.results.items():
+            if res.metadata.get("kernel_unsupported"):
+                why.setdefault(str(res.metadata["kernel_unsupported"]), []).append(name)
+        notes = [f"not compiled ({', '.join(names)}): {reason}" for reason, names in why.items()]
+        return "\n".join([line(heads), "  ".join("-" * w for w in widths)] + [line(b) for b in body] + notes)
 
     def to_csv(self) -> str:
         out = io.StringIO()
@@ -101,9 +114,41 @@ class Comparison:
         return out.getvalue()
 
 
-def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str, float], None] | None = None
-                        ) -> Comparison:
-    """Run scenario ``sc`` (a :class:`~auvtrack.sim.scenario.Scenario`) once per controller type.
+def run_with_engine(sc, progress: Callable[[float], None] | None = None, *, controller_type: str | None = None,
+                    engine: str = "auto") -> SimulationResult:
+    """Scenario ``sc`` (with ``[controller] type`` replaced by ``controller_type``, if given)
+    on the loop ``engine`` selects; one run of the comparison.
+
+    ``engine``: ``"auto"`` (default) the compiled loop where it applies, else the reference
+    loop; ``"reference"`` always :func:`~auvtrack.sim.simulate`; ``"compiled"`` the compiled
+    loop or :class:`~auvtrack.errors.NotCompiledError`. ``metadata["path"]`` says which ran,
+    ``metadata["kernel_unsupported"]`` why the compiled loop did not (``auto``).
+    """
+    from .scenario import run_scenario
+
+    if engine not in ("auto", "reference", "compiled"):
+        raise ConfigError(f"engine: expected 'auto', 'reference' or 'compiled', got {engine!r}")
+    if engine == "reference":
+        return run_scenario(sc, progress=progress, controller_type=controller_type)
+    from ..kernels import available
+
+    ok = available()
+    if not ok and engine == "auto":
+        res = run_scenario(sc, progress=progress, controller_type=controller_type)
+        res.metadata["kernel_unsupported"] = ok.reason
+        return res
+    from ..errors import NotCompiledError
+    from ..kernels import run_scenario_compiled
+
+    if not ok:
+        raise NotCompiledError(f"kernels: {ok.reason}")
+    return run_scenario_compiled(sc, progress, controller_type=controller_type, fallback=engine == "auto")
+
+
+def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str, float], None] | None = None, *,
+                        engine: str = "auto") -> Comparison:
+    """Run scenario ``sc`` (a :class:`~auvtrack.sim.scenario.Scenario`) once per controller type,
+    each through :func:`run_with_engine` (``engine`` as there: the compiled loop where it applies).
 
     Examples
     --------
@@ -112,7 +157,7 @@ def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str,
     >>> [r.controller for r in cmp.rows]
     ['geometric', 'open_loop']
     """
-    from .scenario import CONTROLLER_TYPES, run_scenario
+    from .scenario import CONTROLLER_TYPES
 
     names = [c.strip() for c in controllers if c.strip()]
     if not names:
@@ -125,6 +170,6 @@ def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str,
     results: dict[str, SimulationResult] = {}
     for name in names:
         cb = (lambda frac, name=name: progress(name, frac)) if progress is not None else None
-        results[name] = run_scenario(sc, progress=cb, controller_type=name)
+        results[name] = run_with_engine(sc, cb, controller_type=name, engine=engine)
     rows = tuple(ComparisonRow.from_result(n, r) for n, r in results.items())
     return Comparison(sc.scenario.name, rows, results)
