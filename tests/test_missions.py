@@ -19,7 +19,7 @@ import pytest
 from auvtrack.errors import ConfigError
 from auvtrack.geometry import euler_zyx_to_matrix, hat, rot_z
 from auvtrack.models import load_vehicle
-from auvtrack.sim.scenario import load_scenario, parse_scenario, run_scenario
+from auvtrack.sim.scenario import build_run, load_scenario, parse_scenario, run_scenario
 from auvtrack.trajectories import (CsvTrajectory, WaypointMission, attitudes_from_headings, lawnmower_waypoints,
                                    survey)
 from auvtrack.trajectories.waypoints import blend_geometry
@@ -331,6 +331,109 @@ def test_bundled_survey_scenario_converges():
     late = np.asarray(res.position_error)[res.t > 20.0]
     assert late.max() < 0.06  # after the initial error decays (measured 0.041 m: the thrusters' 0.1 s lag in ramps)
     assert s.settling_time is not None and s.settling_time < 20.0
+
+
+# ---------------------------------------------------------------------------------
+# The thrust check with a known constant current, and with ideal actuation
+# ---------------------------------------------------------------------------------
+
+CURRENT = '[current]\ntype = "constant"\nvelocity = [-0.2, 0.0, 0.0]\n'  # 0.2 m/s flowing south
+
+
+def test_reference_wrench_in_a_current_is_the_inverse_of_the_plant():
+    """With a known constant current the feed-forward makes the plant (errata: drag on the
+    velocity relative to the water) follow the reference exactly; zero current = still water."""
+    from auvtrack.control.baselines import reference_wrench
+    from auvtrack.models.plant import body_accelerations, drag_force
+
+    rov = load_vehicle("bluerov2_heavy")
+    m = MISSIONS["waypoints"]()
+    v_c = np.array([0.15, -0.1, 0.02])
+    for t in np.linspace(0.0, m.t_end, 23):
+        r = m.sample(float(t))
+        f0, t0 = reference_wrench(r, rov)
+        fz, tz = reference_wrench(r, rov, np.zeros(3))
+        assert rel_err(fz, f0) < 1e-12 and rel_err(tz, t0) < 1e-12
+        f, tq = reference_wrench(r, rov, v_c)
+        a_nu, a_om = body_accelerations(r.R_nr, r.nu_r0, r.omega_r, f, tq, rov, v_c, None)
+        assert rel_err(a_nu, r.dnu_r0) < 1e-12 and rel_err(a_om, r.domega_r) < 1e-12
+    # on a straight at cruise speed (no acceleration, level, no rotation) the extra force is
+    # exactly the change of drag from the ground to the relative velocity
+    line = WaypointMission([[0, 0, 2], [30, 0, 2]], max_speed=0.5, max_acceleration=0.1, tolerance=0.5)
+    r = line.sample(0.5 * line.t_end)
+    assert np.abs(r.dnu_r0).max() < 1e-12 and np.abs(r.omega_r).max() < 1e-12
+    f0, _ = reference_wrench(r, rov)
+    f, _ = reference_wrench(r, rov, v_c)
+    nu_rel = r.nu_r0 - r.R_nr.T @ v_c
+    np.testing.assert_allclose(f - f0, -(drag_force(nu_rel, rov) - drag_force(r.nu_r0, rov)), atol=1e-12)
+
+
+def test_feasibility_check_accounts_for_a_known_constant_current():
+    """0.75 m/s round the rectangle fits in still water (0.69 of the reach); against a
+    0.2 m/s current the northbound leg needs 1.08 of it and the southbound one less."""
+    rov = load_vehicle("bluerov2_heavy")
+    m = WaypointMission([[0, 0, 2], [12, 0, 2], [12, 6, 2], [0, 6, 2]], max_speed=0.75, max_acceleration=0.2,
+                        tolerance=0.5, turn_radius=1.0)
+    still = m.feasibility(rov)
+    cur = m.feasibility(rov, current=[-0.2, 0.0, 0.0])
+    assert still.feasible and still.current is None and 0.6 < still.peak_ratio < 0.75
+    assert not cur.feasible and cur.current == (-0.2, 0.0, 0.0)
+    assert [s.label for s in cur.infeasible] == ["leg 0 (waypoint 0 -> 1)"]
+    legs = {s.label: (a, s.ratio) for a, s in zip(still.segments, cur.segments)}
+    assert legs["leg 0 (waypoint 0 -> 1)"][1] > 1.05 > legs["leg 0 (waypoint 0 -> 1)"][0].ratio
+    assert legs["leg 2 (waypoint 2 -> 3)"][1] < 0.7 * legs["leg 2 (waypoint 2 -> 3)"][0].ratio  # with the current
+    with pytest.raises(ConfigError, match=r"infeasible mission: the reference needs more than 100 % of the thrust of "
+                                          r"bluerov2_heavy in the current \(-0\.2, 0, 0\) m/s NED on 1 segment\(s\): "
+                                          r"leg 0 \(waypoint 0 -> 1\)"):
+        run_scenario(parse_scenario(_scenario(RECT + "max_speed = 0.75\n", extra=CURRENT)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # still water: checked, feasible, nothing said
+        build_run(parse_scenario(_scenario(RECT + "max_speed = 0.75\n")))
+
+
+@pytest.mark.slow
+def test_feasibility_in_a_current_agrees_with_a_run_with_thrusters():
+    """The flagged leg is where the run (current known to nobody but the observer) saturates first."""
+    sc = parse_scenario(_scenario(RECT + "max_speed = 0.75\ncheck_feasibility = false\n", duration=50.0,
+                                  extra=CURRENT + '[rejection]\ntype = "observer"\nk_F = 1.0\nk_T = 2.0\n'))
+    run = build_run(sc)
+    res = run_scenario(sc)
+    seg = np.array([run.trajectory.segment_at(t) for t in res.t])
+    sat = np.nan_to_num(res.saturated) > 0.5
+    assert seg[np.flatnonzero(sat)[0]] == 0  # leg 0, against the current
+    assert sat[seg == 0].mean() > 0.3
+
+
+@pytest.mark.parametrize("how", ["file", "argument", "no thrusters"])
+def test_ideal_actuation_skips_the_thrust_check_and_says_so(how, tmp_path):
+    """A mission the thrusters cannot fly (1.08 of their reach) is not refused when the
+    demand is applied as it is; the skipped check is reported."""
+    text = _scenario(RECT + "max_speed = 0.95\n", extra='[actuators]\ntype = "ideal"\n' if how == "file" else "")
+    if how == "no thrusters":  # the BlueROV2 Heavy's file without its [[thrusters]]
+        from importlib import resources
+
+        body = (resources.files("auvtrack.models") / "vehicles" / "bluerov2_heavy.toml").read_text()
+        body = body.split("[[thrusters]]")[0]
+        (tmp_path / "bare.toml").write_text(body.replace('key = "bluerov2_heavy"', 'key = "bare"'))
+        text = text.replace('name = "bluerov2_heavy"', 'name = "bare.toml"')
+    sc = parse_scenario(text, folder=tmp_path)
+    with pytest.warns(UserWarning, match=r"trajectory\.check_feasibility: the thrust check was skipped: "
+                      + (r"vehicle '.*' has no \[\[thrusters\]\]" if how == "no thrusters"
+                         else r"\[actuators\] type = 'ideal'")):
+        run = build_run(sc, ideal_actuation=how == "argument")
+    assert run.actuators is None
+    quiet = parse_scenario(text.replace("thrust_margin = 1.0", "thrust_margin = 1.0\ncheck_feasibility = false"),
+                           folder=tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        build_run(quiet, ideal_actuation=how == "argument")
+
+
+def test_a_current_that_is_not_constant_is_left_out_of_the_check_and_said():
+    gm = ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.1\n'
+          'speed = { mean = 0.2, sigma = 0.01, mu = 0.05, min = 0.1, max = 0.3 }\n')
+    with pytest.warns(UserWarning, match=r"assumes still water: the 'gauss_markov' current is not constant"):
+        build_run(parse_scenario(_scenario(RECT + "max_speed = 0.5\n", extra=gm)))
 
 
 @pytest.mark.parametrize("trajectory, match", [

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from os import PathLike
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Union
@@ -23,8 +24,8 @@ from ..control import GeometricController, GeometricGains, LinearShaping, LogSha
 from ..errors import AuvtrackError, ConfigError, InputFileError, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
-from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, StationKeeping, ThrustSchedule, Trajectory,
-                            figure_eight, helix_with_attitude)
+from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
+                            ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
 from .result import SimulationResult
 from .simulate import simulate
 from .state import VehicleState
@@ -263,13 +264,29 @@ class _MissionSpec(_Section):
             key = self._KEYS.get(name, name)
             raise type(exc)(f"trajectory.{key}:{rest}" if name.isidentifier() else f"trajectory: {msg}") from None
         veh = ctx.get("vehicle")
-        if self.check_feasibility and veh is not None and veh.thrusters:
-            report = traj.feasibility(veh, margin=self.thrust_margin)
-            if not report.feasible:
-                raise ConfigError(
-                    f"trajectory.max_speed / max_acceleration: infeasible mission: {report.message()}; expected "
-                    f"a slower mission (lower max_speed, max_acceleration or max_lateral_acceleration, a larger "
-                    f"turn_radius), a larger thrust_margin, or check_feasibility = false")
+        if not self.check_feasibility or veh is None:
+            return traj
+        if ctx.get("ideal_actuation", False) or not veh.thrusters:
+            why = ("[actuators] type = 'ideal'" if veh.thrusters else f"vehicle {veh.key!r} has no [[thrusters]]")
+            warnings.warn(FeasibilityWarning(
+                f"trajectory.check_feasibility: the thrust check was skipped: {why}, so the demanded wrench is "
+                f"applied whatever its size (no thruster limits to check the mission against); set "
+                f"check_feasibility = false to silence this"), stacklevel=2)
+            return traj
+        current = ctx.get("current")
+        v_c = None
+        if isinstance(current, ConstantCurrentSpec):
+            v_c = np.array(current.velocity, dtype=float)  # drag on the velocity relative to the water
+        elif current is not None:
+            warnings.warn(FeasibilityWarning(
+                f"trajectory.check_feasibility: the thrust check assumes still water: the {current.type!r} current "
+                f"is not constant (only a constant current is included in the demand)"), stacklevel=2)
+        report = traj.feasibility(veh, margin=self.thrust_margin, current=v_c)
+        if not report.feasible:
+            raise ConfigError(
+                f"trajectory.max_speed / max_acceleration: infeasible mission: {report.message()}; expected "
+                f"a slower mission (lower max_speed, max_acceleration or max_lateral_acceleration, a larger "
+                f"turn_radius), a larger thrust_margin, or check_feasibility = false")
         return traj
 
 
@@ -1014,7 +1031,10 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
 
     veh = section("vehicle", lambda: _load_vehicle(sc.vehicle.name, sc.folder))
-    ctx = {"vehicle": veh, "folder": sc.folder, "duration": sc.simulation.duration}
+    # the mission's thrust check needs the actuation and a known constant current (docs/missions.md)
+    ideal = ideal_actuation or sc.actuators.type == "ideal"
+    ctx = {"vehicle": veh, "folder": sc.folder, "duration": sc.simulation.duration, "ideal_actuation": ideal,
+           "current": sc.current}
     traj: Trajectory = section("trajectory", lambda: sc.trajectory.build(ctx))
     model = veh
     if sc.mismatch is not None:

@@ -34,7 +34,7 @@ from .flip import AttitudeFlip, septic_profile
 from .station import StationKeeping
 from .survey import lawnmower_waypoints, survey
 from .thrust import ThrustSchedule
-from .waypoints import FeasibilityReport, SegmentDemand, WaypointMission, attitudes_from_headings
+from .waypoints import FeasibilityReport, FeasibilityWarning, SegmentDemand, WaypointMission, attitudes_from_headings
 
 __all__ = [
     "ReferenceSample",
@@ -57,6 +57,7 @@ __all__ = [
     "CSV_COLUMNS",
     "WaypointMission",
     "FeasibilityReport",
+    "FeasibilityWarning",
     "SegmentDemand",
     "attitudes_from_headings",
     "lawnmower_waypoints",

@@ -63,7 +63,7 @@ from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, r
 from ..validation import as_float, as_vector, readonly, set_field
 from .base import ReferenceSample, Trajectory
 
-__all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
+__all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
            "blend_geometry"]
 
@@ -120,6 +120,11 @@ def blend_geometry(delta: float) -> tuple[float, float]:
 
 # -- feasibility report ------------------------------------------------------------------
 
+class FeasibilityWarning(UserWarning):
+    """The thrust-feasibility check of a mission was skipped or simplified (ideal
+    actuation: nothing to check against; a current that is not constant: still water)."""
+
+
 @dataclass(frozen=True)
 class SegmentDemand:
     """The worst thrust demand of the reference on one segment (leg or turn).
@@ -172,11 +177,14 @@ class FeasibilityReport:
     margin : float
         Fraction of every thruster limit the feed-forward was allowed to use.
     vehicle : str
+    current : tuple of float or None
+        The constant current (NED [m/s]) the demand was computed in; None: still water.
     """
 
     segments: tuple[SegmentDemand, ...]
     margin: float
     vehicle: str
+    current: tuple[float, float, float] | None = None
 
     @property
     def feasible(self) -> bool:
@@ -194,7 +202,9 @@ class FeasibilityReport:
 
     def message(self) -> str:
         bad = self.infeasible
-        head = (f"the reference needs more than {100 * self.margin:.0f} % of the thrust of {self.vehicle} on "
+        water = ("" if self.current is None else
+                 " in the current (" + ", ".join(f"{c:g}" for c in self.current) + ") m/s NED")
+        head = (f"the reference needs more than {100 * self.margin:.0f} % of the thrust of {self.vehicle}{water} on "
                 f"{len(bad)} segment(s)")
         return head + ": " + "; ".join(s.describe() for s in bad[:5]) + (" ..." if len(bad) > 5 else "")
 
@@ -652,14 +662,14 @@ class WaypointMission(Trajectory):
 
     # -- thrust feasibility -------------------------------------------------------------------
     def feasibility(self, params, layout=None, *, margin: float = 1.0, dt: float = 0.1,
-                    weights: Sequence[float] | None = None) -> FeasibilityReport:
+                    weights: Sequence[float] | None = None, current: ArrayLike | None = None) -> FeasibilityReport:
         """Inverse-dynamics wrench along the mission against the thrusters' reach.
 
         Parameters
         ----------
         params : VehicleParams
             The vehicle (M, J, drag, W, B, r_B) whose inverse dynamics of eq. (2) give the
-            demand (:func:`~auvtrack.control.baselines.open_loop.reference_wrench`), still water.
+            demand (:func:`~auvtrack.control.baselines.open_loop.reference_wrench`).
         layout : ThrusterLayout or None
             Default: ``ThrusterLayout.from_vehicle(params)``.
         margin : float
@@ -669,6 +679,10 @@ class WaypointMission(Trajectory):
             Sampling step [s] (every segment is also sampled at its midpoint).
         weights : sequence of 6 floats or None
             Weights of the saturating allocator (as the scenario's ``[actuators]``).
+        current : array_like, shape (3,), or None
+            A known constant current, NED [m/s]: drag and added-mass terms act on the
+            velocity relative to the water (errata), so a leg against the current needs
+            more thrust and one with it less. ``None``: still water.
 
         Returns
         -------
@@ -685,6 +699,7 @@ class WaypointMission(Trajectory):
         if not 0.01 <= margin <= 1.0:
             raise ConfigError(f"margin: expected a fraction of the thrust limits in [0.01, 1], got {margin!r}")
         dt = as_float("dt", dt, positive=True)
+        v_c = None if current is None else as_vector("current", current)
         lay = ThrusterLayout.from_vehicle(params) if layout is None else layout
         B = lay.configuration_matrix
         lo, hi = lay.thrust_min * margin, lay.thrust_max * margin
@@ -697,7 +712,7 @@ class WaypointMission(Trajectory):
         worst: dict[int, tuple[float, float, NDArray, bool]] = {}
         for t in times:
             seg = self.segment_at(t) if t < self._t_end else len(self._pieces) - 1
-            f, tq = reference_wrench(self.sample(float(t)), params)
+            f, tq = reference_wrench(self.sample(float(t)), params, v_c)  # relative-velocity drag with a current
             w = np.concatenate([f, tq])
             u = alloc.allocate(w)
             err = float(np.linalg.norm(B @ u - w))
@@ -724,7 +739,8 @@ class WaypointMission(Trajectory):
             p = self._pieces[seg]
             out.append(SegmentDemand(seg, p.label, spans[seg][0], spans[seg][1], t, tuple(w[:3].tolist()),
                                      tuple(w[3:].tolist()), float(ratio), bool(sat)))
-        return FeasibilityReport(tuple(out), margin, str(getattr(params, "key", "the vehicle")))
+        return FeasibilityReport(tuple(out), margin, str(getattr(params, "key", "the vehicle")),
+                                 None if v_c is None else tuple(float(c) for c in v_c))
 
 
 def attitudes_from_headings(headings: ArrayLike) -> NDArray[np.float64]:

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...models.params import VehicleParams
-from ...models.plant import nominal_wrench, restoring_wrench
+from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
 
 __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_params", "drag_rate", "block_rate"]
@@ -42,12 +42,38 @@ def check_params(owner: str, params) -> None:
         raise TypeError(f"{owner}: params: expected a VehicleParams, got {type(params).__name__}")
 
 
-def reference_wrench(ref: ReferenceSample, params: VehicleParams) -> tuple[NDArray, NDArray]:
+def reference_wrench(ref: ReferenceSample, params: VehicleParams,
+                     v_c_n: NDArray | None = None) -> tuple[NDArray, NDArray]:
     """Inverse dynamics of eq. (2) (errata) along the reference, in the reference body frame.
 
     The wrench ``(phi_ff, tau_ff)`` with which the model ``params`` at ``(R_r, nu_r0,
     Omega_r)`` has exactly the accelerations ``(nu_r0', Omega_r')`` (module docstring).
+
+    Parameters
+    ----------
+    ref : ReferenceSample
+        The reference at one instant.
+    params : VehicleParams
+        The vehicle model.
+    v_c_n : ndarray, shape (3,), or None
+        A known *constant* current, NED [m/s]. Then the hydrodynamic terms act on the
+        velocity relative to the water, ``nu_rel = nu_r0 - R_r^T v_c`` (errata, "With an
+        ocean current"; :func:`~auvtrack.models.plant.body_accelerations`), and the wrench
+        is the one that gives the reference's accelerations in that current. ``None``:
+        still water.
+
+    Returns
+    -------
+    force, torque : ndarray, shape (3,)
+        [N], [N m], reference body frame.
     """
+    if v_c_n is not None:
+        # (2) with the current is affine in the wrench, M nu' = f(state, v_c) + phi: take
+        # f from the plant's own accelerations at zero wrench, then phi = M (nu_r0' - nu'_0)
+        zero = np.zeros(3)
+        a_nu, a_om = body_accelerations(ref.R_nr, ref.nu_r0, ref.omega_r, zero, zero, params,
+                                        np.asarray(v_c_n, dtype=float), None)
+        return params.M @ (ref.dnu_r0 - a_nu), params.J @ (ref.domega_r - a_om)
     f_nom, t_nom = nominal_wrench(ref.R_nr, ref.nu_r0, ref.omega_r, params)  # RHS of (2) without control
     return params.M @ ref.dnu_r0 - f_nom, params.J @ ref.domega_r - t_nom
 
