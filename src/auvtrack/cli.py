@@ -87,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--no-figure", action="store_true", help="do not draw the overlay figure")
     _add_sweep_parser(sub)
     _add_animate_parser(sub)
+    _add_report_parser(sub)
     return p
 
 
@@ -373,6 +374,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"run": _cmd_run, "plot": _cmd_plot, "vehicles": _cmd_vehicles, "scenarios": _cmd_scenarios,
                 "compare": _cmd_compare, "sweep": _cmd_sweep}
     handlers["animate"] = _cmd_animate
+    handlers["report"] = _cmd_report
     from .io.atomic import Terminated, raise_terminated
 
     main_thread = threading.current_thread() is threading.main_thread()
@@ -525,6 +527,27 @@ def _cmd_animate(args) -> int:
     check_output_path(out, "animation", {"gif": "GIF", "mp4": "MP4"})
     res = SimulationResult.load(args.result)
     print(f"animation  {animate(res, out, fps=args.fps, every=args.every, progress=not args.quiet)}")
+    return EXIT_OK
+
+
+def _add_report_parser(sub) -> None:
+    rp = sub.add_parser("report", help="regenerate the simulation report the paper promised (HTML, PNG/PDF, CSV)",
+                        description="Run the bundled scenarios and the almost-global study and write the report into "
+                                    "DIR: report.html (self-contained, opens offline), every figure as PNG and PDF, "
+                                    "every table as CSV (docs/report.md). The folder is written beside DIR and renamed "
+                                    "into place when complete. Exit codes: 0 written, 2 invalid option or a missing "
+                                    "extra (matplotlib, zarr), 4 DIR cannot be written (a file, not writable, a folder "
+                                    "of other files), 130/143 interrupted (DIR unchanged, nothing left behind).")
+    rp.add_argument("--out", type=Path, default=Path("report"),
+                    help="report folder (default: report); created, or replaced when it holds a previous report")
+    rp.add_argument("--quick", action="store_true",
+                    help="reduced durations and study size (about a minute on 2 cores); stated in the report")
+
+
+def _cmd_report(args) -> int:
+    from .report import write_report
+
+    write_report(args.out, quick=args.quick)
     return EXIT_OK
 
 

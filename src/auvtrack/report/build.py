@@ -1,0 +1,253 @@
+"""Writing the report: check the output folder, compute every section into a temporary
+folder beside it, write the HTML, CSV and figure files, then put the folder in place.
+
+The target is either missing, empty or a previous report (it holds :data:`MARKER`); any
+other folder is refused, so a report never deletes files it did not write. Everything
+is written into ``.NAME.XXXXXXXX.report-tmp`` beside the target, which replaces the target
+by renames only when complete, with SIGINT / SIGTERM deferred
+(:func:`auvtrack.io.atomic.deferred_signals`). A signal or an error before that removes
+the temporary folder and leaves the target as it was (the CLI exits 130 / 143, or with
+the error's code). A temporary folder left by SIGKILL is removed by the next report into
+the same target once it is older than :data:`auvtrack.io.atomic.STALE_AFTER_S`.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.util
+import os
+import secrets
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ..errors import ConfigError, ResultFileError, describe
+from .document import NUMBERS_FILE, Section, numbers_table, render_html, write_csv
+from .runs import FULL, QUICK, ReportContext, ReportSettings
+
+__all__ = ["SECTIONS", "MARKER", "REPORT_FILE", "ReportOutcome", "check_output_folder", "write_report"]
+
+MARKER = ".auvtrack-report"
+"""File inside a report folder that marks it as one (a later report may replace it)."""
+REPORT_FILE = "report.html"
+"""The self-contained HTML file of the report."""
+
+
+def _sections() -> list[tuple[str, Callable[[ReportContext], Section]]]:
+    from . import actuators, almost_global, lemma1, printed, rejection, rivals, survey, theorem1
+
+    return [("Lemma 1", lemma1.build), ("Theorem 1", theorem1.build), ("almost-global study", almost_global.build),
+            ("printed equations", printed.build), ("Section V", rejection.build), ("actuator limits", actuators.build),
+            ("rival controllers", rivals.build), ("survey under a current", survey.build)]
+
+
+SECTIONS = ("lemma1", "theorem1", "almost_global", "printed", "section5", "actuators", "rivals", "survey")
+"""The section keys, in the report's order (the HTML anchors)."""
+
+
+@dataclass(frozen=True)
+class ReportOutcome:
+    """What :func:`write_report` wrote.
+
+    Attributes
+    ----------
+    folder : Path
+        The report folder.
+    html : Path
+        Its HTML file.
+    files : tuple of str
+        Every file written (names inside ``folder``).
+    sections : tuple of Section
+    wall_time_s : float
+    """
+
+    folder: Path
+    html: Path
+    files: tuple[str, ...]
+    sections: tuple[Section, ...]
+    wall_time_s: float
+
+
+def _temp_glob(target: Path) -> str:
+    return f".{target.name}.*.report-tmp"
+
+
+def _sweep_stale(target: Path) -> None:
+    from ..io.atomic import STALE_AFTER_S
+
+    now = time.time()
+    for cand in target.parent.glob(_temp_glob(target)):
+        try:
+            if cand.is_dir() and not cand.is_symlink() and now - cand.stat().st_mtime >= STALE_AFTER_S:
+                shutil.rmtree(cand, ignore_errors=True)
+        except OSError:
+            pass
+
+
+def check_output_folder(out: str | os.PathLike) -> Path:
+    """Check, before any work, that the report can be written to ``out``.
+
+    ``out`` may be missing (its parent must exist and be writable), an empty folder, or a
+    previous report (it holds :data:`MARKER`), and must be writable. Raises
+    :class:`~auvtrack.errors.ResultFileError` (CLI exit code 4) naming the problem.
+    """
+    p = Path(out)
+    if str(out) == "":
+        raise ConfigError("--out: expected a folder path, got an empty string")
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.exists() or p.is_symlink():
+        if not p.is_dir():
+            raise ResultFileError(f"--out: {describe(str(p))} is a file, expected a folder (the report's folder is "
+                                  f"created if missing)")
+        if p.is_symlink():
+            raise ResultFileError(f"--out: {describe(str(p))} is a symbolic link; give the folder itself")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise ResultFileError(f"--out: folder {describe(str(p))} is not writable")
+        entries = [e.name for e in p.iterdir()]
+        if entries and MARKER not in entries:
+            raise ResultFileError(f"--out: folder {describe(str(p))} holds {len(entries)} other file(s) (e.g. "
+                                  f"{describe(sorted(entries)[0])}) and is not an auvtrack report; give a new or empty "
+                                  f"folder (a report replaces the folder as a whole)")
+    if not parent.is_dir():
+        raise ResultFileError(f"--out: folder {describe(str(parent))} does not exist")
+    try:
+        probe = _make_dir(parent, f".{p.name}.", ".probe")
+    except OSError as exc:
+        raise ResultFileError(f"--out: folder {describe(str(parent))} is not writable ({exc.strerror or exc}); the "
+                              f"report is written beside {describe(str(p))} and renamed into place") from None
+    os.rmdir(probe)
+    return p
+
+
+def _check_tools() -> None:
+    missing = [m for m in ("matplotlib", "zarr") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ConfigError(f"report: needs {' and '.join(missing)}: pip install 'auvtrack[plot,scale]' "
+                          f"(and 'auvtrack[fast]' for the compiled loop)")
+
+
+def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
+                 log: Callable[[str], None] | None = None, only: Sequence[str] | None = None) -> ReportOutcome:
+    """Compute the report and write it into the folder ``out`` (see the module docstring).
+
+    Parameters
+    ----------
+    out : path
+        The report folder (created, or replaced when it holds a previous report).
+    quick : bool
+        The reduced report (:data:`~auvtrack.report.runs.QUICK`): about a minute on 2 cores.
+    log : callable or None
+        ``log(line)`` receives the progress lines (default: stderr).
+    only : sequence of str or None
+        Keys of :data:`SECTIONS` to compute (default: all; for tests and drafts).
+
+    Returns
+    -------
+    ReportOutcome
+    """
+    import sys
+
+    emit = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    target = check_output_folder(out)
+    _check_tools()
+    settings: ReportSettings = QUICK if quick else FULL
+    wanted = list(SECTIONS) if only is None else list(only)
+    bad = [k for k in wanted if k not in SECTIONS]
+    if bad:
+        raise ConfigError(f"report: unknown section {bad[0]!r}; expected some of {list(SECTIONS)}")
+    from ..io.atomic import deferred_signals
+
+    _sweep_stale(target)
+    parent = target.parent if str(target.parent) else Path(".")
+    t0 = time.perf_counter()
+    tmp = _make_dir(parent, f".{target.name}.", ".report-tmp")
+    try:
+        work = tmp / ".work"
+        work.mkdir()
+        ctx = ReportContext(settings, tmp, work, emit)
+        import matplotlib
+
+        matplotlib.use("Agg")
+        sections: list[Section] = []
+        todo = [(k, t, b) for k, (t, b) in zip(SECTIONS, _sections()) if k in wanted]
+        for i, (key, title, build) in enumerate(todo, 1):
+            emit(f"report: [{i}/{len(todo)}] {title} ...")
+            ts = time.perf_counter()
+            sec = build(ctx)
+            sec.wall_time_s = time.perf_counter() - ts
+            sections.append(sec)
+            emit(f"report: [{i}/{len(todo)}] {title} done ({sec.wall_time_s:.1f} s)")
+        shutil.rmtree(work)
+        files = _write_files(tmp, sections, settings, time.perf_counter() - t0)
+        (tmp / MARKER).write_text("auvtrack report folder: replaced as a whole by the next 'auvtrack report'\n")
+        with deferred_signals():  # the swap: old report out, new one in; a signal waits for it
+            _swap(tmp, target)
+            tmp = None
+    finally:
+        if tmp is not None:
+            with deferred_signals():
+                shutil.rmtree(tmp, ignore_errors=True)
+    elapsed = time.perf_counter() - t0
+    emit(f"report: written {target / REPORT_FILE} ({len(files)} files, {elapsed:.1f} s)")
+    return ReportOutcome(target, target / REPORT_FILE, tuple(files), tuple(sections), elapsed)
+
+
+def _make_dir(parent: Path, prefix: str, suffix: str) -> Path:
+    """A new folder ``parent/<prefix>XXXXXXXX<suffix>`` with the umask's permissions (0777
+    minus the umask, as ``mkdir`` gives; ``tempfile.mkdtemp`` would give 0700)."""
+    for _ in range(100):
+        path = parent / f"{prefix}{secrets.token_hex(4)}{suffix}"
+        try:
+            os.mkdir(path, 0o777)
+            return path
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name {prefix}XXXXXXXX{suffix} in {str(parent)!r}")
+
+
+def _swap(tmp: Path, target: Path) -> None:
+    if target.exists():
+        old = _make_dir(tmp.parent, f".{target.name}.", ".report-old")
+        os.rmdir(old)
+        os.rename(target, old)
+        os.rename(tmp, target)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(tmp, target)
+
+
+def _write_files(folder: Path, sections: list[Section], settings: ReportSettings, elapsed: float) -> list[str]:
+    from .. import __version__
+
+    files = []
+    for s in sections:
+        for f in s.figures:
+            files += [f"{f.name}.png", f"{f.name}.pdf"]
+        for t in s.tables:
+            files.append(write_csv(t, folder).name)
+    files.append(write_csv(numbers_table(sections), folder).name)
+    import platform
+
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    try:
+        load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        load = "n/a"
+    from ..kernels import available
+
+    ok = available()
+    intro = [f"auvtrack {__version__}, generated {now} on {platform.machine()} ({os.cpu_count()} cores, load average "
+             f"{load}), Python {platform.python_version()}; computed in {elapsed:.0f} s.",
+             "Sanyal & Chyba (ACC 2009) end with: \"In forthcoming work, we will use these analytical control laws in "
+             "numerical simulations to demonstrate their effectiveness\". This report is that simulation study, run on "
+             "the equations as corrected in the project's errata (docs/theory.md); every number in the text is "
+             f"computed when the report is made (all of them are listed in `{NUMBERS_FILE}`).",
+             "Runs use the compiled loop (numba) where it covers the scenario, the numpy reference otherwise"
+             + ("" if ok else f" (numba is not available here: {ok.reason})") + "."]
+    files = sorted(set(files)) + [REPORT_FILE]
+    html = render_html("auvtrack: a simulation report on Sanyal & Chyba (2009)", intro, sections, files,
+                       banner=settings.describe())
+    (folder / REPORT_FILE).write_text(html, encoding="utf-8")
+    return files
