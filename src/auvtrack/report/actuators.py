@@ -59,17 +59,19 @@ def build(ctx) -> Section:
     claim = ("The introduction promises practically global asymptotic tracking \"provided that actuator bounds are not "
              "exceeded\"; the analysis assumes the demanded wrench is applied. A bounded Phi' gives a bounded torque, "
              "but the quadratic position term N x of (8) grows with the offset.")
+    quad_sat = n("quad_sat", 100 * q.thrusters.saturated_fraction, "%", ".1f", "time saturated, quadratic")
+    bnd_use = n("bnd_use", 100 * b.thrusters.peak_use, "%", ".0f", "peak thruster use, saturated potential")
+    bnd_sat = n("bnd_sat", 100 * b.thrusters.saturated_fraction, "%", ".1f", "time saturated, saturated potential")
     finding = (f"From the same start the quadratic potential demands up to "
                f"{n('quad_demand', q.peak_force_demand, 'N', '.3g', 'peak demanded force, quadratic')} "
                f"(ideal actuation: {n('ideal_demand', i.peak_force_demand, 'N', '.3g', 'peak force, ideal')}); the "
                f"thrusters deliver at most {n('quad_applied', q.peak_force, 'N', '.3g', 'peak applied force')} and "
-               f"are saturated {n('quad_sat', 100 * q.thrusters.saturated_fraction, '%', '.1f', 'time saturated, quadratic')}"
-               f" of the time, outside the paper's assumption; the run {settle(q, 'quad_settle')}. The saturated potential "
+               f"are saturated {quad_sat} of the time"
+               + (", outside the paper's assumption" if q.thrusters.saturated_fraction > 0 else "")
+               + f"; the run {settle(q, 'quad_settle')}. The saturated potential "
                f"(|grad U| < {n('force_bound', bound, 'N', '.3g', 'declared force bound')}) demands at most "
                f"{n('bnd_demand', b.peak_force_demand, 'N', '.3g', 'peak demanded force, saturated potential')}, "
-               f"uses {n('bnd_use', 100 * b.thrusters.peak_use, '%', '.0f', 'peak thruster use, saturated potential')}"
-               f" of the limits, saturates {n('bnd_sat', 100 * b.thrusters.saturated_fraction, '%', '.1f', 'time saturated, saturated potential')}"
-               f" of the time and {settle(b, 'bnd_settle')}.")
+               f"uses {bnd_use} of the limits, saturates {bnd_sat} of the time and {settle(b, 'bnd_settle')}.")
     figs = [_figure(ctx, runs),
             save_figure_files(tracking_figure(runs["saturated potential, thrusters"][1],
                                               title="large_error_flip_bounded: thrusters against their limits"),

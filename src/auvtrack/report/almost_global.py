@@ -84,8 +84,8 @@ def build(ctx) -> Section:
                       f"saddle of Lemma 1, {study.saddles.duration:g} s",
                       ["vehicle", "saddle", "left saddle", "escape time [s]", "converged", "settling time [s]",
                        "final attitude error [deg]"],
-                      [[r["cell"], _SADDLE[r["saddle"]], r["left"], r["escape_time"], r["converged"], r["settling_time"],
-                        r["final_attitude_error_deg"]] for r in saddles])
+                      [[r["cell"], _SADDLE[r["saddle"]], r["left"], r["escape_time"], r["converged"],
+                        r["settling_time"], r["final_attitude_error_deg"]] for r in saddles])
     figs = []
     for suffix in ("png", "pdf"):
         figure(ds, ctx.out / f"almost_global_map.{suffix}", f"almost_global: {runs} runs")

@@ -70,15 +70,13 @@ class ReportOutcome:
     wall_time_s: float
 
 
-def _temp_glob(target: Path) -> str:
-    return f".{target.name}.*.report-tmp"
-
-
 def _sweep_stale(target: Path) -> None:
+    """Remove this target's temporary and replaced folders left by a killed report."""
     from ..io.atomic import STALE_AFTER_S
 
     now = time.time()
-    for cand in target.parent.glob(_temp_glob(target)):
+    parent = target.parent if str(target.parent) else Path(".")
+    for cand in [*parent.glob(f".{target.name}.*.report-tmp"), *parent.glob(f".{target.name}.*.report-old")]:
         try:
             if cand.is_dir() and not cand.is_symlink() and now - cand.stat().st_mtime >= STALE_AFTER_S:
                 shutil.rmtree(cand, ignore_errors=True)

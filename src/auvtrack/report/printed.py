@@ -75,23 +75,29 @@ def build(ctx) -> Section:
     predicted = abs(veh.W - 2 * veh.B) / N
     _, _, rm = pairs["morse_sign"]
     crit_m, dist_m = _nearest_critical(rm.Q[-1])
+    K = np.asarray(sc.controller.K, dtype=float)
+    top = _CRIT[int(np.argmax([float(np.sum(K * (1 - np.diag(C)))) for C in critical_points()]))]  # max of tr(K - KQ)
     _, rh, rn = pairs["nu_r0_dot"]
     claim = ("The paper prints (2) and (8) with +rho g V R^T e3 (buoyancy along gravity, weight left out), derives "
              "(8) with nu_r0' in place of the full nu_r', and its (9) has the sign of the Morse term as printed; "
              "with them it states V' = -v'L_nu v - w'L_Om w and almost-global convergence.")
-    finding = (f"Run literally, the printed buoyancy term leaves the vehicle "
-               f"{n('buoy_offset', abs(float(rb.x[-1][2])), 'm', '.3g', 'final depth offset, printed buoyancy')} off "
-               f"in depth (predicted |W - 2B|/N = {n('buoy_pred', predicted, 'm', '.3g', 'predicted offset')}; "
-               f"corrected {n('buoy_corr', rc.summary().final_position_error, 'm', '.1e', 'corrected final error')}). "
-               f"The flipped Morse sign ends at {n('morse_final', rm.summary().final_attitude_error_deg, 'deg', '.4g', 'final attitude error, flipped sign')}"
-               f" attitude error, at Q = {n('morse_point', crit_m, what='critical point reached')} (the maximum "
-               f"of tr(K - KQ), within {n('morse_dist', dist_m, '', '.1e', 'distance to it')}). With nu_r0' for "
-               f"nu_r' the identity of Theorem 1 fails by a median "
-               f"{n('nu_res', 100 * relative_residual(rn), '%', '.2g', 'median relative residual, printed nu_r0_dot')}"
-               f" of the dissipation (corrected: {n('nu_res_corr', relative_residual(rh), '', '.1e', 'corrected median relative residual')})"
-               f", though on this run it still converges "
-               f"({n('nu_final', rn.summary().final_position_error, 'm', '.1e', 'final error, printed nu_r0_dot')}): "
-               f"the proof no longer covers it.")
+    offset = n("buoy_offset", abs(float(rb.x[-1][2])), "m", ".3g", "final depth offset, printed buoyancy")
+    pred = n("buoy_pred", predicted, "m", ".3g", "predicted offset |W - 2B|/N")
+    corr = n("buoy_corr", rc.summary().final_position_error, "m", ".1e", "corrected final error")
+    m_final = n("morse_final", rm.summary().final_attitude_error_deg, "deg", ".4g", "final attitude error, printed")
+    where = ("the maximum of tr(K - KQ)" if crit_m == top else "a critical point of Lemma 1" if dist_m < 1e-3
+             else "none of the critical points: the nearest")
+    nu_res = n("nu_res", 100 * relative_residual(rn), "%", ".2g", "median relative residual, printed nu_r0_dot")
+    nu_corr = n("nu_res_corr", relative_residual(rh), "", ".1e", "corrected median relative residual")
+    nu_final = n("nu_final", rn.summary().final_position_error, "m", ".1e", "final error, printed nu_r0_dot")
+    finding = (f"Run literally, the printed buoyancy term leaves the vehicle {offset} off in depth (predicted "
+               f"|W - 2B|/N = {pred}; corrected {corr}). The flipped Morse sign ends at {m_final} attitude error, at "
+               f"Q = {n('morse_point', crit_m, what='critical point reached')} ({where}, within "
+               f"{n('morse_dist', dist_m, '', '.1e', 'distance to it')}). With nu_r0' for nu_r' the identity of "
+               f"Theorem 1 fails by a median {nu_res} of the dissipation (corrected: {nu_corr})"
+               + (", though on this run it still converges" if rn.summary().converged else
+                  ", and on this run it does not converge")
+               + f" ({nu_final}): the proof no longer covers it.")
     notes = ["Printed forms (auvtrack.control.PRINTED_FORMS): " + "; ".join(f"`{k}`: {v}" for k, v in
                                                                           PRINTED_FORMS.items())]
     return Section("printed", "The printed equations run literally, beside the corrected ones", claim, finding, n,

@@ -68,21 +68,32 @@ def build(ctx) -> Section:
              "tracking errors converge almost globally while bounded uncertain forces and moments obeying the internal "
              "model (15)-(18) are rejected; the estimates may come from an a priori model or a state estimation "
              "scheme.")
-    finding = (f"Inside the internal model the generator cancels the disturbance exactly: |phi_u - phi_u^c| stays below "
-               f"{n('im_comp', im.peak_force_comp_error, 'N', '.1e', 'peak force compensation error, internal model')}"
-               f" and the error falls to {n('im_final', im.final_position_error, 'm', '.1e', 'final error, internal model')}"
-               f". An unknown constant current is not rejected by the paper's scheme, which has no measurement: an "
-               f"offset of {n('paper_offset', cp.final_position_error, 'm', '.3g', 'final offset, paper scheme')} "
-               f"remains (predicted |N^-1 D(nu_rel) nu_rel| = {n('paper_pred', pred, 'm', '.3g', 'predicted offset')}"
-               f"), while the momentum observer removes it "
-               f"({n('obs_final', co.final_position_error, 'm', '.1e', 'final error, observer')}). With a "
-               f"Gauss-Markov current, 20 % model mismatch and sensor noise the error is "
-               f"{n('gm_final', gm.final_position_error, 'm', '.3g', 'final error, no compensation')} without "
-               f"compensation and {n('go_final', go.final_position_error, 'm', '.3g', 'final error, observer')} "
-               f"with the observer; sensor noise alone leaves the observer a late RMS error of "
-               f"{n('noise_rms', noise_rms, 'm', '.2g', 'RMS error of the 2nd half, noise + observer')}. "
-               f"So the paper's claim holds only for disturbances its generator already reproduces; with the "
-               f"observer as the state estimation scheme it holds for a constant unknown current.")
+    exact = im.peak_force_comp_error < 1e-9
+    kept = cp.final_position_error > 0.5 * pred
+    removed = co.final_position_error < 0.05 * cp.final_position_error
+    im_comp = n("im_comp", im.peak_force_comp_error, "N", ".1e", "peak force compensation error, internal model")
+    im_final = n("im_final", im.final_position_error, "m", ".1e", "final error, internal model")
+    paper = n("paper_offset", cp.final_position_error, "m", ".3g", "final offset, paper scheme")
+    paper_pred = n("paper_pred", pred, "m", ".3g", "predicted offset |N^-1 D(nu_rel) nu_rel|")
+    obs = n("obs_final", co.final_position_error, "m", ".1e", "final error, observer")
+    gm_final = n("gm_final", gm.final_position_error, "m", ".3g", "final error, no compensation")
+    go_final = n("go_final", go.final_position_error, "m", ".3g", "final error, observer")
+    nz = n("noise_rms", noise_rms, "m", ".2g", "RMS error of the 2nd half, noise + observer")
+    finding = ("Inside the internal model the generator cancels the disturbance "
+               + ("exactly" if exact else "only approximately")
+               + f": |phi_u - phi_u^c| stays below {im_comp} and the error falls to {im_final}. An unknown constant "
+               f"current is "
+               + ("not rejected by the paper's scheme, which has no measurement" if kept else
+                  "largely rejected by the paper's scheme")
+               + f": an offset of {paper} remains (predicted |N^-1 D(nu_rel) nu_rel| = {paper_pred}), while the "
+               f"momentum observer " + (f"removes it ({obs})" if removed else f"leaves {obs}")
+               + f". With a Gauss-Markov current, 20 % model mismatch and sensor noise the error is {gm_final} without "
+               f"compensation and {go_final} with the observer; sensor noise alone leaves the observer a late RMS "
+               f"error of {nz}. "
+               + ("So the paper's claim holds only for disturbances its generator already reproduces; with the "
+                  "observer as the state estimation scheme it holds for a constant unknown current."
+                  if exact and kept and removed else
+                  "These numbers do not follow the errata's prediction in every case: see the table."))
     _, res_im, _ = by["internal_model_rejection"]
     figs = [_figure(ctx, runs),
             save_figure_files(disturbance_figure(res_im, title="internal_model_rejection: inside the internal model"),

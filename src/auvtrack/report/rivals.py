@@ -51,26 +51,31 @@ def build(ctx) -> Section:
     conv_cur = [c for c, r in cu.items() if r.status == "converged"]
     best_cur = min(cu.values(), key=lambda r: r.final_position)
     initial = float(np.degrees(results["compare_pitch90"]["geometric"].attitude_error[0]))
-    claim = ("Section III argues that local methods are unsuited to a highly manoeuvrable AUV performing large motions, "
-             "and that the geometric law on TSE(3) tracks them (almost globally, without the singularities of "
-             "attitude coordinates); the paper itself compares with no other controller.")
-    finding = (f"Through a pitch of 90 degrees (compare_pitch90) the Euler-angle PID peaks at "
-               f"{n('pid_peak', p90['euler_pid'].peak_attitude, 'deg', '.3g', 'peak attitude error, Euler PID, pitch 90')}"
-               f" of attitude error and saturates the thrusters "
-               f"{n('pid_sat', p90['euler_pid'].time_saturated, '%', '.1f', 'time saturated, Euler PID, pitch 90')} "
-               f"of the time, against {n('geo_peak', p90['geometric'].peak_attitude, 'deg', '.3g', 'peak attitude error, geometric, pitch 90')}"
-               + (" (its initial error)" if abs(p90["geometric"].peak_attitude - initial) < 1e-6 * max(1.0, initial) else "")
-               + f" and {n('geo_sat', p90['geometric'].time_saturated, '%', '.1f', 'time saturated, geometric, pitch 90')}"
-               f" for the geometric law. In the roll flip "
-               f"{n('flip_conv', len(conv_flip), what='controllers converged in compare_flip')} of "
-               f"{len(controllers)} controllers converge ({', '.join(conv_flip) or 'none'})"
-               + ("" if fl["open_loop"].status == "converged" else
-                  f"; open-loop feed-forward ends {n('ol_final', fl['open_loop'].final_attitude, 'deg', '.3g', 'final attitude error, open loop, flip')} off")
-               + ". Under the unknown current (compare_current) "
-               + (f"{', '.join(conv_cur)} converge" if conv_cur else "none converges")
-               + f"; the smallest final error is {best_cur.controller}'s "
-               f"{n('cur_best', best_cur.final_position, 'm', '.3g', 'smallest final error, compare_current')}, the "
-               f"geometric law's {n('cur_geo', cu['geometric'].final_position, 'm', '.3g', 'final error, geometric, current')}"
-               f" (it cancels drag with the ground velocity, so the unknown current acts as negative damping; "
-               f"docs/seams.md): rejection needs the observer (Section V).")
+    claim = ("Section III argues that local methods are unsuited to a highly manoeuvrable AUV performing large "
+             "motions, and that the geometric law on TSE(3) tracks them (almost globally, without the singularities "
+             "of attitude coordinates); the paper itself compares with no other controller.")
+    pid, geo = p90["euler_pid"], p90["geometric"]
+    pid_peak = n("pid_peak", pid.peak_attitude, "deg", ".3g", "peak attitude error, Euler PID, pitch 90")
+    pid_sat = n("pid_sat", pid.time_saturated, "%", ".1f", "time saturated, Euler PID, pitch 90")
+    geo_peak = n("geo_peak", geo.peak_attitude, "deg", ".3g", "peak attitude error, geometric, pitch 90")
+    geo_sat = n("geo_sat", geo.time_saturated, "%", ".1f", "time saturated, geometric, pitch 90")
+    at_start = abs(geo.peak_attitude - initial) < 1e-6 * max(1.0, initial)
+    flip_conv = n("flip_conv", len(conv_flip), what="controllers converged in compare_flip")
+    finding = (f"Through a pitch of 90 degrees (compare_pitch90) the Euler-angle PID peaks at {pid_peak} of attitude "
+               f"error and saturates the thrusters {pid_sat} of the time, against {geo_peak}"
+               + (" (its initial error)" if at_start else "") + f" and {geo_sat} for the geometric law. "
+               f"In the roll flip {flip_conv} of {len(controllers)} controllers converge "
+               f"({', '.join(conv_flip) or 'none'})")
+    if fl["open_loop"].status != "converged":
+        ol = n("ol_final", fl["open_loop"].final_attitude, "deg", ".3g", "final attitude error, open loop, flip")
+        finding += f"; open-loop feed-forward ends {ol} off"
+    cur_best = n("cur_best", best_cur.final_position, "m", ".3g", "smallest final error, compare_current")
+    cur_geo = n("cur_geo", cu["geometric"].final_position, "m", ".3g", "final error, geometric, current")
+    finding += (". Under the unknown current (compare_current) "
+                + (f"{', '.join(conv_cur)} converge" if conv_cur else "none converges")
+                + f"; the smallest final error is {best_cur.controller}'s {cur_best}, the geometric law's {cur_geo}")
+    if cu["geometric"].status != "converged":
+        finding += (" (it cancels drag with the ground velocity, so the unknown current acts as negative damping; "
+                    "docs/seams.md): rejection needs the observer (Section V)")
+    finding += "."
     return Section("rivals", "Rival controllers", claim, finding, n, figs, [table])

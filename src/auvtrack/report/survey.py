@@ -70,17 +70,18 @@ def build(ctx) -> Section:
     speed = float(np.linalg.norm(CURRENT["velocity"]))
     claim = ("The paper's aim is to carry open-loop-planned trajectories from a pool into the ocean, where currents "
              "act; it promises tracking with disturbance rejection, but shows no mission.")
-    finding = (f"Before the run the mission needs {n('ratio_still', still.peak_ratio, '', '.2f', 'demand/reach, still water')}"
-               f" of the thrusters' reach in still water and {n('ratio_current', moving.peak_ratio, '', '.2f', 'demand/reach, in the current')}"
-               f" in the {n('speed', speed, 'm/s', '.2f', 'current speed')} current (drag on the velocity relative "
-               f"to the water). Without compensation the unknown current leaves "
-               f"{n('none_final', s_none.final_position_error, 'm', '.3g', 'final error, no compensation')} of final "
-               f"error; the momentum observer brings it to "
+    ratio_still = n("ratio_still", still.peak_ratio, "", ".2f", "demand/reach, still water")
+    ratio_cur = n("ratio_current", moving.peak_ratio, "", ".2f", "demand/reach, in the current")
+    finding = (f"Before the run the mission needs {ratio_still} of the thrusters' reach in still water and "
+               f"{ratio_cur} in the {n('speed', speed, 'm/s', '.2f', 'current speed')} current (drag on the velocity "
+               f"relative to the water). Without compensation the unknown current leaves "
+               f"{n('none_final', s_none.final_position_error, 'm', '.3g', 'final error, no compensation')} of "
+               f"final error; the momentum observer brings it to "
                f"{n('obs_final', s_obs.final_position_error, 'm', '.2g', 'final error, observer')} (at most "
                f"{n('obs_late', late_obs, 'm', '.2g', 'max error after 20 s, observer')} after the first 20 s, "
-               f"peak thruster use {n('obs_use', 100 * s_obs.thrusters.peak_use, '%', '.0f', 'peak thruster use, observer')}"
-               f", saturated {n('obs_sat', 100 * s_obs.thrusters.saturated_fraction, '%', '.1f', 'time saturated, observer')}"
-               f" of the time).")
+               f"peak thruster use {n('obs_use', 100 * s_obs.thrusters.peak_use, '%', '.0f', 'peak thruster use')}, "
+               f"saturated {n('obs_sat', 100 * s_obs.thrusters.saturated_fraction, '%', '.1f', 'time saturated')} "
+               f"of the time).")
     return Section("survey", "A survey mission under a current", claim, finding, n, [_figure(ctx, runs)], [table])
 
 

@@ -114,20 +114,20 @@ def build(ctx) -> Section:
     claim = ("Theorem 1: without disturbances the law (8)-(9) gives V' = -v'L_nu v - w'L_Om w <= 0 for V of (12), "
              "and the tracking errors converge to (0, I, 0, 0) from almost every initial state, however large "
              "(the demanded wrench being applied).")
-    finding = (f"From a {n('att0', float(np.degrees(ideal[0].attitude_error[0])), 'deg', '.0f', 'initial attitude error')}"
-               f" attitude error and {n('pos0', float(ideal[0].position_error[0]), 'm', '.2f', 'initial offset')} "
-               f"offset (large_error_flip) and through a 180-degree roll flip of the reference (flip), the identity "
-               f"holds to {n('residual_rel', rel, '', '.1e', 'largest residual over the largest dissipation, ideal')} "
-               f"of the dissipation, V never increases by more than "
-               f"{n('dV_rel', max(m['dV_max_rel'] for m in mi), '', '.1e', 'largest V increase over V(0), ideal')} "
-               f"of V(0), and the final errors are "
-               f"{n('final_pos', max(s.final_position_error for s in si), 'm', '.1e', 'largest final position error')}"
-               f" and {n('final_att', max(s.final_attitude_error_deg for s in si), 'deg', '.1e', 'largest final attitude error')}"
+    att0 = n("att0", float(np.degrees(ideal[0].attitude_error[0])), "deg", ".0f", "initial attitude error")
+    pos0 = n("pos0", float(ideal[0].position_error[0]), "m", ".2f", "initial offset")
+    res_rel = n("residual_rel", rel, "", ".1e", "largest residual over the largest dissipation, ideal")
+    dv_rel = n("dV_rel", max(m["dV_max_rel"] for m in mi), "", ".1e", "largest V increase over V(0), ideal")
+    fin_p = n("final_pos", max(s.final_position_error for s in si), "m", ".1e", "largest final position error")
+    fin_a = n("final_att", max(s.final_attitude_error_deg for s in si), "deg", ".1e", "largest final attitude error")
+    sat = n("sat", 100 * st.thrusters.saturated_fraction, "%", ".1f", "time saturated with thrusters")
+    finding = (f"From a {att0} attitude error and {pos0} offset (large_error_flip) and through a 180-degree roll flip "
+               f"of the reference (flip), the identity holds to {res_rel} of the dissipation, V never increases by "
+               f"more than {dv_rel} of V(0), and the final errors are {fin_p} and {fin_a}"
                + (" (both runs converged), as the theorem says. " if all_conv else
-                  " — NOT all runs converged within their duration. ")
+                  " - NOT all runs converged within their duration. ")
                + f"With the BlueROV2's thrusters, whose thrust lags the command by "
-               f"{n('lag', lag, 's', '.2g', 'thruster time constant')} and whose limits the demand exceeds "
-               f"{n('sat', 100 * st.thrusters.saturated_fraction, '%', '.1f', 'time saturated with thrusters')} of "
+               f"{n('lag', lag, 's', '.2g', 'thruster time constant')} and whose limits the demand exceeds {sat} of "
                f"the time, the identity fails by up to "
                f"{n('residual_thr', mt['residual_max'], 'W', '.3g', 'largest residual with thrusters')}: the theorem "
                f"assumes the demand is applied, which real thrusters do not do.")
