@@ -71,7 +71,8 @@ def test_quick_report_writes_every_promised_file(quick):
     assert not list(out.parent.glob(".quick.*"))  # no temporary folder beside the report
     assert not (out / ".work").exists()  # the study's scratch store is gone
     for i, key in enumerate(SECTIONS, 1):
-        assert re.search(rf"^report: \[{i}/{len(SECTIONS)}\] .* done \(\d+\.\d s\)$", err, flags=re.M), key
+        assert re.search(rf"^report: \[{i}/{len(SECTIONS)}\] .* done \(\d+\.\d s, CPU \d+\.\d s\)$", err,
+                         flags=re.M), key
     print(f"quick report: {seconds:.1f} s, load {os.getloadavg()}")
 
 

@@ -159,7 +159,7 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
 
     _sweep_stale(target)
     parent = target.parent if str(target.parent) else Path(".")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     tmp = _make_dir(parent, f".{target.name}.", ".report-tmp")
     try:
         work = tmp / ".work"
@@ -172,11 +172,11 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
         todo = [(k, t, b) for k, (t, b) in zip(SECTIONS, _sections()) if k in wanted]
         for i, (key, title, build) in enumerate(todo, 1):
             emit(f"report: [{i}/{len(todo)}] {title} ...")
-            ts = time.perf_counter()
+            ts, cs = time.perf_counter(), time.process_time()
             sec = build(ctx)
-            sec.wall_time_s = time.perf_counter() - ts
+            sec.wall_time_s, sec.cpu_time_s = time.perf_counter() - ts, time.process_time() - cs
             sections.append(sec)
-            emit(f"report: [{i}/{len(todo)}] {title} done ({sec.wall_time_s:.1f} s)")
+            emit(f"report: [{i}/{len(todo)}] {title} done ({sec.wall_time_s:.1f} s, CPU {sec.cpu_time_s:.1f} s)")
         shutil.rmtree(work)
         files = _write_files(tmp, sections, settings, time.perf_counter() - t0)
         (tmp / MARKER).write_text("auvtrack report folder: replaced as a whole by the next 'auvtrack report'\n")
@@ -188,7 +188,8 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
             with deferred_signals():
                 shutil.rmtree(tmp, ignore_errors=True)
     elapsed = time.perf_counter() - t0
-    emit(f"report: written {target / REPORT_FILE} ({len(files)} files, {elapsed:.1f} s)")
+    emit(f"report: written {target / REPORT_FILE} ({len(files)} files, {elapsed:.1f} s, CPU "
+         f"{time.process_time() - c0:.1f} s)")
     return ReportOutcome(target, target / REPORT_FILE, tuple(files), tuple(sections), elapsed)
 
 

@@ -115,6 +115,7 @@ class Section:
     tables: list[Table] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0
 
 
 _META = {"png": {"Software": None}, "pdf": {"Creator": None, "Producer": None, "CreationDate": None}}
@@ -225,7 +226,7 @@ def render_html(title: str, intro: Sequence[str], sections: Sequence[Section], f
                          f'src="data:image/png;base64,{_b64(f.png)}">'
                          f"<figcaption>{_esc(f.caption)} (<code>{f.name}.png</code>, <code>{f.name}.pdf</code>)"
                          f"</figcaption></figure>")
-        parts.append(f'<p class="meta">Section computed in {s.wall_time_s:.1f} s.</p>')
+        parts.append(f'<p class="meta">Section computed in {s.wall_time_s:.1f} s (CPU {s.cpu_time_s:.1f} s).</p>')
         parts.append("</section>")
     parts.append("<h2>Files</h2>")
     parts.append('<ul class="files">' + "".join(f"<li><code>{html.escape(f)}</code></li>" for f in files) + "</ul>")
