@@ -105,7 +105,7 @@ def _figure(K: NDArray):
         ax.legend(fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("theta [deg] along the great circle through Q_c")
-    fig.suptitle(f"tr(K - KQ) along the great circles through its four critical points, K = diag{tuple(K)}",
+    fig.suptitle(f"tr(K - KQ) along the great circles through its four critical points, K = diag{tuple(K.tolist())}",
                  fontsize=10)
     return fig
 

@@ -68,8 +68,10 @@ def _figures(ctx, runs):
     for ax in axes:
         ax.legend(fontsize=7)
     f1 = save_figure_files(fig, ctx.out, "theorem1_lyapunov",
-                           "Left: V(t) and V(0) minus the integrated dissipation (they coincide: Theorem 1). Right: "
-                           "V'(t) by the chain rule along the plant against -v'L_nu v - w'L_Om w")
+                           "Left: V(t) (solid) and V(0) minus the integrated dissipation (dotted, drawn down to "
+                           "1e-3 V(0)): they coincide when the demand is applied (Theorem 1) and part with the "
+                           "thrusters. Right: V'(t) by the chain rule along the plant against -v'L_nu v - w'L_Om w "
+                           "(dotted)")
     fig, ax = plt.subplots(figsize=(11, 3.8), constrained_layout=True)
     for i, (label, res) in enumerate(runs.items()):
         r = np.abs(np.asarray(res.V_dot) + np.asarray(res.dissipation))
