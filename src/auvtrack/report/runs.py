@@ -1,9 +1,9 @@
 """What the report runs and how: its settings (full or ``--quick``), bundled scenarios
 with section overrides, and one entry point for a run (compiled loop when it applies).
 
-Nothing here simulates by itself: a run is :func:`auvtrack.kernels.run_scenario_compiled`
-(numba, which falls back to :func:`auvtrack.sim.scenario.run_scenario` for the parts it
-does not compile) or, without numba, ``run_scenario``.
+Nothing here simulates by itself: a run is :func:`auvtrack.sim.compare.run_with_engine`
+(the compiled loop of :mod:`auvtrack.kernels` where it applies, else
+:func:`auvtrack.sim.scenario.run_scenario`), as for ``auvtrack compare``.
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ class ReportSettings:
     Attributes
     ----------
     quick : bool
-        The reduced report (CI): shorter runs, a larger step, a smaller study.
+        The reduced report (CI): shorter numpy runs with a larger step, a smaller study.
     max_duration : float or None
-        Cap on every run's duration [s] (a section may set its own cap for a run); None:
-        the scenario's own duration.
+        Cap on the duration [s] of every run the compiled loop does not cover (a section may
+        set its own cap); None: the scenario's own duration. Compiled runs keep theirs.
     dt : float or None
-        Integration step [s] replacing the scenario's (None: the scenario's).
+        Integration step [s] of those runs, replacing the scenario's (None: the scenario's).
     study_runs : int or None
         Runs of the almost-global study (None: the study file's 10,000).
     newton_starts : int
@@ -48,10 +48,12 @@ class ReportSettings:
         if not self.quick:
             return ("Full report: every scenario with its own duration and step, the almost-global study with all "
                     "its runs.")
-        return (f"Quick report (--quick): runs cut to at most {self.max_duration:g} s (unless a section says "
-                f"otherwise), integration step {self.dt:g} s, the almost-global study with {self.study_runs} runs, "
-                f"{self.newton_starts} Newton starts, a smaller survey. The numbers differ from the full report "
-                f"by these reductions; each table gives the duration and step of its runs.")
+        return (f"Quick report (--quick): the runs the compiled loop does not cover (numpy reference loop) are cut "
+                f"to at most {self.max_duration:g} s (unless a section says otherwise) with an integration step of "
+                f"{self.dt:g} s; compiled runs keep their duration and step. The almost-global study has "
+                f"{self.study_runs} runs, the Newton search {self.newton_starts} starts, and the survey is smaller. "
+                f"The numbers differ from the full report by these reductions; each table gives the duration and "
+                f"step of its runs.")
 
     def duration(self, full: float, cap: float | None = None) -> float:
         """The duration of a run [s]: ``full``, or in quick mode at most ``cap`` (default
@@ -109,32 +111,39 @@ class ReportContext:
     paths: dict = field(default_factory=dict)
 
     def shortened(self, name: str, cap: float | None = None, **sections: dict[str, Any]):
-        """Bundled scenario ``name`` with ``sections`` merged, its duration and step as the
-        settings say (:meth:`ReportSettings.duration`, :attr:`ReportSettings.dt`)."""
+        """Bundled scenario ``name`` with ``sections`` merged; in quick mode, when the
+        compiled loop does not cover it (:func:`auvtrack.kernels.kernel_supports`), with
+        the duration and step the settings say (:meth:`ReportSettings.duration`,
+        :attr:`ReportSettings.dt`)."""
         sc = scenario(name, **sections)
+        if not self.settings.quick or self.compiled(sc):
+            return sc
         sim = dict(sections.get("simulation", {}))
         sim["duration"] = self.settings.duration(sc.simulation.duration, cap)
         if self.settings.dt is not None and "dt" not in sim:
             sim["dt"] = max(self.settings.dt, sc.simulation.dt)
         return scenario(name, **{**sections, "simulation": sim})
 
+    def compiled(self, sc) -> bool:
+        """Whether the compiled loop runs scenario ``sc`` here (numba present, every part compiled)."""
+        from ..kernels import available, kernel_supports
+        from ..sim.scenario import build_run
+
+        return bool(available()) and kernel_supports(build_run(sc))[0]
+
     def run(self, key: str, sc, *, ideal: bool = False, controller_type: str | None = None):
-        """The result of scenario ``sc`` (cached under ``key``): the compiled loop when numba
-        is there and the scenario's parts are compiled, else the numpy reference.
-        ``ideal``: the demanded wrench is applied (the paper's assumption)."""
+        """The result of scenario ``sc`` (cached under ``key``) through
+        :func:`auvtrack.sim.compare.run_with_engine`: the compiled loop when numba is there
+        and the scenario's parts are compiled, else the numpy reference. ``ideal``: with
+        ``[actuators] type = "ideal"`` (the demanded wrench is applied, the paper's assumption)."""
         if key in self._cache:
             return self._cache[key]
-        from ..kernels import available
-        from ..sim.scenario import run_scenario
+        from ..sim.compare import run_with_engine
 
+        if ideal:
+            sc = sc.model_copy(update={"actuators": sc.actuators.model_copy(update={"type": "ideal"})})
         t0 = time.perf_counter()
-        if available():
-            from ..kernels import run_scenario_compiled
-
-            res = run_scenario_compiled(sc, ideal_actuation=ideal, controller_type=controller_type)
-        else:
-            res = run_scenario(sc, ideal_actuation=ideal, controller_type=controller_type)
-            res.metadata["path"] = "reference"
+        res = run_with_engine(sc, None, controller_type=controller_type)
         path = res.metadata.get("path", "reference")
         self.paths[key] = path
         self.log(f"    {key}: {sc.simulation.duration:g} s at dt {sc.simulation.dt:g} s, {path} loop, "
