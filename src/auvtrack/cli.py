@@ -197,30 +197,24 @@ CHUNK_RECORDS = 1000
 
 def _run_pieces(sc, engine: str, progress):
     """``auvtrack run``'s loop, as an iterator of consecutive result pieces for
-    :func:`stream_run`: the compiled kernel where it applies (``auto``), or as asked.
+    :func:`stream_run`: the compiled kernel where it applies (``auto``), or as asked
+    (:func:`auvtrack.sim.compare.run_with_engine`).
 
-    Today the compiled engines give one piece, the whole result. TODO(kcov): stream them by
-    replacing the one line marked below with
+    Today every engine gives one piece, the whole result. TODO(kcov): stream the compiled
+    engines by replacing the one line marked below with
     ``return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
     (its pieces concatenate to ``run_scenario_compiled``'s result bit for bit; measured with
-    kcov's branch: a 3600 s run peaks at 254 MiB instead of 996 MiB, docs/performance.md,
+    kcov's branch: a 3600 s run peaks at 254-256 MiB instead of 996 MiB, docs/performance.md,
     "Memory of long runs"). The reference engine (``simulate``) stays one piece: see there."""
     from . import kernels
-    from .kernels import available
-    from .sim.scenario import run_scenario
+    from .sim.compare import run_with_engine
 
-    ok = available()
-    if engine == "reference" or (engine == "auto" and not ok):
-        res = run_scenario(sc, progress=progress)
-        if engine == "auto":
-            res.metadata["kernel_unsupported"] = ok.reason
-        return iter((res,))
-    if not ok:
-        raise ConfigError(f"--engine compiled: {ok.reason}")
     try:
-        return iter((kernels.run_scenario_compiled(sc, progress, fallback=engine == "auto"),))  # TODO(kcov): this line
-    except NotCompiledError as exc:
-        raise ConfigError(f"--engine compiled: {exc}") from None
+        if engine == "reference" or not kernels.available():  # the reference loop, or numba missing
+            return iter((run_with_engine(sc, progress, engine=engine),))
+        return iter((run_with_engine(sc, progress, engine=engine),))  # TODO(kcov): this line
+    except NotCompiledError as exc:  # --engine compiled and a part (or numba) not compiled
+        raise ConfigError(f"--engine compiled: {str(exc).removeprefix('kernels: ')}") from None
 
 
 def _run_with_engine(sc, engine: str, progress):
