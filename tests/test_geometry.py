@@ -144,8 +144,11 @@ def test_quaternion_convention_scalar_first():
 
 @given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
 def test_euler_zyx_convention_and_round_trip(roll, pitch, yaw):
+    from scipy.spatial.transform import Rotation
+
     R = euler_zyx_to_matrix([roll, pitch, yaw])
     assert np.allclose(R, rot_z(yaw) @ rot_y(pitch) @ rot_x(roll), atol=1e-14)
+    assert np.allclose(R, Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix(), atol=1e-15)
     assert np.allclose(matrix_to_euler_zyx(R), [roll, pitch, yaw], atol=1e-8)
 
 
@@ -173,3 +176,13 @@ def test_shape_errors_are_clear():
         exp_so3([1.0, 2.0])
     with pytest.raises(DimensionError, match="3, 3"):
         log_so3(np.eye(4))
+
+
+def test_euler_zyx_batched_matches_scipy(rng):
+    from scipy.spatial.transform import Rotation
+
+    rpy = rng.uniform(-np.pi, np.pi, size=(4, 5, 3))
+    R = euler_zyx_to_matrix(rpy)
+    assert R.shape == (4, 5, 3, 3)
+    ref = Rotation.from_euler("ZYX", rpy.reshape(-1, 3)[:, ::-1]).as_matrix().reshape(4, 5, 3, 3)
+    np.testing.assert_allclose(R, ref, rtol=0, atol=2e-15)

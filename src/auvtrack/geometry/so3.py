@@ -283,12 +283,27 @@ def matrix_to_quat_wxyz(R: ArrayLike) -> NDArray[np.float64]:
 
 
 def euler_zyx_to_matrix(rpy: ArrayLike) -> NDArray[np.float64]:
-    """ZYX Euler angles ``(roll, pitch, yaw)`` in rad to ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    from scipy.spatial.transform import Rotation
+    """ZYX Euler angles ``(roll, pitch, yaw)`` in rad to ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
 
+    Shapes: ``(..., 3)`` to ``(..., 3, 3)``. The entries in closed form (Fossen 2011,
+    eq. 2.18); tests hold it against ``scipy.spatial.transform.Rotation.from_euler("ZYX")``,
+    which is not imported here because it costs ~0.2 s on the ``auvtrack run`` path.
+    """
     rpy = _as_vec(rpy, "Euler angles (roll, pitch, yaw)")
-    flat = rpy.reshape(-1, 3)[:, ::-1]  # scipy wants (yaw, pitch, roll) for intrinsic 'ZYX'
-    return Rotation.from_euler("ZYX", flat).as_matrix().reshape(rpy.shape[:-1] + (3, 3))
+    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
+    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cp, sp = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
+    R = np.empty(rpy.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cp * ct
+    R[..., 0, 1] = cp * st * sf - sp * cf
+    R[..., 0, 2] = cp * st * cf + sp * sf
+    R[..., 1, 0] = sp * ct
+    R[..., 1, 1] = sp * st * sf + cp * cf
+    R[..., 1, 2] = sp * st * cf - cp * sf
+    R[..., 2, 0] = -st
+    R[..., 2, 1] = ct * sf
+    R[..., 2, 2] = ct * cf
+    return R
 
 
 def matrix_to_euler_zyx(R: ArrayLike) -> NDArray[np.float64]:
