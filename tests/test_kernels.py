@@ -505,14 +505,25 @@ def assert_within_own_sensitivity(got, ref, pert):
     assert not bad, bad
 
 
-@pytest.mark.parametrize("case", ["pseudo_inverse", "no_lag", "torque_weights", "ideal"])
+def _thrusters_with_lags(veh, taus, allocation="pseudo_inverse"):
+    import dataclasses
+
+    from auvtrack.actuators import ThrusterActuators, ThrusterLayout
+
+    layout = dataclasses.replace(ThrusterLayout.from_vehicle(veh), time_constants=np.asarray(taus, float))
+    return ThrusterActuators(layout, allocation=allocation, weights=None if allocation == "pseudo_inverse" else
+                             [1.0] * 6)
+
+
+@pytest.mark.parametrize("case", ["pseudo_inverse", "no_lag", "torque_weights", "ideal", "unequal_lags"])
 def test_thruster_variants(case):
     veh = load_vehicle("bluerov2_heavy")
     act = {"pseudo_inverse": lambda: thrusters_from_vehicle(veh, allocation="pseudo_inverse"),
            "no_lag": lambda: thrusters_from_vehicle(veh, dynamics=False),
            "torque_weights": lambda: thrusters_from_vehicle(veh, torque_weight=10.0),
-           "ideal": lambda: None}[case]()
-    exact = case in ("pseudo_inverse", "ideal")
+           "ideal": lambda: None,
+           "unequal_lags": lambda: _thrusters_with_lags(veh, np.linspace(0.05, 0.2, 8))}[case]()
+    exact = case in ("pseudo_inverse", "ideal", "unequal_lags")
     got, ref, *pert = _short_run(actuators=act, one_ulp=not exact)
     assert ref.saturated.any() or case == "ideal"  # the limits are reached in this run
     assert got.thrust.shape == ref.thrust.shape
@@ -521,6 +532,33 @@ def test_thruster_variants(case):
         assert max(errs.values()) <= LOOP_RTOL, errs
     else:  # the saturating allocation in its ill-conditioned case, see SENSITIVE
         assert_within_own_sensitivity(got, ref, pert[0])
+
+
+def test_equal_lags_carry_the_wrench_through_the_stages():
+    """With one time constant for all thrusters the loop moves the wrench B T through the RK
+    stages and the thrusts once per step by the RK4 factor P(-h/tau) (_loop.LAG_EQUAL); the
+    per-thruster stages (LAG_EACH, taken when one tau differs by one ulp) give the same run
+    to rounding, and P is RK4's amplification 1 + z + z^2/2 + z^3/6 + z^4/24."""
+    veh = load_vehicle("bluerov2_heavy")
+    tau = np.full(8, 0.1)
+    tau_ulp = tau.copy()
+    tau_ulp[3] = np.nextafter(0.1, 1.0)
+    run = build_run(load_scenario(bundled_scenario_path("large_error_flip")))
+
+    def compiled(taus):
+        return kernels.simulate_compiled(run.plant, run.controller, run.trajectory, run.initial, 20.0, dt=0.005,
+                                         actuators=_thrusters_with_lags(veh, taus), current=run.current,
+                                         disturbance=run.disturbance, compensator=run.compensator, noise=run.noise)
+
+    equal, each = compiled(tau), compiled(tau_ulp)
+    assert np.abs(equal.thrust).max() > 10.0  # the thrusters work
+    errs = result_errors(equal, each)
+    assert max(errs.values()) <= 1e-11, errs  # measured 5.3e-15 (R_nb), 2026-12-14
+    z = -0.005 / 0.1
+    c2 = 1 + z / 2
+    c3 = 1 + z / 2 * c2
+    c4 = 1 + z * c3
+    assert abs(1 + z / 6 * (1 + 2 * c2 + 2 * c3 + c4) - (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)) <= 2.3e-16
 
 
 # -- observer, wrench disturbances, saturated potential -----------------------------------------

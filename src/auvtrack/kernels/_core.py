@@ -21,6 +21,10 @@ _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
 _SMALL_ANGLE_SQ = 1e-6  # as auvtrack.geometry.so3 (exp): below it the Taylor series
 _SMALL_DEXP_SQ = 1e-4  # as auvtrack.geometry.so3.dexp_inv_so3 (and the SE(3) C coefficient)
+# exp_so3 and dexp_inv_so3 here use longer series up to theta^2 = 1e-2 (theta <= 0.1 rad: a
+# step of 10 ms at 10 rad/s), so that the integrator's stages call no sin/tan: the terms
+# left out are below 2e-22 relative, the reference's closed forms are as accurate (a few ulp)
+_SERIES_SQ = 1e-2
 
 
 # ---------------------------------------------------------------------------------
@@ -117,12 +121,18 @@ def quad(v, M, w):
 # ---------------------------------------------------------------------------------
 @njit(**_JIT)
 def exp_so3(w):
-    """Rodrigues' formula, as ``so3._exp_so3_single`` (series below theta^2 = 1e-6)."""
+    """Rodrigues' formula ``I + A W + B W^2``, ``A = sin(t)/t``, ``B = (1 - cos t)/t^2``, as
+    ``so3._exp_so3_single``; below ``t^2 = 1e-2`` the Taylor series of A and B to ``t^10``
+    (``sum (-1)^k t^2k / (2k+1)!`` and ``/ (2k+2)!``; the first term left out is below
+    ``t^12/13! < 2e-22``) instead of the reference's three terms below 1e-6 and sin above:
+    equal to rounding (tested to 1e-15), and no sin call in the integrator's stages."""
     x, y, z = w[0], w[1], w[2]
     t2 = x * x + y * y + z * z
-    if t2 < _SMALL_ANGLE_SQ:
-        A = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-        B = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    if t2 < _SERIES_SQ:
+        A = 1.0 + t2 * (-1.0 / 6.0 + t2 * (1.0 / 120.0 + t2 * (-1.0 / 5040.0 + t2 * (1.0 / 362880.0
+                                                                                  + t2 * (-1.0 / 39916800.0)))))
+        B = 0.5 + t2 * (-1.0 / 24.0 + t2 * (1.0 / 720.0 + t2 * (-1.0 / 40320.0 + t2 * (1.0 / 3628800.0
+                                                                                  + t2 * (-1.0 / 479001600.0)))))
     else:
         t = math.sqrt(t2)
         A = math.sin(t) / t
@@ -136,11 +146,15 @@ def exp_so3(w):
 
 @njit(**_JIT)
 def dexp_inv_so3(u, w):
-    """``dexp_u^{-1}(w) = w - u x w / 2 + c(|u|) u x (u x w)``, as ``so3.dexp_inv_so3``
-    (series below |u|^2 = 1e-4). RKMK4 calls it with ``-u`` (body velocities)."""
+    """``dexp_u^{-1}(w) = w - u x w / 2 + c(|u|) u x (u x w)``, as ``so3.dexp_inv_so3``;
+    ``c(t) = (1 - (t/2) cot(t/2))/t^2 = sum_k (-1)^(k+1) B_2k t^(2k-2) / (2k)!`` (Bernoulli
+    numbers ``B_2k``) by its series to ``t^10`` below ``t^2 = 1e-2`` (first term left out
+    ``< 2e-22`` relative; the closed form loses ~1e-16/t^2 there to cancellation), the closed
+    form above. RKMK4 calls it with ``-u`` (body velocities)."""
     t2s = dot(u, u)
-    if t2s < _SMALL_DEXP_SQ:
-        cs = 1.0 / 12.0 + t2s / 720.0 + t2s * t2s / 30240.0
+    if t2s < _SERIES_SQ:
+        cs = 1.0 / 12.0 + t2s * (1.0 / 720.0 + t2s * (1.0 / 30240.0 + t2s * (1.0 / 1209600.0 + t2s * (
+            1.0 / 47900160.0 + t2s * (691.0 / 1307674368000.0)))))
     else:
         hs = 0.5 * math.sqrt(t2s)
         cs = (1.0 - hs / math.tan(hs)) / t2s

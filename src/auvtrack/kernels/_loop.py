@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
+from ._core import (add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
 from ._driver import REF_ROW, _table_ref, reference_table
@@ -361,32 +361,21 @@ def recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E, gm
 # Thruster work array TH (14, n) of one run: rows 0-5 B, 6 tau, 7 the held command,
 # 8-11 the stage rates of the thruster states, 12 the states T, 13 a stage's states.
 # One array instead of five: numba reference-counts every array bound in an inlined call,
-# which in the stage function cost more than the arithmetic.
+# which in the stage function cost more than the arithmetic (and :func:`_advance`, where
+# the stages are inlined, is compiled without reference counting: it allocates nothing).
 TH_TAU, TH_CMD, TH_K, TH_T, TH_TS = 6, 7, 8, 12, 13
+
+#: how :func:`rkmk4_step_full` moves the thrust: no lag (the held wrench), a lag per
+#: thruster (the states through the RK stages), or one time constant for all (the wrench)
+LAG_NONE, LAG_EACH, LAG_EQUAL = 0, 1, 2
 
 
 @njit(inline="always", **_JIT)
-def _field(R, p, nu, om, xF, xT, srow, ks, cur, obs, dist, Pp, TH, lag, f_fix, t_fix):
-    """``(dp, dnu, dom, dxF, dxT)`` at one stage; with ``lag`` the thrust is the state
-    ``TH[srow]`` and its rate goes to ``TH[ks]``, else the held command's wrench
-    ``(f_fix, t_fix)`` is applied. ``cur = (mode, v_c, a_c)`` at the stage time; ``obs`` the
-    observer's terms that are constant over the period (measurement held); ``dist`` the
-    disturbance wrench."""
-    if lag:
-        n = TH.shape[1]
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for j in range(n):
-            u = TH[srow, j]
-            a0 += TH[0, j] * u
-            a1 += TH[1, j] * u
-            a2 += TH[2, j] * u
-            a3 += TH[3, j] * u
-            a4 += TH[4, j] * u
-            a5 += TH[5, j] * u
-            TH[ks, j] = (TH[TH_CMD, j] - u) / TH[TH_TAU, j]
-        f, tq = (a0, a1, a2), (a3, a4, a5)
-    else:
-        f, tq = f_fix, t_fix
+def _field(R, p, nu, om, xF, xT, cur, obs, dist, Pp, f, tq):
+    """``(dp, dnu, dom, dxF, dxT)`` at one stage under the thrusters' wrench ``(f, tq)``
+    (body frame). ``cur = (mode, v_c, a_c)`` at the stage time; ``obs`` the observer's
+    terms that are constant over the period (measurement held); ``dist`` the disturbance
+    wrench."""
     fa, ta = f, tq
     if dist[0] != 0.0:
         phi_u = dist[1] if dist[0] == 1.0 else mtv(R, dist[1])
@@ -405,66 +394,196 @@ def _field(R, p, nu, om, xF, xT, srow, ks, cur, obs, dist, Pp, TH, lag, f_fix, t
 
 
 @njit(inline="always", **_JIT)
+def _lag_stage(TH, srow, ks):
+    """The wrench ``B T`` of the stage's thrusts ``TH[srow]`` and their rates
+    ``T' = (u - T)/tau`` into ``TH[ks]`` (ThrusterActuators.derivative)."""
+    n = TH.shape[1]
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for j in range(n):
+        u = TH[srow, j]
+        a0 += TH[0, j] * u
+        a1 += TH[1, j] * u
+        a2 += TH[2, j] * u
+        a3 += TH[3, j] * u
+        a4 += TH[4, j] * u
+        a5 += TH[5, j] * u
+        TH[ks, j] = (TH[TH_CMD, j] - u) / TH[TH_TAU, j]
+    return (a0, a1, a2), (a3, a4, a5)
+
+
+@njit(inline="always", **_JIT)
 def _stage_T(TH, hh, ks):
     for i in range(TH.shape[1]):
         TH[TH_TS, i] = TH[TH_T, i] + hh * TH[ks, i]
 
 
 @njit(inline="always", **_JIT)
-def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag, f_fix, t_fix):
-    """One RKMK4 step (``lie_rk4.rkmk4_step``) of the augmented state; the thruster states
-    ``TH[12]`` are advanced in place when ``lag``; ``c1, c2, c4`` the current at the stage
-    times ``t, t + h/2, t + h``."""
+def _lerp(a, c, d):
+    """``a + c d`` (3-vectors)."""
+    return (a[0] + c * d[0], a[1] + c * d[1], a[2] + c * d[2])
+
+
+@njit(inline="always", **_JIT)
+def _acc2(s, k):
+    """``s + 2 k``: the running sum ``k1 + 2 k2 + 2 k3 + k4`` of RK4, in its order."""
+    return (s[0] + 2.0 * k[0], s[1] + 2.0 * k[1], s[2] + 2.0 * k[2])
+
+
+@njit(inline="always", **_JIT)
+def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag, f_fix, t_fix, lc):
+    """One RKMK4 step (``lie_rk4.rkmk4_step``) of the augmented state ``(R, p, nu, Omega,
+    xi)`` and the thrusts; ``c1, c2, c4`` the current at the stage times ``t, t + h/2, t + h``.
+
+    ``lag``: :data:`LAG_NONE` applies the held wrench ``(f_fix, t_fix)``; :data:`LAG_EACH`
+    carries the thrusts ``TH[12]`` through the stages (one time constant per thruster);
+    :data:`LAG_EQUAL` (one time constant tau for all) uses that the lag is linear with the
+    command u held: RK4 on ``e' = -e/tau``, ``e = T - u``, gives the stage values
+    ``e_s = c_s e`` (``c_1 = 1``, ``c_2 = 1 + z/2``, ``c_3 = 1 + c_2 z/2``, ``c_4 = 1 + c_3 z``,
+    ``z = -h/tau``) and ``e_{k+1} = P(z) e``, ``P(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``, and it
+    commutes with the map ``w = B T``: the stage wrench is ``B u + c_s B e``, with ``B u =
+    (f_fix, t_fix)`` and ``lc = (c_2, c_3, c_4, P)``. Same numbers as LAG_EACH up to rounding.
+
+    The weighted sums ``k1 + 2 k2 + 2 k3 + k4`` are accumulated stage by stage in the
+    reference's order of operations (bit for bit the same), so that fewer stage rates stay
+    live."""
     hh = 0.5 * h
-    dp1, dn1, do1, dF1, dT1 = _field(R, p, nu, om, xF, xT, TH_T, TH_K, c1, obs, dist, Pp, TH, lag, f_fix, t_fix)
+    if lag == LAG_EQUAL:
+        fT, tT = _thrust_wrench_T(TH)
+        df, dt_ = sub(fT, f_fix), sub(tT, t_fix)
+        f1, t1 = fT, tT
+    elif lag == LAG_EACH:
+        f1, t1 = _lag_stage(TH, TH_T, TH_K)
+    else:
+        f1, t1 = f_fix, t_fix
+    dp1, dn1, do1, dF1, dT1 = _field(R, p, nu, om, xF, xT, c1, obs, dist, Pp, f1, t1)
     U1 = scl(h, om)
     u = scl(0.5, U1)
     R2 = mm(R, exp_so3(u))
-    p2, nu2, om2 = add(p, scl(hh, dp1)), add(nu, scl(hh, dn1)), add(om, scl(hh, do1))
-    xF2, xT2 = add(xF, scl(hh, dF1)), add(xT, scl(hh, dT1))
-    if lag:
+    p2, nu2, om2 = _lerp(p, hh, dp1), _lerp(nu, hh, dn1), _lerp(om, hh, do1)
+    xF2, xT2 = _lerp(xF, hh, dF1), _lerp(xT, hh, dT1)
+    sp, sn, so, sF, sT, sU = dp1, dn1, do1, dF1, dT1, U1
+    if lag == LAG_EQUAL:
+        f2, t2 = _lerp(f_fix, lc[0], df), _lerp(t_fix, lc[0], dt_)
+    elif lag == LAG_EACH:
         _stage_T(TH, hh, TH_K)
-    dp2, dn2, do2, dF2, dT2 = _field(R2, p2, nu2, om2, xF2, xT2, TH_TS, TH_K + 1, c2, obs, dist, Pp, TH, lag,
-                                      f_fix, t_fix)
+        f2, t2 = _lag_stage(TH, TH_TS, TH_K + 1)
+    else:
+        f2, t2 = f_fix, t_fix
+    dp2, dn2, do2, dF2, dT2 = _field(R2, p2, nu2, om2, xF2, xT2, c2, obs, dist, Pp, f2, t2)
     U2 = scl(h, dexp_inv_so3(neg(u), om2))
     u = scl(0.5, U2)
     R3 = mm(R, exp_so3(u))
-    p3, nu3, om3 = add(p, scl(hh, dp2)), add(nu, scl(hh, dn2)), add(om, scl(hh, do2))
-    xF3, xT3 = add(xF, scl(hh, dF2)), add(xT, scl(hh, dT2))
-    if lag:
+    p3, nu3, om3 = _lerp(p, hh, dp2), _lerp(nu, hh, dn2), _lerp(om, hh, do2)
+    xF3, xT3 = _lerp(xF, hh, dF2), _lerp(xT, hh, dT2)
+    sp, sn, so, sF, sT, sU = _acc2(sp, dp2), _acc2(sn, dn2), _acc2(so, do2), _acc2(sF, dF2), _acc2(sT, dT2), \
+        _acc2(sU, U2)
+    if lag == LAG_EQUAL:
+        f3, t3 = _lerp(f_fix, lc[1], df), _lerp(t_fix, lc[1], dt_)
+    elif lag == LAG_EACH:
         _stage_T(TH, hh, TH_K + 1)
-    dp3, dn3, do3, dF3, dT3 = _field(R3, p3, nu3, om3, xF3, xT3, TH_TS, TH_K + 2, c2, obs, dist, Pp, TH, lag,
-                                      f_fix, t_fix)
+        f3, t3 = _lag_stage(TH, TH_TS, TH_K + 2)
+    else:
+        f3, t3 = f_fix, t_fix
+    dp3, dn3, do3, dF3, dT3 = _field(R3, p3, nu3, om3, xF3, xT3, c2, obs, dist, Pp, f3, t3)
     U3 = scl(h, dexp_inv_so3(neg(u), om3))
     R4 = mm(R, exp_so3(U3))
-    p4, nu4, om4 = add(p, scl(h, dp3)), add(nu, scl(h, dn3)), add(om, scl(h, do3))
-    xF4, xT4 = add(xF, scl(h, dF3)), add(xT, scl(h, dT3))
-    if lag:
+    p4, nu4, om4 = _lerp(p, h, dp3), _lerp(nu, h, dn3), _lerp(om, h, do3)
+    xF4, xT4 = _lerp(xF, h, dF3), _lerp(xT, h, dT3)
+    sp, sn, so, sF, sT, sU = _acc2(sp, dp3), _acc2(sn, dn3), _acc2(so, do3), _acc2(sF, dF3), _acc2(sT, dT3), \
+        _acc2(sU, U3)
+    if lag == LAG_EQUAL:
+        f4, t4 = _lerp(f_fix, lc[2], df), _lerp(t_fix, lc[2], dt_)
+    elif lag == LAG_EACH:
         _stage_T(TH, h, TH_K + 2)
-    dp4, dn4, do4, dF4, dT4 = _field(R4, p4, nu4, om4, xF4, xT4, TH_TS, TH_K + 3, c4, obs, dist, Pp, TH, lag,
-                                      f_fix, t_fix)
+        f4, t4 = _lag_stage(TH, TH_TS, TH_K + 3)
+    else:
+        f4, t4 = f_fix, t_fix
+    dp4, dn4, do4, dF4, dT4 = _field(R4, p4, nu4, om4, xF4, xT4, c4, obs, dist, Pp, f4, t4)
     U4 = scl(h, dexp_inv_so3(neg(U3), om4))
-    uu = ((U1[0] + 2.0 * U2[0] + 2.0 * U3[0] + U4[0]) / 6.0, (U1[1] + 2.0 * U2[1] + 2.0 * U3[1] + U4[1]) / 6.0,
-          (U1[2] + 2.0 * U2[2] + 2.0 * U3[2] + U4[2]) / 6.0)
+    sU = add(sU, U4)
+    uu = (sU[0] / 6.0, sU[1] / 6.0, sU[2] / 6.0)
     h6 = h / 6.0
     Rn = mm(R, exp_so3(uu))
-    pn = _rk_comb(p, h6, dp1, dp2, dp3, dp4)
-    nun = _rk_comb(nu, h6, dn1, dn2, dn3, dn4)
-    omn = _rk_comb(om, h6, do1, do2, do3, do4)
-    xFn = _rk_comb(xF, h6, dF1, dF2, dF3, dF4)
-    xTn = _rk_comb(xT, h6, dT1, dT2, dT3, dT4)
-    if lag:
+    pn = _lerp(p, h6, add(sp, dp4))
+    nun = _lerp(nu, h6, add(sn, dn4))
+    omn = _lerp(om, h6, add(so, do4))
+    xFn = _lerp(xF, h6, add(sF, dF4))
+    xTn = _lerp(xT, h6, add(sT, dT4))
+    if lag == LAG_EQUAL:  # T <- u + P(z) (T - u)
+        Pz = lc[3]
+        for i in range(TH.shape[1]):
+            ui = TH[TH_CMD, i]
+            TH[TH_T, i] = ui + Pz * (TH[TH_T, i] - ui)
+    elif lag == LAG_EACH:
         for i in range(TH.shape[1]):
             TH[TH_T, i] = TH[TH_T, i] + h6 * (TH[TH_K, i] + 2.0 * TH[TH_K + 1, i] + 2.0 * TH[TH_K + 2, i]
                                               + TH[TH_K + 3, i])
     return Rn, pn, nun, omn, xFn, xTn
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
+def _thrust_wrench_T(TH):
+    """``B T`` of the thrust states ``TH[12]``."""
+    n = TH.shape[1]
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for j in range(n):
+        u = TH[TH_T, j]
+        a0 += TH[0, j] * u
+        a1 += TH[1, j] * u
+        a2 += TH[2, j] * u
+        a3 += TH[3, j] * u
+        a4 += TH[4, j] * u
+        a5 += TH[5, j] * u
+    return (a0, a1, a2), (a3, a4, a5)
+
+
+@njit(inline="always", **_JIT)
+def _command_wrench(TH):
+    """``B u`` of the held commands ``TH[7]``."""
+    n = TH.shape[1]
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for j in range(n):
+        u = TH[TH_CMD, j]
+        a0 += TH[0, j] * u
+        a1 += TH[1, j] * u
+        a2 += TH[2, j] * u
+        a3 += TH[3, j] * u
+        a4 += TH[4, j] * u
+        a5 += TH[5, j] * u
+    return (a0, a1, a2), (a3, a4, a5)
+
+
+@njit(inline="always", **_JIT)
+def _lag_mode(TH, lag):
+    """:data:`LAG_EQUAL` when every thruster has the same time constant, else LAG_EACH
+    (LAG_NONE without lag); and that time constant."""
+    if not lag:
+        return LAG_NONE, 1.0
+    tau = TH[TH_TAU, 0]
+    for i in range(1, TH.shape[1]):
+        if TH[TH_TAU, i] != tau:
+            return LAG_EACH, tau
+    return LAG_EQUAL, tau
+
+
+@njit(_nrt=False, **_JIT)
 def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist, Pp, TH, lag, f_fix,
              t_fix):
     """The ``n_sub`` RKMK4 steps of one control period. ``gm``: the current is the
-    Gauss-Markov path (evaluated at each stage time), else the constant ``cur``."""
+    Gauss-Markov path (evaluated at each stage time), else the constant ``cur``; ``lag``:
+    the thrusts ``TH[12]`` lag the held commands ``TH[7]``, else the held wrench
+    ``(f_fix, t_fix)`` is applied. Compiled without reference counting (``_nrt=False``:
+    it allocates nothing; every array is the caller's), which removes the atomic
+    increments of the arrays bound in the inlined stages."""
+    mode, tau = _lag_mode(TH, lag)
+    lc = (0.0, 0.0, 0.0, 0.0)
+    if mode == LAG_EQUAL:  # the wrench of the held command and the RK4 stage factors of the lag
+        f_fix, t_fix = _command_wrench(TH)
+        z = -dt / tau
+        s2 = 1.0 + 0.5 * z
+        s3 = 1.0 + 0.5 * z * s2
+        s4 = 1.0 + z * s3
+        lc = (s2, s3, s4, 1.0 + z / 6.0 * (1.0 + 2.0 * s2 + 2.0 * s3 + s4))
     for j in range(n_sub):
         tj = t + j * dt
         if gm:
@@ -473,8 +592,8 @@ def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, o
             c4 = current_at(tj + dt, E, gm_vel, gm_slope)
         else:
             c1 = c2 = c4 = cur
-        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, dt, c1, c2, c4, obs, dist, Pp, TH, lag,
-                                               f_fix, t_fix)
+        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, dt, c1, c2, c4, obs, dist, Pp, TH, mode,
+                                               f_fix, t_fix, lc)
     return R, p, nu, om, xF, xT
 
 
