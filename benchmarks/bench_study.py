@@ -16,6 +16,7 @@ import argparse
 import os
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -41,7 +42,12 @@ def main() -> None:
 
     print(f"machine: nproc {os.cpu_count()}, load average {os.getloadavg()} (start)")
     study = load_study("almost_global")
-    run_chunk(study, 0, 2)  # numba cache load / compile outside the timing of this process
+    # compile / fill the numba cache outside the timing, in another process: the client of
+    # `auvtrack sweep` never imports numba (the workers do), and its peak memory is measured
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[1]); "
+                    "from auvtrack.studies import load_study; from auvtrack.studies.runner import run_chunk; "
+                    "run_chunk(load_study('almost_global'), 0, 2)", src], check=True)
     tmp = Path(tempfile.mkdtemp(prefix="bench_study_"))
     worker_rss = []
     try:

@@ -320,6 +320,65 @@ def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path):
     _same(_ds_dict(out / "small.zarr"), _ds_dict(ref.store))
 
 
+def test_batch_metrics_equal_the_one_run_metrics():
+    """The summaries of a sub-batch computed at once (_metrics_complete,
+    _thrust_metrics_complete) are those of _metrics / _thrust_metrics run by run, bit for
+    bit: settled early, settled at the first sample, never settled, saturated or not."""
+    from auvtrack.studies.runner import _metrics, _metrics_complete, _thrust_metrics, _thrust_metrics_complete
+
+    rng = np.random.default_rng(5)
+    k, n, m = 7, 61, 8
+    t = np.tile(np.arange(n) * 0.05, (k, 1))
+    decay = np.exp(-np.arange(n) / rng.uniform(3.0, 30.0, (k, 1)))
+    pe, ae = 2.0 * decay * rng.uniform(0.5, 1.5, (k, n)), np.radians(90.0) * decay
+    pe[1], ae[1] = 1e-3, 1e-3  # inside from the first sample
+    pe[2, -1] = 1.0  # outside at the last sample: not settled
+    fb, tb, V = rng.normal(size=(k, n, 3)) * 50, rng.normal(size=(k, n, 3)), rng.uniform(0, 9, (k, n))
+    thrust = np.clip(rng.normal(size=(k, n, m)) * 40, -40.0, 51.5)
+    sat = (rng.uniform(size=(k, n)) < 0.3).astype(float)
+    sat[3] = 0.0
+    hi, lo = np.full(m, 51.5), np.full(m, -40.0)
+    cols = _metrics_complete(t, pe, ae, fb, tb, V, 0.05, 2.0)
+    cols.update(_thrust_metrics_complete(thrust, sat, hi, lo))
+    assert np.isnan(cols["settling_time"][2]) and cols["settling_time"][1] == 0.0
+    for i in range(k):
+        one = _metrics(t[i], pe[i], ae[i], fb[i], tb[i], V[i], "completed", 0.05, 2.0)
+        one.update(_thrust_metrics(thrust[i], sat[i], hi, lo))
+        for name, v in one.items():
+            assert np.array_equal(np.float64(v).view(np.uint64), np.float64(cols[name][i]).view(np.uint64)), (i, name)
+
+
+def test_initial_states_of_a_group_are_those_of_single_runs(small):
+    """initial_states for many draws at once: each row equal bit for bit to the row
+    computed alone (no dependence on the other runs of the chunk), and to the formula of
+    build_run (p = p_r + R_r x, R = R_r Q, nu = v + Q^T nu_r, Omega = w + Q^T Omega_r)
+    written with numpy products, to rounding; the initial errors recovered from the states."""
+    from auvtrack.sim.scenario import build_run
+    from auvtrack.studies.sampling import build_scenario, initial_errors, initial_states, sample_run
+
+    samples = [sample_run(small, i) for i in range(0, 24, 2)]  # one grid cell
+    sc = build_scenario(small, samples[0])
+    traj = build_run(sc).trajectory
+    vals = [s.initial_values for s in samples]
+    X = initial_states(sc, traj, vals)
+    for j, v in enumerate(vals):
+        assert np.array_equal(initial_states(sc, traj, [v])[0], X[j])
+    r0 = traj.sample(0.0)
+    ang, axis, x0 = initial_errors(traj, X)
+    for j, v in enumerate(vals):
+        w, x, y, z = v["initial.attitude"]
+        Q = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        pos = v["initial.position"]
+        nu_r = r0.nu_r0 + np.cross(r0.omega_r, pos)
+        ref = np.concatenate([r0.p_n + r0.R_nr @ pos, (r0.R_nr @ Q).ravel(), Q.T @ nu_r,
+                              np.radians(v["initial.angular_velocity_deg_s"]) + Q.T @ r0.omega_r])
+        assert np.allclose(X[j], ref, rtol=0, atol=1e-14)
+        assert abs(x0[j] - np.linalg.norm(pos)) < 1e-14
+        assert abs(np.radians(ang[j]) - 2 * np.arctan2(np.linalg.norm([x, y, z]), w)) < 1e-14
+
+
 @pytest.mark.parametrize("edit, key", [
     (("[study]", "[study]\nbogus = 1"), "study.bogus: unknown key"),
     (('low = -20.0\n', ''), "vary[2].low: missing required key"),

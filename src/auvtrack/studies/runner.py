@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import AuvtrackError, ConfigError, NotCompiledError, ResultFileError
-from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices, initial_state, parameter_variable,
-                       sample_run, saddle_states)
+from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices, initial_errors, initial_states,
+                       parameter_variable, sample_run, saddle_states)
 from .store import StudyStore, Var
 from .study import INITIAL_PARAMETERS, Study
 
@@ -152,16 +152,54 @@ def _thruster_use_fields(use) -> dict[str, float]:
                        use.saturated_fraction, use.peak_use)
 
 
-def _initial_error(run_traj, state):
-    from ..geometry.so3 import log_so3
+def _metrics_complete(t, pe, ae, fb, tb, V, tol_p: float, tol_a_deg: float) -> dict[str, np.ndarray]:
+    """:func:`_metrics` of ``k`` completed runs that have all ``n`` records, at once: ``t,
+    pe, ae, V`` (k, n), ``fb, tb`` (k, n, 3); the same numbers bit for bit (each row is
+    reduced on its own, in the order of the one-run version)."""
+    k, n = pe.shape
+    nan = math.nan
+    pe = np.ascontiguousarray(pe)
+    ae = np.degrees(np.ascontiguousarray(ae))
+    outside = ~((pe <= tol_p) & (ae <= tol_a_deg))
+    rows = np.arange(k)
+    last = n - 1 - np.argmax(outside[:, ::-1], axis=1)  # last sample outside the tolerances
+    any_out = outside.any(axis=1)
+    settle = np.where(any_out, t[rows, np.minimum(last + 1, n - 1)], t[:, 0])
+    settle = np.where(any_out & (last == n - 1), nan, settle)
+    fn = np.sqrt(fb[:, :, 0] ** 2 + fb[:, :, 1] ** 2 + fb[:, :, 2] ** 2)
+    tn = np.sqrt(tb[:, :, 0] ** 2 + tb[:, :, 1] ** 2 + tb[:, :, 2] ** 2)
 
-    r0 = run_traj.sample(0.0)
-    Q = r0.R_nr.T @ state.R_nb
-    w = np.asarray(log_so3(Q), float)
-    ang = float(np.linalg.norm(w))
-    axis = w / ang if ang > 0 else np.array([np.nan, np.nan, np.nan])
-    x = r0.R_nr.T @ (state.p_n - r0.p_n)
-    return math.degrees(ang), axis, float(np.linalg.norm(x))
+    def mx(a):  # the largest finite value of each row, NaN if none
+        fin = np.isfinite(a)
+        m = np.where(fin, a, -np.inf).max(axis=1)
+        return np.where(fin.any(axis=1), m, nan)
+
+    return dict(settling_time=settle, converged=np.isfinite(settle).astype(int), final_position_error=pe[:, -1],
+                final_attitude_error_deg=ae[:, -1], rms_position_error=np.sqrt(np.mean(pe ** 2, axis=1)),
+                rms_attitude_error_deg=np.sqrt(np.mean(ae ** 2, axis=1)), peak_position_error=mx(pe),
+                peak_attitude_error_deg=mx(ae), peak_force=mx(fn), peak_torque=mx(tn), V_initial=V[:, 0],
+                V_final=V[:, -1], final_time=t[:, -1])
+
+
+def _thrust_metrics_complete(thrust, saturated, thrust_max, thrust_min) -> dict[str, np.ndarray]:
+    """:func:`_thrust_metrics` of ``k`` runs with all their records at once: ``thrust`` (k, n,
+    n_thrusters), ``saturated`` (k, n); the same numbers bit for bit."""
+    hi, lo = np.asarray(thrust_max, float), np.asarray(thrust_min, float)
+    k = thrust.shape[0]
+    if len(hi) == 0 or thrust.shape[1] == 0:
+        return dict(peak_thrust=np.full(k, math.nan), peak_thruster_use=np.full(k, math.nan),
+                    time_saturated=np.zeros(k))
+    fwd = np.nan_to_num(np.nanmax(np.maximum(thrust, 0.0), axis=1))
+    rev = np.nan_to_num(np.nanmin(np.minimum(thrust, 0.0), axis=1))
+    use = np.maximum(np.where(hi > 0, fwd / np.where(hi > 0, hi, 1.0), 0.0),
+                     np.where(lo < 0, rev / np.where(lo < 0, lo, 1.0), 0.0))
+    sat = np.asarray(saturated, float)
+    fin = np.isfinite(sat)
+    cnt = fin.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(cnt > 0, np.where(fin, sat, 0.0).sum(axis=1) / np.maximum(cnt, 1), 0.0)  # 0/1 flags: exact
+    return dict(peak_thrust=np.maximum(fwd.max(axis=1), -rev.min(axis=1)), peak_thruster_use=use.max(axis=1),
+                time_saturated=frac)
 
 
 # -- one group of runs sharing plant, controller and reference ------------------------------
@@ -169,9 +207,10 @@ def _initial_error(run_traj, state):
 _SUB_BATCH_BYTES = 48e6
 
 
-def _step_size_failures(run, sc, states) -> list[str | None]:
-    """Per state, the step-size error ``simulate`` would raise (None: accepted). The check
-    grows with the initial speed, so the group's fastest start is tried first."""
+def _step_size_failures(run, sc, X) -> list[str | None]:
+    """Per packed state (rows of ``X``), the step-size error ``simulate`` would raise (None:
+    accepted). The check grows with the initial speed, so the group's fastest start is tried
+    first."""
     from ..sim.simulate import check_step_sizes
 
     sim = sc.simulation
@@ -180,24 +219,25 @@ def _step_size_failures(run, sc, states) -> list[str | None]:
     comp = run.compensator.rate_bound() if run.compensator is not None else 0.0
     act = float(run.actuators.rate_bound()) if hasattr(run.actuators, "rate_bound") else 0.0
 
-    def check(st):
+    def check(nu):
         try:
-            check_step_sizes(run.plant, run.controller, sim.dt, period, ref_speed + float(np.linalg.norm(st.nu_b)) + 0.5,
+            check_step_sizes(run.plant, run.controller, sim.dt, period, ref_speed + float(np.linalg.norm(nu)) + 0.5,
                              comp, act)
         except AuvtrackError as exc:
             return str(exc)
         return None
 
-    if not states:
+    if len(X) == 0:
         return []
-    fastest = max(range(len(states)), key=lambda j: float(np.linalg.norm(states[j].nu_b)))
-    if check(states[fastest]) is None:
-        return [None] * len(states)
-    return [check(st) for st in states]
+    fastest = max(range(len(X)), key=lambda j: float(np.linalg.norm(X[j, 12:15])))
+    if check(X[fastest, 12:15]) is None:
+        return [None] * len(X)
+    return [check(x[12:15]) for x in X]
 
 
-def _simulate_group(sc, run, states, engine: str, tol_p, tol_a, keep_every: int, n_samples: int):
-    """Returns (rows: list[dict], trajectories (n, n_samples, 39) or None, path, message)."""
+def _simulate_group(sc, run, X, engine: str, tol_p, tol_a, keep_every: int, n_samples: int):
+    """The runs from the packed initial states ``X`` (n, 18) of one scenario. Returns (rows:
+    list[dict], trajectories (n, n_samples, 39) or None, path, message)."""
     from ..kernels.packing import FULL_COLUMNS, FULL_FIXED, RECORD_COLUMNS, RECORD_SIZE
 
     sim = sc.simulation
@@ -206,7 +246,7 @@ def _simulate_group(sc, run, states, engine: str, tol_p, tol_a, keep_every: int,
     if engine == "compiled" and reason is not None:
         raise ConfigError(f"engine 'compiled': {reason}")
     path = "compiled" if reason is None else "reference"
-    n = len(states)
+    n = len(X)
     trajs = np.full((n, n_samples, RECORD_SIZE), np.nan) if keep_every else None
     failed = None
     rows = []
@@ -214,13 +254,13 @@ def _simulate_group(sc, run, states, engine: str, tol_p, tol_a, keep_every: int,
         from .. import kernels
         from ..kernels.api import loop_timing
 
-        errors = _step_size_failures(run, sc, states)
+        errors = _step_size_failures(run, sc, X)
         ok = [j for j in range(n) if errors[j] is None]
         failed = next((e for e in errors if e is not None), None)
-        rows = [dict(status=STATUS_CODES["failed"], converged=0) for _ in states]
+        rows = [dict(status=STATUS_CODES["failed"], converged=0) for _ in range(n)]
         if not ok:
             return rows, trajs, path, failed
-        c = {k: slice(s, s + w) for k, (s, w) in FULL_COLUMNS.items()}
+        c = {k: s for k, (s, w) in FULL_COLUMNS.items()}
         # FULL_COLUMNS -> the 39 columns of RECORD_COLUMNS (the store's trajectory layout)
         to_record = np.concatenate([np.arange(FULL_COLUMNS[k][0], FULL_COLUMNS[k][0] + w)
                                     for k, (_, w) in RECORD_COLUMNS.items()])
@@ -231,30 +271,51 @@ def _simulate_group(sc, run, states, engine: str, tol_p, tol_a, keep_every: int,
         _, _, _, n_periods, rec_every = loop_timing(sim.duration, sim.dt, rate, sim.record_dt)
         n_rec = n_periods // rec_every + 1
         sub = max(1, int(_SUB_BATCH_BYTES // (n_rec * (FULL_FIXED + n_thr) * 8)))
-        X = np.stack([kernels.pack_state(states[j]) for j in ok])
+        Xok = np.ascontiguousarray(X[ok])
         for a in range(0, len(ok), sub):
-            b = kernels.run_compiled_batch(run.plant, run.controller, run.trajectory, X[a:a + sub], sim.duration,
+            b = kernels.run_compiled_batch(run.plant, run.controller, run.trajectory, Xok[a:a + sub], sim.duration,
                                            dt=sim.dt, control_rate=rate, record_dt=sim.record_dt,
                                            actuators=run.actuators, current=run.current,
                                            disturbance=run.disturbance, compensator=run.compensator, noise=run.noise,
                                            decimate=1, position_tolerance=tol_p, attitude_tolerance_deg=tol_a)
-            for i in range(b.records.shape[0]):
-                j = ok[a + i]
-                m = int(b.summaries[i, 8])
-                r = b.records[i, :m]
-                status = "diverged" if b.summaries[i, 6] else "completed"
-                row = _metrics(r[:, 0], r[:, c["position_error"]][:, 0], r[:, c["attitude_error"]][:, 0],
-                               r[:, c["force_b"]], r[:, c["torque_b"]], r[:, c["V"]][:, 0], status, tol_p, tol_a)
-                row.update(_thrust_metrics(r[:, FULL_FIXED:FULL_FIXED + n_thr], r[:, c["saturated"]][:, 0], hi, lo))
+            recs, summ = b.records, b.summaries
+            m_all = summ[:, 8].astype(int)
+            full = (summ[:, 6] == 0) & (m_all == recs.shape[1])  # completed with every record: all at once
+            if full.any():
+                r = recs if full.all() else recs[full]  # (a view when every run completed)
+                cols = _metrics_complete(r[:, :, c["t"]], r[:, :, c["position_error"]], r[:, :, c["attitude_error"]],
+                                         r[:, :, c["force_b"]:c["force_b"] + 3], r[:, :, c["torque_b"]:c["torque_b"] + 3],
+                                         r[:, :, c["V"]], tol_p, tol_a)
+                cols.update(_thrust_metrics_complete(r[:, :, FULL_FIXED:FULL_FIXED + n_thr], r[:, :, c["saturated"]],
+                                                     hi, lo))
+                names = list(cols)
+                values = [cols[k].tolist() for k in names]
+                for q, i in enumerate(np.flatnonzero(full)):
+                    row = {k: v[q] for k, v in zip(names, values)}
+                    row["status"] = STATUS_CODES["completed"]
+                    rows[ok[a + i]] = row
+            for i in np.flatnonzero(~full):  # diverged (or short) runs one by one
+                m = int(m_all[i])
+                r = recs[i, :m]
+                status = "diverged" if summ[i, 6] else "completed"
+                row = _metrics(r[:, 0], r[:, c["position_error"]], r[:, c["attitude_error"]],
+                               r[:, c["force_b"]:c["force_b"] + 3], r[:, c["torque_b"]:c["torque_b"] + 3],
+                               r[:, c["V"]], status, tol_p, tol_a)
+                row.update(_thrust_metrics(r[:, FULL_FIXED:FULL_FIXED + n_thr], r[:, c["saturated"]], hi, lo))
                 row["status"] = STATUS_CODES[status]
-                rows[j] = row
-                if keep_every:
-                    d = b.records[i, :m:keep_every][:n_samples]
-                    trajs[j, :len(d)] = d[:, to_record]
+                rows[ok[a + i]] = row
+            if keep_every:
+                for i in range(recs.shape[0]):
+                    d = recs[i, :int(m_all[i]):keep_every][:n_samples]
+                    trajs[ok[a + i], :len(d)] = d[:, to_record]
+            del b, recs
         return rows, trajs, path, failed
     from ..sim.simulate import simulate
 
-    for j, st in enumerate(states):
+    from ..sim.state import VehicleState
+
+    for j, x in enumerate(X):
+        st = VehicleState.make(x[0:3], x[3:12].reshape(3, 3), x[12:15], x[15:18])
         try:
             res = simulate(run.plant, run.controller, run.trajectory, st, sim.duration, dt=sim.dt, control_rate=rate,
                            record_dt=sim.record_dt, current=run.current, disturbance=run.disturbance,
@@ -338,21 +399,22 @@ def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads
             s0 = samples[members[0]]
             sc = build_scenario(study, s0)
             run = build_run(sc)
-            states = [initial_state(sc, run.trajectory, samples[j].initial_values) for j in members]
-            rows, trajs, path, msg = _simulate_group(sc, run, states, engine, meta.position_tolerance,
+            X = initial_states(sc, run.trajectory, [samples[j].initial_values for j in members])
+            rows, trajs, path, msg = _simulate_group(sc, run, X, engine, meta.position_tolerance,
                                                      meta.attitude_tolerance_deg, meta.trajectories_every, n_samples)
             if msg:
                 messages.append(f"grid cell {s0.cell}, run {s0.index}: {msg}")
-            for jj, j, row, st in zip(range(len(members)), members, rows, states):
+            for j, row in zip(members, rows):
                 for k, v in row.items():
                     out[k][j] = v
-                out["path"][j] = PATH_CODES[path]
-                ang, axis, x0 = _initial_error(run.trajectory, st)
-                out["initial_rotation_angle_deg"][j] = ang
-                out["initial_rotation_axis"][j] = axis
-                out["initial_position_error"][j] = x0
-                if trajs is not None:
-                    out["trajectory"][j] = trajs[jj]
+            idx = np.asarray(members)
+            out["path"][idx] = PATH_CODES[path]
+            ang, axis, x0 = initial_errors(run.trajectory, X)
+            out["initial_rotation_angle_deg"][idx] = ang
+            out["initial_rotation_axis"][idx] = axis
+            out["initial_position_error"][idx] = x0
+            if trajs is not None:
+                out["trajectory"][idx] = trajs
     for j, s in enumerate(samples):
         out["seed"][j] = s.seed
         out["done"][j] = 1
@@ -472,6 +534,7 @@ def _groups(study: Study) -> dict:
 
 def run_saddles(study: Study, engine: str = "auto") -> dict:
     """The three saddle starts of every grid cell (see :func:`~.sampling.saddle_states`)."""
+    from ..kernels.packing import RECORD_COLUMNS, pack_state
     from ..sim.scenario import build_run
 
     meta = study.study
@@ -485,19 +548,19 @@ def run_saddles(study: Study, engine: str = "auto") -> dict:
                     update={"duration": study.saddles.duration})})
             run = build_run(sc)
             starts = saddle_states(study, run.trajectory, c)
-            res, trajs, path, msg = _simulate_group(sc, run, [s for s, _, _ in starts], engine, meta.position_tolerance,
+            X = np.stack([pack_state(st) for st, _, _ in starts])
+            res, trajs, path, msg = _simulate_group(sc, run, X, engine, meta.position_tolerance,
                                                     meta.attitude_tolerance_deg, 1, _n_records(sc))
+            angs, _, x0s = initial_errors(run.trajectory, X)
             for j, (row, (st, axis, Q)) in enumerate(zip(res, starts)):
                 tr = trajs[j]
-                from ..kernels.packing import RECORD_COLUMNS
-
                 ae = np.degrees(tr[:, RECORD_COLUMNS["attitude_error"][0]])
                 below = np.flatnonzero(ae < 90.0)
-                ang, ax, x0 = _initial_error(run.trajectory, st)
                 full = dict(case=3 * c + j, cell=c, saddle=j + 1, perturbation_axis=axis, path=PATH_CODES[path],
                             left_saddle=int(len(below) > 0),
                             escape_time=float(tr[below[0], 0]) if len(below) else math.nan,
-                            initial_rotation_angle_deg=ang, initial_position_error=x0, done=1, **row)
+                            initial_rotation_angle_deg=float(angs[j]), initial_position_error=float(x0s[j]), done=1,
+                            **row)
                 for k, v in full.items():
                     rows.setdefault(k, []).append(v)
     return {k: np.asarray(v) for k, v in rows.items()}

@@ -22,7 +22,7 @@ from ..errors import AuvtrackError, ConfigError
 from .study import INITIAL_PARAMETERS, Study, VarySpec
 
 __all__ = ["run_seed_sequence", "run_seed", "grid_cells", "RunSample", "sample_run", "scenario_dict",
-           "build_scenario", "initial_state", "saddle_states", "SADDLES", "check_design", "parameter_variable"]
+           "build_scenario", "initial_state", "initial_states", "initial_errors", "saddle_states", "SADDLES", "check_design", "parameter_variable"]
 
 #: the three saddle points of tr(K - KQ) on SO(3) (Lemma 1)
 SADDLES = (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]))
@@ -167,26 +167,105 @@ def initial_state(sc, trajectory, values: dict[str, np.ndarray]):
     ``initial.*`` values replacing its entries (the formula of ``sim.scenario.build_run``)."""
     from ..sim.state import VehicleState
 
+    x = initial_states(sc, trajectory, [values])[0]
+    return VehicleState.make(x[0:3], x[3:12].reshape(3, 3), x[12:15], x[15:18])
+
+
+def _mm(A, B):
+    """``A @ B`` for stacks ``(n, 3, 3)`` (or one (3, 3)) written out term by term: every
+    entry is ``(a0 b0 + a1 b1) + a2 b2`` whatever the stack's length (a BLAS product of a
+    stack may block, and round, differently for another length: a run's numbers must not
+    depend on the runs computed with it)."""
+    return np.stack([np.stack([A[..., i, 0] * B[..., 0, j] + A[..., i, 1] * B[..., 1, j] + A[..., i, 2] * B[..., 2, j]
+                               for j in range(3)], axis=-1) for i in range(3)], axis=-2)
+
+
+def _mv(A, v):
+    """``A @ v`` for stacks ``(n, 3, 3) x (n, 3)`` (either may be unstacked), term by term (see :func:`_mm`)."""
+    return np.stack([A[..., i, 0] * v[..., 0] + A[..., i, 1] * v[..., 1] + A[..., i, 2] * v[..., 2]
+                     for i in range(3)], axis=-1)
+
+
+def _cross(a, b):
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _column(values: list[dict], key: str, default) -> np.ndarray:
+    """``(n, ...)`` of ``values[j][key]`` (the base scenario's ``default`` where not drawn)."""
+    d = np.asarray(default, float)
+    return np.stack([np.asarray(v[key], float) if key in v else d for v in values]) if values else \
+        np.zeros((0, *d.shape))
+
+
+def initial_states(sc, trajectory, values: list[dict[str, np.ndarray]]) -> np.ndarray:
+    """The packed initial states ``(n, 18)`` (:func:`auvtrack.kernels.packing.pack_state`
+    layout: ``p_n, R_nb`` row-major, ``nu_b, omega_b``) of ``n`` runs of one scenario from
+    their ``initial.*`` draws, computed for all at once (:func:`initial_state` is row 0 of
+    one). In frame ``"reference"`` the draws are the initial errors ``(x, Q, v, w)`` of eq.
+    (4) at ``t = 0``: ``p = p_r + R_r x``, ``R = R_r Q``, ``nu = v + Q^T nu_r`` with
+    ``nu_r = nu_r0 + Omega_r x x`` (errata), ``Omega = w + Q^T Omega_r``. Every entry is
+    computed term by term, so a row does not depend on the others."""
     ini = sc.initial
-    R = _quat_matrix(values["initial.attitude"]) if "initial.attitude" in values else ini.rotation()
-    pos = values.get("initial.position", np.array(ini.position, float))
-    vel = values.get("initial.velocity", np.array(ini.velocity, float))
-    angvel = np.radians(values.get("initial.angular_velocity_deg_s", np.array(ini.angular_velocity_deg_s, float)))
+    n = len(values)
+    if n and all("initial.attitude" in v for v in values):
+        R = _quat_matrix(np.stack([np.asarray(v["initial.attitude"], float) for v in values]))
+    else:
+        R = np.stack([_quat_matrix(np.asarray(v["initial.attitude"], float)) if "initial.attitude" in v else
+                      np.asarray(ini.rotation(), float) for v in values]) if n else np.zeros((0, 3, 3))
+    pos = _column(values, "initial.position", ini.position)
+    vel = _column(values, "initial.velocity", ini.velocity)
+    angvel = np.radians(_column(values, "initial.angular_velocity_deg_s", ini.angular_velocity_deg_s))
     if ini.frame == "world":
-        return VehicleState.make(pos, R, vel, angvel)
-    r0 = trajectory.sample(0.0)
-    x, Q = np.asarray(pos, float), R
-    nu_r = r0.nu_r0 + np.cross(r0.omega_r, x)  # errata: nu_r = nu_r0 + Omega_r x x
-    return VehicleState.make(r0.p_n + r0.R_nr @ x, r0.R_nr @ Q, np.asarray(vel, float) + Q.T @ nu_r,
-                             angvel + Q.T @ r0.omega_r)
+        p, Rn, nu, om = pos, R, vel, angvel
+    else:
+        r0 = trajectory.sample(0.0)
+        x, Q = pos, R
+        nu_r = np.asarray(r0.nu_r0, float) + _cross(np.asarray(r0.omega_r, float), x)  # errata: nu_r0 + Omega_r x x
+        QT = np.swapaxes(Q, -1, -2)
+        p = np.asarray(r0.p_n, float) + _mv(np.asarray(r0.R_nr, float), x)
+        Rn = _mm(np.asarray(r0.R_nr, float), Q)
+        nu = vel + _mv(QT, nu_r)
+        om = angvel + _mv(QT, np.asarray(r0.omega_r, float))
+    out = np.empty((n, 18))
+    out[:, 0:3] = p
+    out[:, 3:12] = np.reshape(Rn, (n, 9))
+    out[:, 12:15] = nu
+    out[:, 15:18] = om
+    if not np.all(np.isfinite(out)):
+        j = int(np.flatnonzero(~np.all(np.isfinite(out), axis=1))[0])
+        raise ConfigError(f"initial: expected finite numbers, got the state {out[j].tolist()} for draws "
+                          f"{ {k: np.asarray(v).tolist() for k, v in values[j].items()} }")
+    return out
 
 
 def _quat_matrix(q) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z) (same as geometry.so3.quat_wxyz_to_matrix)."""
-    w, x, y, z = (float(a) for a in q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """Rotation matrix of unit quaternions ``(..., 4)`` (w, x, y, z) -> ``(..., 3, 3)`` (the
+    formula of geometry.so3.quat_wxyz_to_matrix, entry by entry)."""
+    q = np.asarray(q, float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)],
+                    axis=-2)
+
+
+def initial_errors(trajectory, X: np.ndarray):
+    """``(angle_deg (n,), axis (n, 3), |x| (n,))`` of the initial errors of the packed states
+    ``X``: the rotation angle and unit axis of ``Q(0) = R_r^T R`` (log map; NaN axis at 0)
+    and the position error ``x(0) = R_r^T (p - p_r)``, term by term (see :func:`_mm`)."""
+    from ..geometry.so3 import log_so3
+
+    r0 = trajectory.sample(0.0)
+    RrT = np.asarray(r0.R_nr, float).T
+    n = X.shape[0]
+    Q = _mm(RrT, X[:, 3:12].reshape(n, 3, 3))
+    w = np.asarray(log_so3(Q), float).reshape(n, 3)
+    ang = np.sqrt(w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1] + w[:, 2] * w[:, 2])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = np.where((ang > 0)[:, None], w / np.where(ang > 0, ang, 1.0)[:, None], np.nan)
+    x = _mv(RrT, X[:, 0:3] - np.asarray(r0.p_n, float))
+    return np.degrees(ang), axis, np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2])
 
 
 def saddle_states(study: Study, trajectory, cell: int):

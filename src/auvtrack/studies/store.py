@@ -53,8 +53,10 @@ def _zarr():
     return zarr
 
 
-def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict]], attrs: dict) -> None:
-    """``groups``: path ('' = root) -> (length, chunk, variables, group attrs)."""
+def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict]], attrs: dict,
+                   only: set[str] | None = None, consolidate: bool = True) -> None:
+    """``groups``: path ('' = root) -> (length, chunk, variables, group attrs); ``only``:
+    create just these variables (the temporary copy a chunk is written into needs no others)."""
     zarr = _zarr()
     g0 = zarr.open_group(str(root), mode="w", zarr_format=2)
     g0.attrs.update(attrs)
@@ -63,13 +65,16 @@ def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict
         if gpath:
             g.attrs.update(gattrs)
         for v in variables:
+            if only is not None and v.name not in only:
+                continue
             # integer arrays get no fill value (xarray would decode one as a mask and turn them into floats);
             # their unwritten chunks read as 0
             fill = (np.nan if v.fill is None else v.fill) if np.dtype(v.dtype).kind == "f" else None
             a = g.create_array(v.name, shape=(n, *v.tail), chunks=(chunk, *v.tail), dtype=v.dtype,
                                fill_value=fill, attributes={"_ARRAY_DIMENSIONS": list(v.dims), **(v.attrs or {})})
             del a
-    zarr.consolidate_metadata(str(root))
+    if consolidate:
+        zarr.consolidate_metadata(str(root))
 
 
 class StudyStore:
@@ -157,8 +162,8 @@ class StudyStore:
         layout = self.layout()
         tmp = self.path.with_name(f".{self.path.name}.{key}.{os.getpid()}.tmp")
         shutil.rmtree(tmp, ignore_errors=True)
-        try:
-            _create_arrays(tmp, layout, {})
+        try:  # only the arrays written, in the one group, and no consolidated metadata: only chunk files move
+            _create_arrays(tmp, {group: layout[group]}, {}, only=set(arrays), consolidate=False)
             g = zarr.open_group(str(tmp), mode="r+", zarr_format=2)
             if group:
                 g = g[group]
