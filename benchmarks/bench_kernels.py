@@ -26,7 +26,8 @@ keeping under an unknown current, observer) and ``helix_default`` + observer (k_
 2) + the same current: us per RKMK4 step of the compiled loop alone (``run_wall_time_s``),
 of the whole call (loop + deriving V', phi_u, ... with the numpy recorder) and of numpy;
 and the batch throughput of :func:`auvtrack.kernels.run_compiled_batch` at N = 1, 100,
-10000.
+10000 (wall time, and CPU time per vehicle-step: the work per core, steadier when other jobs
+share the machine; the load average after each row).
 
 Targets (issue): <= 0.5 us per integration step after compilation; >= 5e6 vehicle-steps/s.
 """
@@ -71,12 +72,20 @@ def scenario():
 
 
 def best(fn, repeat):
-    times = []
+    return best_wall_cpu(fn, repeat)[0]
+
+
+def best_wall_cpu(fn, repeat):
+    """(best wall time, best CPU time of this process) over ``repeat`` calls [s]. On a
+    shared machine the CPU time (all threads) is the steadier measure of the work per core:
+    it does not count the time the process waits for a core."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus)
 
 
 def machine() -> str:
@@ -187,7 +196,8 @@ def bench_full(args) -> None:
     n_steps = int(round(args.batch_duration / dt))
     print(f"\nfull-loop batch ({name}; summaries only, {args.batch_duration:g} s per vehicle, dt {dt:g} s, "
           f"{rate:g} Hz; load average before: {os.getloadavg()[0]:.2f}):")
-    print(f"{'N':>6} {'threads':>7} {'wall [s]':>9} {'vehicle-steps/s':>16} {'us/vehicle-step':>16} {'settled':>8}")
+    print(f"{'N':>6} {'threads':>7} {'wall [s]':>9} {'vehicle-steps/s':>16} {'us/vehicle-step':>16} "
+          f"{'CPU us/veh-step':>16} {'settled':>8} {'load':>5}")
     for N in sizes:
         for threads in sorted({1, max_threads}):
             numba.set_num_threads(threads)
@@ -198,10 +208,10 @@ def bench_full(args) -> None:
                 out = kernels.run_compiled_batch(c["plant"], c["controller"], c["trajectory"], X_all[:N],
                                                  args.batch_duration, dt=dt, control_rate=rate, **kw)
 
-            tw = best(batch, args.repeat if N <= 100 else 2)
+            tw, tc = best_wall_cpu(batch, args.repeat if N <= 100 else 2)
             r = N * n_steps / tw
-            print(f"{N:6d} {threads:7d} {tw:9.3f} {r:16.3e} {1e6 / r:16.3f} "
-                  f"{float(np.mean(np.isfinite(out.settling_time))):8.2f}")
+            print(f"{N:6d} {threads:7d} {tw:9.3f} {r:16.3e} {1e6 / r:16.3f} {1e6 * tc / (N * n_steps):16.3f} "
+                  f"{float(np.mean(np.isfinite(out.settling_time))):8.2f} {os.getloadavg()[0]:5.2f}")
     numba.set_num_threads(max_threads)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

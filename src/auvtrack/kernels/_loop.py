@@ -717,7 +717,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             for i in range(3):
                 w6[i] = f_d[i]
                 w6[3 + i] = t_d[i]
-            np.dot(pinv, w6, cmd)
+            _matvec(pinv, w6, cmd)  # plain loops: a BLAS call costs ~75 ns here, 4x the product
             if mode_act == 1:
                 for i in range(n):
                     cmd[i] = min(max(cmd[i], lo[i]), hi[i])
