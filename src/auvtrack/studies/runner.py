@@ -204,7 +204,10 @@ def _thrust_metrics_complete(thrust, saturated, thrust_max, thrust_min) -> dict[
 
 # -- one group of runs sharing plant, controller and reference ------------------------------
 
-_SUB_BATCH_BYTES = 48e6
+# records of one run_compiled_batch call: small enough that malloc reuses the buffer of the
+# previous sub-batch (above ~32 MB every call maps fresh pages: measured 1.9 against 1.6 ms of
+# CPU per almost_global run) and the worker stays small (peak RSS 310 -> 231 MiB)
+_SUB_BATCH_BYTES = 16e6
 
 
 def _step_size_failures(run, sc, X) -> list[str | None]:
