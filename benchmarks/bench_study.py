@@ -29,6 +29,13 @@ def _rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def _cpu_s() -> float:
+    """User + system CPU time of this process [s]: on a shared machine the steadier measure
+    of the work (the wall time also counts the waits for a core)."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=10_000)
@@ -49,8 +56,9 @@ def main() -> None:
                     "from auvtrack.studies import load_study; from auvtrack.studies.runner import run_chunk; "
                     "run_chunk(load_study('almost_global'), 0, 2)", src], check=True)
     tmp = Path(tempfile.mkdtemp(prefix="bench_study_"))
-    worker_rss = []
+    worker_rss, worker_cpu = [], []
     try:
+        c0 = _cpu_s()
         t0 = time.perf_counter()
         cluster = None
         sched = a.scheduler
@@ -62,11 +70,16 @@ def main() -> None:
             sched = cluster.scheduler_address
         res = run_study(study, tmp, runs=a.runs, scheduler=sched, progress=False)
         wall = time.perf_counter() - t0
+        client_cpu = _cpu_s() - c0
         if cluster is not None:
             with Client(cluster) as client:
                 worker_rss = list(client.run(_rss_mib).values())
+                worker_cpu = list(client.run(_cpu_s).values())
             cluster.close()
             print(f"peak RSS of the Dask workers: {', '.join(f'{r:.0f}' for r in worker_rss)} MiB")
+            print(f"CPU time: client {client_cpu:.1f} s, workers {', '.join(f'{c:.1f}' for c in worker_cpu)} s "
+                  f"(sum {client_cpu + sum(worker_cpu):.1f} s; on two free cores the wall time is about "
+                  f"max(workers) plus the cluster start)")
         ds = open_results(res.store)
         summary = analysis.summarize(ds, open_results(res.store, group="saddles"))
         size = sum(f.stat().st_size for f in res.store.rglob("*") if f.is_file())

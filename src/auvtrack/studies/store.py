@@ -9,10 +9,10 @@ Layout (``<out>/<study name>.zarr``)::
     saddles/                       group: the runs started at the saddles of Lemma 1 (dimension ``case``)
     .progress/chunk-000012.done    one empty marker per finished chunk (the only record of completion)
 
-Atomicity: the store is created in a temporary folder and renamed into place. A chunk is
-written into a temporary copy of the store's metadata (``.<name>.zarr.chunk-K.tmp``), its
-chunk files are then moved into the store with ``os.replace`` (atomic on one file
-system) and the marker is created last. A process killed at any point leaves either the
+Atomicity: the store is created in a temporary folder and renamed into place. A chunk's
+files are encoded (each array's own codec, from its ``.zarray``) into a temporary folder
+beside the store (``.<name>.zarr.chunk-K.<pid>.tmp``), then moved into the store with
+``os.replace`` (atomic on one file system) and the marker is created last. A process killed at any point leaves either the
 previous chunk file or the complete new one; a chunk without its marker is recomputed on
 resume (its numbers are the same, so a file moved before the kill is rewritten unchanged).
 """
@@ -53,10 +53,8 @@ def _zarr():
     return zarr
 
 
-def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict]], attrs: dict,
-                   only: set[str] | None = None, consolidate: bool = True) -> None:
-    """``groups``: path ('' = root) -> (length, chunk, variables, group attrs); ``only``:
-    create just these variables (the temporary copy a chunk is written into needs no others)."""
+def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict]], attrs: dict) -> None:
+    """``groups``: path ('' = root) -> (length, chunk, variables, group attrs)."""
     zarr = _zarr()
     g0 = zarr.open_group(str(root), mode="w", zarr_format=2)
     g0.attrs.update(attrs)
@@ -65,16 +63,13 @@ def _create_arrays(root: Path, groups: dict[str, tuple[int, int, list[Var], dict
         if gpath:
             g.attrs.update(gattrs)
         for v in variables:
-            if only is not None and v.name not in only:
-                continue
             # integer arrays get no fill value (xarray would decode one as a mask and turn them into floats);
             # their unwritten chunks read as 0
             fill = (np.nan if v.fill is None else v.fill) if np.dtype(v.dtype).kind == "f" else None
             a = g.create_array(v.name, shape=(n, *v.tail), chunks=(chunk, *v.tail), dtype=v.dtype,
                                fill_value=fill, attributes={"_ARRAY_DIMENSIONS": list(v.dims), **(v.attrs or {})})
             del a
-    if consolidate:
-        zarr.consolidate_metadata(str(root))
+    zarr.consolidate_metadata(str(root))
 
 
 class StudyStore:
@@ -155,28 +150,63 @@ class StudyStore:
             shutil.rmtree(p, ignore_errors=True)
 
     # -- writing ----------------------------------------------------------------------
+    def _array_meta(self, group: str, name: str):
+        """``(dtype, chunk shape, fill value, codec)`` of an array, read once from its ``.zarray``."""
+        cache = self.__dict__.setdefault("_meta", {})
+        m = cache.get((group, name))
+        if m is None:
+            import numcodecs
+
+            path = (self.path / group / name if group else self.path / name) / ".zarray"
+            try:
+                z = json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise ResultFileError(f"store {str(self.path)!r}: array {name!r}: unreadable metadata ({exc})") from None
+            if z.get("zarr_format") != 2 or z.get("filters") or z.get("order", "C") != "C" or \
+                    z.get("dimension_separator", ".") != ".":
+                raise ResultFileError(f"store {str(self.path)!r}: array {name!r}: expected a Zarr 2 array in C "
+                                      f"order without filters, got {z}")
+            dt = np.dtype(z["dtype"])
+            fill = z.get("fill_value")
+            fill = 0 if fill is None else {"NaN": np.nan, "Infinity": np.inf, "-Infinity": -np.inf}.get(fill, fill)
+            codec = numcodecs.get_codec(z["compressor"]) if z.get("compressor") else None
+            m = cache[(group, name)] = (dt, tuple(z["chunks"]), fill, codec)
+        return m
+
     def write(self, key: str, group: str, start: int, arrays: dict[str, np.ndarray]) -> None:
         """Write ``arrays`` (rows ``start:start+len``, chunk aligned) of ``group`` atomically
-        and mark ``key`` done."""
-        zarr = _zarr()
-        layout = self.layout()
+        and mark ``key`` done.
+
+        Each chunk is encoded here with the array's own codec (its ``.zarray``: Blosc) into
+        a temporary folder beside the store and moved in with ``os.replace``; the marker is
+        written last. (Zarr's own writer costs ~50 synchronous hand-offs to its I/O thread
+        per chunk, 0.1-0.6 s per chunk of the client's time on a busy machine.) A chunk that
+        reaches past the end of the array is padded with the fill value, as Zarr does."""
+        _zarr()
         tmp = self.path.with_name(f".{self.path.name}.{key}.{os.getpid()}.tmp")
         shutil.rmtree(tmp, ignore_errors=True)
-        try:  # only the arrays written, in the one group, and no consolidated metadata: only chunk files move
-            _create_arrays(tmp, {group: layout[group]}, {}, only=set(arrays), consolidate=False)
-            g = zarr.open_group(str(tmp), mode="r+", zarr_format=2)
-            if group:
-                g = g[group]
-            for name, data in arrays.items():
-                arr = g[name]
-                arr[start:start + len(data)] = data
-            sub = tmp / group if group else tmp
+        try:
             dest = self.path / group if group else self.path
             moves = []
-            for name in arrays:
-                for f in (sub / name).iterdir():
-                    if not f.name.startswith("."):
-                        moves.append((f, dest / name / f.name))
+            for name, data in arrays.items():
+                dt, chunks, fill, codec = self._array_meta(group, name)
+                a = np.asarray(data).astype(dt, copy=False)
+                c0 = chunks[0]
+                if start % c0 or a.shape[1:] != chunks[1:]:
+                    raise ValueError(f"store write {name!r}: rows {start}.. of shape {a.shape} do not align with the "
+                                     f"chunks {chunks}")
+                tmp.mkdir(exist_ok=True)
+                for k in range(start // c0, -(-(start + len(a)) // c0)):
+                    part = a[k * c0 - start:(k + 1) * c0 - start]
+                    if len(part) < c0:  # the last chunk of the array
+                        block = np.full(chunks, fill, dtype=dt)
+                        block[:len(part)] = part
+                        part = block
+                    raw = np.ascontiguousarray(part).tobytes()
+                    ck = ".".join([str(k)] + ["0"] * (len(chunks) - 1))
+                    f = tmp / f"{name}.{ck}"  # one flat folder: each directory removed costs ~2 ms here
+                    f.write_bytes(codec.encode(raw) if codec is not None else raw)
+                    moves.append((f, dest / name / ck))
             delay = float(os.environ.get("AUVTRACK_TEST_CHUNK_DELAY", "0") or 0)
             for i, (src, dst) in enumerate(moves):
                 os.replace(src, dst)
