@@ -448,7 +448,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
     live."""
     hh = 0.5 * h
     if lag == LAG_EQUAL:
-        fT, tT = _thrust_wrench_T(TH)
+        fT, tT = _th_wrench(TH, TH_T)
         df, dt_ = sub(fT, f_fix), sub(tT, t_fix)
         f1, t1 = fT, tT
     elif lag == LAG_EACH:
@@ -522,28 +522,12 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
 
 
 @njit(inline="always", **_JIT)
-def _thrust_wrench_T(TH):
-    """``B T`` of the thrust states ``TH[12]``."""
+def _th_wrench(TH, row):
+    """``B TH[row]`` (row 12: the thrusts, 7: the held commands) as ``(force, torque)``."""
     n = TH.shape[1]
     a0 = a1 = a2 = a3 = a4 = a5 = 0.0
     for j in range(n):
-        u = TH[TH_T, j]
-        a0 += TH[0, j] * u
-        a1 += TH[1, j] * u
-        a2 += TH[2, j] * u
-        a3 += TH[3, j] * u
-        a4 += TH[4, j] * u
-        a5 += TH[5, j] * u
-    return (a0, a1, a2), (a3, a4, a5)
-
-
-@njit(inline="always", **_JIT)
-def _command_wrench(TH):
-    """``B u`` of the held commands ``TH[7]``."""
-    n = TH.shape[1]
-    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-    for j in range(n):
-        u = TH[TH_CMD, j]
+        u = TH[row, j]
         a0 += TH[0, j] * u
         a1 += TH[1, j] * u
         a2 += TH[2, j] * u
@@ -578,7 +562,7 @@ def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, o
     mode, tau = _lag_mode(TH, lag)
     lc = (0.0, 0.0, 0.0, 0.0)
     if mode == LAG_EQUAL:  # the wrench of the held command and the RK4 stage factors of the lag
-        f_fix, t_fix = _command_wrench(TH)
+        f_fix, t_fix = _th_wrench(TH, TH_CMD)
         z = -dt / tau
         s2 = 1.0 + 0.5 * z
         s3 = 1.0 + 0.5 * z * s2
