@@ -26,7 +26,7 @@ from auvtrack.integrators.lie_rk4 import rkmk4_step  # noqa: E402
 from auvtrack.models import load_vehicle  # noqa: E402
 from auvtrack.models.plant import body_accelerations  # noqa: E402
 from auvtrack.trajectories import ConstantTwist, StationKeeping, figure_eight, helix_with_attitude  # noqa: E402
-from auvtrack.trajectories.base import ReferenceSample  # noqa: E402
+from auvtrack.trajectories.base import ReferenceSample, Trajectory  # noqa: E402
 from auvtrack.trajectories.curves import CurveTrajectory, Helix, Sinusoid  # noqa: E402
 
 RTOL = 1e-12
@@ -346,11 +346,12 @@ from auvtrack.sim.scenario import (build_run, bundled_scenario_path, bundled_sce
 
 #: bundled scenarios the compiled loop does not run, and the component that stops it
 UNSUPPORTED = {
-    "compare_flip": "AttitudeFlip", "compare_pitch90": "AttitudeFlip", "flip": "AttitudeFlip",
-    "csv_track": "CsvTrajectory", "thrust_schedule": "ThrustSchedule",
     "current_paper": "PaperRejection", "internal_model_rejection": "InternalModelDisturbance",
-    "sheared_current_tether": "DepthProfileCurrent", "survey": "WaypointMission",
+    "sheared_current_tether": "DepthProfileCurrent",
 }
+
+#: bundled scenarios whose reference has no analytic kernel: sampled at the control instants
+SAMPLED_REFERENCE = {"compare_flip", "compare_pitch90", "flip", "csv_track", "thrust_schedule", "survey"}
 
 #: Scenarios whose thrusters saturate in the ill-conditioned case of the saturating
 #: allocation: with more free thrusters than wrench components the box QP is regularised
@@ -421,6 +422,9 @@ def test_bundled_scenario_agrees_with_simulate(name):
     assert got.metadata["path"] == "compiled" and got.metadata["run_wall_time_s"] > 0
     assert set(ref.metadata) <= set(got.metadata)
     assert got.thrusters["names"] == ref.thrusters["names"]
+    if name in SAMPLED_REFERENCE:  # the table holds trajectory.sample(k T) itself: the same numbers
+        for k in ("ref_p_n", "ref_R_nr", "ref_nu_r0", "ref_omega_r"):
+            np.testing.assert_array_equal(getattr(got, k), getattr(ref, k), err_msg=k)
     errs = result_errors(got, ref)
     bad = {k: e for k, e in errs.items() if e > LOOP_RTOL}
     if not bad:
@@ -431,6 +435,64 @@ def test_bundled_scenario_agrees_with_simulate(name):
                     control_rate=sim.control_rate_hz, current=run.current, disturbance=run.disturbance,
                     compensator=run.compensator, noise=run.noise, actuators=_OneUlp(run.actuators))
     assert_within_own_sensitivity(got, ref, pert)
+
+
+# -- sampled references ------------------------------------------------------------------------
+
+class _Logged(Trajectory):
+    """A user-defined Trajectory (not packable): delegates to ``inner`` and logs the times asked."""
+
+    kind = "logged"
+
+    def __init__(self, inner):
+        self.inner, self.times = inner, []
+
+    def sample(self, t):
+        self.times.append(t)
+        return self.inner.sample(t)
+
+
+def test_zoh_loop_reads_the_reference_only_at_control_instants():
+    """simulate() in sampled mode asks for the reference at t = k T only (the controller holds
+    it over the period; records are control instants), which is what makes a table exact."""
+    sc = load_scenario(bundled_scenario_path("flip"))
+    run = build_run(sc)
+    traj = _Logged(run.trajectory)
+    period = 1.0 / 100.0
+    simulate(run.plant, run.controller, traj, run.initial, 2.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    instants = {k * period for k in range(201)}
+    assert set(traj.times) <= instants and len(set(traj.times)) == 201
+
+
+def test_user_trajectory_runs_on_a_sampled_table():
+    """A Trajectory the loop has no kernel for runs from its samples; wrapping the analytic
+    helix that way gives the analytic kernel's run to 1e-12 (the kernel's reference agrees
+    with sample() to ~1e-14) and the reference path's numbers to the loop contract."""
+    sc = load_scenario(bundled_scenario_path("helix"))
+    run = build_run(sc)
+    wrapped = _Logged(run.trajectory)
+    assert kernels.kernel_supports({**_components(run), "trajectory": wrapped}) == (True, "")
+    kw = dict(actuators=run.actuators, current=run.current, compensator=run.compensator)
+    args = (run.plant, run.controller)
+    table = kernels.simulate_compiled(*args, wrapped, run.initial, 10.0, **kw)
+    assert sorted(set(wrapped.times)) == [k * 0.01 for k in range(1001)]
+    analytic = kernels.simulate_compiled(*args, run.trajectory, run.initial, 10.0, **kw)
+    ref = simulate(*args, wrapped, run.initial, 10.0, **kw)
+    for k in ("ref_p_n", "ref_R_nr", "ref_nu_r0", "ref_omega_r"):
+        np.testing.assert_array_equal(getattr(table, k), getattr(ref, k), err_msg=k)
+    assert max(result_errors(table, analytic).values()) <= 1e-12
+    assert max(result_errors(table, ref).values()) <= LOOP_RTOL
+
+
+def test_not_a_trajectory_is_not_compiled():
+    ok, why = kernels.kernel_supports({"controller": build_run(load_scenario(bundled_scenario_path("line"))).controller,
+                                       "trajectory": object()})
+    assert not ok and "trajectory object is not compiled" in why
+
+
+def _components(run):
+    return {k: getattr(run, k) for k in ("plant", "controller", "trajectory", "initial", "actuators", "current",
+                                          "disturbance", "compensator", "noise")}
 
 
 # -- thrusters ---------------------------------------------------------------------------------

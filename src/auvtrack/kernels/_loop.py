@@ -700,20 +700,23 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
 
 
 @njit(**_JIT)
-def run_full_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
+def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
                     record_every, out, pos_tol, att_tol, summary):
-    """Single run of the full loop; rows every ``record_every`` periods into ``out``."""
-    return _run_full(Pp, Pc, G, Ref, np.empty((0, REF_ROW)), E, gm_vel, gm_slope, noise, act, x0, period, dt,
+    """Single run of the full loop; rows every ``record_every`` periods into ``out``; the
+    reference from ``ref_table`` (one row per control instant) when it has rows, else
+    evaluated from ``Ref``."""
+    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt,
                      n_sub, n_periods, record_every, record_every, out, pos_tol, att_tol, summary)
 
 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
-def run_full_batch_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, noise, act, X0, period, dt, n_sub, n_periods,
-                          record_every, decimate, out, pos_tol, att_tol, summaries):
-    """``X0.shape[0]`` runs of the full loop in parallel (``prange``); the reference table,
-    the current path and the noise are shared; ``out`` (N, n_rows, width) or (N, 0, width)."""
+def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, X0, period, dt, n_sub,
+                          n_periods, record_every, decimate, out, pos_tol, att_tol, summaries):
+    """``X0.shape[0]`` runs of the full loop in parallel (``prange``); the reference table
+    (``ref_table`` when it has rows, else evaluated from ``Ref``), the current path and the
+    noise are shared; ``out`` (N, n_rows, width) or (N, 0, width)."""
     N = X0.shape[0]
-    table = reference_table(Ref, period, n_periods)
+    table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
     for i in prange(N):
         _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, X0[i], period, dt, n_sub, n_periods,
                   record_every, record_every * decimate, out[i], pos_tol, att_tol, summaries[i])

@@ -76,9 +76,9 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
         return False, f"controller {type(ctrl).__name__} is not compiled (only the geometric law)"
     if ctrl.printed:
         return False, f"the printed forms {sorted(ctrl.printed)} of the law are not compiled"
-    from .packing import pack_actuators, pack_environment, pack_gains, pack_noise, pack_reference
+    from .packing import pack_actuators, pack_environment, pack_gains, pack_noise, reference_is_analytic
 
-    checks = (("trajectory", lambda: pack_reference(_get(run_components, "trajectory"))),
+    checks = (("trajectory", lambda: reference_is_analytic(_get(run_components, "trajectory"))),
               ("controller", lambda: pack_gains(ctrl.gains)),
               ("actuators", lambda: pack_actuators(_get(run_components, "actuators"))),
               ("disturbances", lambda: pack_environment(_get(run_components, "current"),
@@ -181,8 +181,8 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     initial, duration, dt, period, n_sub, rec_every, n_periods = _validate(
         plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, act_obj, compensator,
         check_steps)
-    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains), \
-        pack_reference(trajectory)
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    Ref, table = reference_arrays(trajectory, period, n_periods)
     act = pack_actuators(actuators)
     E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)
     nz = pack_noise(noise, n_periods + 1)
@@ -192,7 +192,7 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     summary = np.zeros(SUMMARY_SIZE)
     x0 = pack_state(initial)
     wall0 = _time.perf_counter()
-    n = run_full_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, nz, act, x0, period, dt, n_sub, n_periods, rec_every,
+    n = run_full_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, nz, act, x0, period, dt, n_sub, n_periods, rec_every,
                         out, float(position_tolerance), math.radians(attitude_tolerance_deg), summary)
     loop_wall = _time.perf_counter() - wall0
     status, message = "completed", ""
@@ -238,6 +238,17 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
                    "thrust_min": np.asarray(act_obj.thrust_min, dtype=float)},
         status=status, message=message, metadata=meta,
     )
+
+
+def reference_arrays(trajectory, period: float, n_periods: int, k0: int = 0):
+    """``(Ref, table)`` for the loop: the packed analytic reference and an empty table, or
+    (any other Trajectory) a zero ``Ref`` and the reference sampled at the control instants
+    ``k0 .. n_periods`` (:func:`~auvtrack.kernels.packing.sample_reference_table`)."""
+    from .packing import REF_ROW, REF_SIZE, pack_reference, reference_is_analytic, sample_reference_table
+
+    if reference_is_analytic(trajectory):
+        return pack_reference(trajectory), np.empty((0, REF_ROW))
+    return np.zeros(REF_SIZE), sample_reference_table(trajectory, period, k0, n_periods)
 
 
 def _cols(rows, name):
@@ -374,12 +385,12 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
     period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt)
-    Pp, Pc, G, Ref = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains), \
-        pack_reference(trajectory)
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    Ref, table = reference_arrays(trajectory, period, n_periods)
     act = pack_actuators(actuators)
     E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)
     nz = pack_noise(noise, n_periods + 1)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
-    run_full_batch_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
+    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
                           d, out, float(position_tolerance), math.radians(attitude_tolerance_deg), summaries)
     return KernelBatch(summaries, out if decimate is not None else None)

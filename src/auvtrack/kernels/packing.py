@@ -27,6 +27,10 @@ Reference (:func:`pack_reference`, length :data:`REF_SIZE`), ``[0]`` = kind::
         [20] yaw mode (0 tangent, 1 prescribed), [21:26] yaw sinusoid, [26] yaw_offset
 
 Initial state (:func:`pack_state`): ``[p_n (3), R_nb (9, row-major), nu_b (3), omega_b (3)]``.
+
+Sampled reference (:func:`sample_reference_table`, for any other
+:class:`~auvtrack.trajectories.Trajectory`): one row of :data:`REF_ROW` per control instant
+``k T``, ``[p_n (3), R_nr (9, row-major), nu_r0 (3), omega_r (3), dnu_r0 (3), domega_r (3)]``.
 """
 
 from __future__ import annotations
@@ -39,12 +43,14 @@ from ..errors import NotCompiledError
 __all__ = [
     "PARAMS_SIZE", "GAINS_SIZE", "REF_SIZE", "STATE_SIZE", "RECORD_COLUMNS", "RECORD_SIZE", "SUMMARY_FIELDS",
     "SUMMARY_SIZE", "pack_params", "pack_gains", "pack_reference", "pack_state", "pack_current", "record_slices",
+    "REF_ROW", "sample_reference_table", "reference_is_analytic",
 ]
 
 PARAMS_SIZE = 64
 GAINS_SIZE = 34
 REF_SIZE = 32
 STATE_SIZE = 18
+REF_ROW = 24  # one sampled reference: p_n (3), R_nr (9), nu_r0, omega_r, dnu_r0, domega_r
 
 REF_STATION, REF_TWIST, REF_CURVE = 0, 1, 2
 CURVE_HELIX, CURVE_FIGURE_EIGHT = 0, 1
@@ -190,6 +196,56 @@ def pack_reference(trajectory) -> NDArray[np.float64]:
         raise NotCompiledError(
             f"kernels: trajectory {type(trajectory).__name__} is not compiled; expected StationKeeping, "
             "ConstantTwist or CurveTrajectory (Helix/FigureEight)")
+    return out
+
+
+def reference_is_analytic(trajectory) -> bool:
+    """Whether the loop evaluates ``trajectory`` itself (:func:`pack_reference` packs it);
+    any other :class:`~auvtrack.trajectories.Trajectory` runs on a sampled table
+    (:func:`sample_reference_table`). Raises NotCompiledError for an object that is not a
+    Trajectory."""
+    from ..trajectories.base import Trajectory
+
+    try:
+        pack_reference(trajectory)
+    except NotCompiledError:
+        if not isinstance(trajectory, Trajectory):
+            raise NotCompiledError(f"kernels: trajectory {type(trajectory).__name__} is not compiled; expected an "
+                                   "auvtrack.trajectories.Trajectory") from None
+        return False
+    return True
+
+
+def sample_reference_table(trajectory, period: float, k0: int, k1: int) -> NDArray[np.float64]:
+    """``trajectory.sample(k * period)`` for ``k = k0 .. k1`` (inclusive), one row of
+    :data:`REF_ROW` each, shape ``(k1 - k0 + 1, REF_ROW)``.
+
+    In the zero-order-hold loop the controller, the compensator and the recorder read the
+    reference only at the control instants ``t_k = k T`` (``simulate`` samples it there and
+    holds the sample over the period), so the table is the reference the numpy loop sees,
+    number for number: same call, same ``t = k * period``. Memory: 192 bytes per control
+    instant (docs/kernels.md).
+
+    Examples
+    --------
+    >>> from auvtrack.trajectories import AttitudeFlip
+    >>> import numpy as np
+    >>> flip = AttitudeFlip(np.zeros(3), np.eye(3), np.array([1.0, 0.0, 0.0]), 5.0)
+    >>> tab = sample_reference_table(flip, 0.01, 0, 100)
+    >>> tab.shape, bool(np.array_equal(tab[50, 3:12], flip.sample(50 * 0.01).R_nr.ravel()))
+    ((101, 24), True)
+    """
+    k0, k1 = int(k0), int(k1)
+    out = np.empty((max(k1 - k0 + 1, 0), REF_ROW))
+    for i, k in enumerate(range(k0, k1 + 1)):
+        s = trajectory.sample(k * period)  # t = k * period, as simulate's loop
+        row = out[i]
+        row[0:3] = s.p_n
+        row[3:12] = np.ravel(s.R_nr)
+        row[12:15] = s.nu_r0
+        row[15:18] = s.omega_r
+        row[18:21] = s.dnu_r0
+        row[21:24] = s.domega_r
     return out
 
 
