@@ -636,6 +636,104 @@ def test_divergence_full_loop():
     assert len(got.t) == len(ref.t)
 
 
+# -- resumable segments: the run in pieces (simulate_compiled_chunks) ------------------------
+
+def _concatenated(pieces):
+    return {k: np.concatenate([np.asarray(getattr(p, k)) for p in pieces]) for k in list(RESULT_VARIABLES) + ["t"]}
+
+
+def _assert_pieces_are_the_run(pieces, whole, chunk):
+    """No overlap, at most ``chunk`` samples each, the concatenation equal to the whole run
+    bit for bit (NaN where it has NaN), the last piece with the run's status and message."""
+    assert all(len(p.t) <= chunk for p in pieces) and all(len(p.t) for p in pieces)
+    assert [p.metadata["first_record"] for p in pieces] == list(np.cumsum([0] + [len(p.t) for p in pieces[:-1]]))
+    cat = _concatenated(pieces)
+    for k, a in cat.items():
+        np.testing.assert_array_equal(a, np.asarray(getattr(whole, k)), err_msg=k)
+    assert [p.status for p in pieces[:-1]] == ["running"] * (len(pieces) - 1)
+    assert (pieces[-1].status, pieces[-1].message) == (whole.status, whole.message)
+    assert [p.metadata["final"] for p in pieces] == [False] * (len(pieces) - 1) + [True]
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 10**6])
+@pytest.mark.parametrize("name", ["current_observer", "gauss_markov_observer", "flip"])
+def test_chunks_concatenate_to_the_whole_run(name, chunk):
+    """Thrusters with lag + observer + current; Gauss-Markov current + noise + mismatch;
+    a sampled reference: the pieces resume from the carry and are the run bit for bit."""
+    run = build_run(load_scenario(bundled_scenario_path(name)))
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory", "initial")]
+    whole = kernels.simulate_compiled(*args, 8.0, **c)
+    pieces = list(kernels.simulate_compiled_chunks(*args, 8.0, chunk_records=chunk, **c))
+    assert len(pieces) == -(-801 // chunk)
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 10**6])
+def test_chunks_of_a_diverging_run(chunk):
+    """A run that diverges mid-way: the piece where it diverges is the last, with simulate's
+    status and message; the concatenation is the whole (diverged) run."""
+    veh = load_vehicle("bluerov2_heavy")
+    run = build_run(load_scenario(bundled_scenario_path("station_keeping")), ideal_actuation=True)
+    stiff = GeometricController(veh, GeometricGains(K=[1.0, 1.5, 2.0], L_nu=3000.0, L_omega=150.0, N=15.0))
+    kw = dict(dt=0.05, control_rate=20.0, check_steps=False)
+    ref = simulate(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
+    whole = kernels.simulate_compiled(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
+    assert whole.status == ref.status == "diverged" and whole.message == ref.message
+    assert len(whole.t) < 101
+    pieces = list(kernels.simulate_compiled_chunks(veh, stiff, run.trajectory, run.initial, 5.0, chunk_records=chunk,
+                                                   **kw))
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+def test_chunk_memory_grows_with_the_piece_not_the_run():
+    """Peak Python-side memory (tracemalloc sees numpy's buffers) of a streamed run is that
+    of its pieces: a 10x longer run in pieces of 200 samples needs about the same peak,
+    far below the size of its whole result."""
+    import tracemalloc
+
+    run = build_run(load_scenario(bundled_scenario_path("current_observer")))
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory")]
+    init = c.pop("initial")
+
+    def peak(duration):
+        it = kernels.simulate_compiled_chunks(*args, init, duration, chunk_records=200, **c)
+        tracemalloc.start()
+        n = 0
+        for piece in it:
+            n += len(piece.t)
+            del piece
+        p = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return p, n
+
+    kernels.simulate_compiled(*args, init, 1.0, **c)  # compiled before measuring
+    short, n_short = peak(20.0)
+    long, n_long = peak(200.0)
+    assert (n_short, n_long) == (2001, 20001)
+    whole_bytes = n_long * (kernels.FULL_FIXED + 8) * 8  # the loop's rows alone, one piece
+    assert long < 1.5 * short + 200_000 and long < whole_bytes / 5, (short, long, whole_bytes)
+
+
+def test_chunk_records_must_be_positive():
+    from auvtrack.errors import ParameterError
+
+    run = build_run(load_scenario(bundled_scenario_path("station_keeping")))
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ParameterError, match="chunk_records"):
+            kernels.simulate_compiled_chunks(run.plant, run.controller, run.trajectory, run.initial, 1.0,
+                                             chunk_records=bad)
+
+
+def test_run_scenario_compiled_chunks():
+    sc = load_scenario(bundled_scenario_path("line"))
+    whole = kernels.run_scenario_compiled(sc, fallback=False)
+    pieces = list(kernels.run_scenario_compiled_chunks(sc, 250, fallback=False))
+    _assert_pieces_are_the_run(pieces, whole, 250)
+    assert all(p.metadata["scenario_name"] == "line" and p.metadata["path"] == "compiled" for p in pieces)
+
+
 # -- batch == single with thrusters and the observer ------------------------------------------
 
 def test_full_batch_equals_single(rng):

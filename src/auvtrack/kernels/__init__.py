@@ -22,6 +22,8 @@ Public names (see docs/kernels.md):
 * the full loop (thrusters, observer, disturbances, noise): :func:`kernel_supports` (no
   numba needed), :func:`simulate_compiled` (a ``simulate()`` result),
   :func:`run_scenario_compiled` (``run_scenario`` with fallback), :func:`run_compiled_batch`,
+  :func:`simulate_compiled_chunks` / :func:`run_scenario_compiled_chunks` (the same run in
+  consecutive pieces, memory per piece),
 * raw kernels (lazy): ``exp_so3``, ``dexp_inv_so3``, ``tracking_errors``,
   ``body_accelerations``, ``geometric_control``, ``lyapunov_function``,
   ``dissipation_rate``, ``reference``, ``rkmk4_step_zoh``, ``run_zoh_kernel``,
@@ -45,14 +47,15 @@ __all__ = [
     "available", "Availability", "pack_params", "pack_gains", "pack_reference", "pack_state", "pack_current",
     "record_slices", "RECORD_COLUMNS", "RECORD_SIZE", "SUMMARY_FIELDS", "SUMMARY_SIZE", "run_zoh",
     "run_zoh_batch", "KernelRun", "KernelBatch", "kernel_supports", "simulate_compiled", "run_scenario_compiled",
-    "run_compiled_batch", "pack_actuators", "pack_environment", "pack_noise", "FULL_COLUMNS", "FULL_FIXED",
+    "run_compiled_batch", "simulate_compiled_chunks", "run_scenario_compiled_chunks", "pack_actuators", "pack_environment", "pack_noise", "FULL_COLUMNS", "FULL_FIXED",
 ]
 
 MIN_NUMBA = (0, 59)
 
 _LAZY = {
     "run_zoh": "api", "run_zoh_batch": "api", "simulate_compiled": "api", "run_scenario_compiled": "api",
-    "run_compiled_batch": "api", "run_full_kernel": "_loop", "run_full_batch_kernel": "_loop",
+    "run_compiled_batch": "api", "simulate_compiled_chunks": "api", "run_scenario_compiled_chunks": "api",
+    "run_full_kernel": "_loop", "run_full_batch_kernel": "_loop",
     "allocate_saturating": "_loop", "thruster_command": "_loop", "KernelRun": "api", "KernelBatch": "api", "loop_timing": "api",
     "run_zoh_kernel": "_driver", "run_zoh_batch_kernel": "_driver", "integrate_zoh_steps": "_driver", "reference_table": "_driver",
     "exp_so3": "_core", "dexp_inv_so3": "_core", "tracking_errors": "_core", "body_accelerations": "_core",

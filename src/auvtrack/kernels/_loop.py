@@ -38,6 +38,8 @@ from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, d
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
 from ._driver import REF_ROW, _table_ref, reference_table
+from .packing import (C_COMP, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT, C_FINAL_PE, C_K,
+                      C_LAST_OUT, C_N_CHECK, C_PEAK_PE, C_STARTED, C_T_LAST, C_V0, C_V_LAST, CARRY_FIXED)
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _DIVERGENCE_LIMIT = 1e6
@@ -507,60 +509,98 @@ def _put3(row, i, a):
     row[i + 2] = a[2]
 
 
+# -- the carry: everything one segment of a run hands to the next (layout: packing.CARRY_*) --
 @njit(**_JIT)
-def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
-              check_every, store_every, out, pos_tol, att_tol, summary):
-    """One closed-loop run; rows of :data:`FULL_FIXED` + n columns every ``store_every``
-    periods into ``out`` (none if it has no rows); settling checked every ``check_every``
-    periods; ``summary`` as :data:`~auvtrack.kernels.packing.SUMMARY_FIELDS`; returns the
-    number of rows written and ``summary[7]`` the final time (``simulate``'s ``t``)."""
+def fresh_carry(x0, n):
+    """The carry of a run that has not started: the packed initial state ``x0`` (18), the
+    rest zero (the loop sets the compensator's initial state and the bookkeeping)."""
+    c = np.zeros(CARRY_FIXED + n)
+    for i in range(18):
+        c[i] = x0[i]
+    return c
+
+
+@njit(**_JIT)
+def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+              n_periods, k_end, check_every, store_every, out, pos_tol, att_tol, summary):
+    """One segment of a closed-loop run: the control instants ``k = carry[C_K] .. k_end``
+    (and the periods after them; the run ends at ``n_periods``), resumed from and handed
+    back through ``carry`` (:func:`fresh_carry` for a new run; state, compensator and
+    thruster states, dissipated energy and the trapezoid's previous value, settling
+    bookkeeping, next ``k``), so that consecutive segments are one run bit for bit.
+
+    Rows of :data:`FULL_FIXED` + n columns every ``store_every`` periods into ``out`` (none if
+    it has no rows); settling checked every ``check_every`` periods; ``ref_table`` (when it
+    has rows) and ``noise`` hold the instants from ``k_base`` on. ``summary`` as
+    :data:`~auvtrack.kernels.packing.SUMMARY_FIELDS` for the run so far (``summary[7]`` the
+    final time, ``simulate``'s ``t``); returns the number of rows written."""
     use_table = ref_table.shape[0] > 0
     has_noise = noise.shape[0] > 0
     ai, B, pinv, lo, hi, tau = act[0], act[1], act[2], act[3], act[4], act[5]
     mode_act = ai[0]
     n = ai[1]
     lag = mode_act != 0 and ai[2] != 0
-    p = vec(x0, 0)
-    R = mat(x0, 3)
-    nu = vec(x0, 12)
-    om = vec(x0, 15)
+    p = vec(carry, 0)
+    R = mat(carry, 3)
+    nu = vec(carry, 12)
+    om = vec(carry, 15)
     has_comp = E[12] != 0.0
     kF, kTq = E[13], E[14]
     z3 = (0.0, 0.0, 0.0)
-    if has_comp:  # zero initial estimates (MomentumObserver.initial_state)
-        xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
-        xT = scl(-kTq, mv(mat(Pc, 9), om))
-    else:
-        xF, xT = z3, z3
-    cmd = np.zeros(n)
-    w6 = np.zeros(6)
-    work = np.zeros((6, n))
     TH = np.zeros((14, n))
     for i in range(n):
         for r in range(6):
             TH[r, i] = B[r, i]
         TH[TH_TAU, i] = tau[i]
+    if carry[C_STARTED] == 0.0:  # a new run
+        if has_comp:  # zero initial estimates (MomentumObserver.initial_state)
+            xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
+            xT = scl(-kTq, mv(mat(Pc, 9), om))
+        else:
+            xF, xT = z3, z3
+        dissipated = 0.0
+        diss_prev = 0.0
+        last_out = -1
+        n_check = 0
+        peak_pe = 0.0
+        final_pe = math.nan
+        final_att = math.nan
+        V0 = math.nan
+        V_last = math.nan
+        t_last = 0.0
+        k0 = 0
+    else:
+        xF, xT = vec(carry, C_COMP), vec(carry, C_COMP + 3)
+        for i in range(n):
+            TH[TH_T, i] = carry[CARRY_FIXED + i]
+        dissipated = carry[C_DISSIPATED]
+        diss_prev = carry[C_DISS_PREV]
+        last_out = int(carry[C_LAST_OUT])
+        n_check = int(carry[C_N_CHECK])
+        peak_pe = carry[C_PEAK_PE]
+        final_pe = carry[C_FINAL_PE]
+        final_att = carry[C_FINAL_ATT]
+        V0 = carry[C_V0]
+        V_last = carry[C_V_LAST]
+        t_last = carry[C_T_LAST]
+        k0 = int(carry[C_K])
+    cmd = np.zeros(n)
+    w6 = np.zeros(6)
+    work = np.zeros((6, n))
     gm = E[0] == 2.0
     cur = current_at(0.0, E, gm_vel, gm_slope)
     dist = (E[5], (E[6], E[7], E[8]), (E[9], E[10], E[11]))
     store = out.shape[0] > 0
-    dissipated = 0.0
-    diss_prev = 0.0
     n_rows = 0
-    last_out = -1
-    n_check = 0
-    peak_pe = 0.0
-    final_pe = math.nan
-    final_att = math.nan
-    V0 = math.nan
-    V_last = math.nan
-    t_last = 0.0
-    diverged = 0.0
-    for k in range(n_periods + 1):
+    diverged = carry[C_DIVERGED]
+    done = carry[C_DONE] != 0.0 or diverged != 0.0
+    k_stop = min(k_end, n_periods)
+    k = k0
+    while not done and k <= k_stop:
         t = k * period
-        ref = _table_ref(ref_table, k) if use_table else reference(t, Ref)
+        ref = _table_ref(ref_table, k - k_base) if use_table else reference(t, Ref)
         if has_noise:
-            nz = noise[k]
+            nz = noise[k - k_base]
             mp = (p[0] + nz[0], p[1] + nz[1], p[2] + nz[2])
             mR = mm(R, exp_so3((nz[3], nz[4], nz[5])))
             mnu = (nu[0] + nz[6], nu[1] + nz[7], nu[2] + nz[8])
@@ -616,7 +656,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             else:
                 f_fix, t_fix = thruster_wrench(B, cmd)
         if k > 0:
-            dissipated += 0.5 * (diss_prev + diss) * period
+            dissipated += 0.5 * (diss_prev + diss) * period  # trapezoid of the sampled rate
         else:
             V0 = V
         diss_prev = diss
@@ -677,13 +717,40 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
                     row[77 + i] = Q[i]
                 n_rows += 1
         if k == n_periods:
+            done = True
             break
         R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist,
                                         Pp, TH, lag, f_fix, t_fix)
+        k += 1
         if not _finite_full(R, p, nu, om, xF, xT, TH):
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
-            break
+            done = True
+    # hand the run over to the next segment
+    for i in range(3):
+        carry[i] = p[i]
+        carry[12 + i] = nu[i]
+        carry[15 + i] = om[i]
+        carry[C_COMP + i] = xF[i]
+        carry[C_COMP + 3 + i] = xT[i]
+    for i in range(9):
+        carry[3 + i] = R[i]
+    for i in range(n):
+        carry[CARRY_FIXED + i] = TH[TH_T, i]
+    carry[C_DISSIPATED] = dissipated
+    carry[C_DISS_PREV] = diss_prev
+    carry[C_LAST_OUT] = last_out
+    carry[C_N_CHECK] = n_check
+    carry[C_PEAK_PE] = peak_pe
+    carry[C_FINAL_PE] = final_pe
+    carry[C_FINAL_ATT] = final_att
+    carry[C_V0] = V0
+    carry[C_V_LAST] = V_last
+    carry[C_T_LAST] = t_last
+    carry[C_K] = k
+    carry[C_DIVERGED] = diverged
+    carry[C_STARTED] = 1.0
+    carry[C_DONE] = 1.0 if done else 0.0
     summary[0] = final_pe
     summary[1] = final_att
     if diverged != 0.0 or last_out == n_check - 1:
@@ -700,13 +767,14 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
 
 
 @njit(**_JIT)
-def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
-                    record_every, out, pos_tol, att_tol, summary):
-    """Single run of the full loop; rows every ``record_every`` periods into ``out``; the
-    reference from ``ref_table`` (one row per control instant) when it has rows, else
-    evaluated from ``Ref``."""
-    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt,
-                     n_sub, n_periods, record_every, record_every, out, pos_tol, att_tol, summary)
+def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+                    n_periods, k_end, record_every, out, pos_tol, att_tol, summary):
+    """One segment of a single run of the full loop (:func:`_run_full`): control instants
+    ``carry[C_K] .. k_end``, rows every ``record_every`` periods into ``out``; the reference
+    from ``ref_table`` (one row per control instant from ``k_base`` on) when it has rows,
+    else evaluated from ``Ref``. A whole run is one segment with ``k_end = n_periods``."""
+    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+                     n_periods, k_end, record_every, record_every, out, pos_tol, att_tol, summary)
 
 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
@@ -718,6 +786,7 @@ def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise,
     N = X0.shape[0]
     table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
     for i in prange(N):
-        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, X0[i], period, dt, n_sub, n_periods,
-                  record_every, record_every * decimate, out[i], pos_tol, att_tol, summaries[i])
+        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
+                  dt, n_sub, n_periods, n_periods, record_every, record_every * decimate, out[i], pos_tol, att_tol,
+                  summaries[i])
     return N

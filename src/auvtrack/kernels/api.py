@@ -15,7 +15,9 @@ The full loop (thrusters, observer, disturbance wrench, currents, noise), from
 * ``run_scenario_compiled(sc, progress=None, *, controller_type=None, ideal_actuation=False,
   fallback=True)``: ``run_scenario`` on the kernel when supported, else on ``simulate``
   (``path = "reference"``);
-* ``run_compiled_batch(...)``: N initial states in parallel.
+* ``run_compiled_batch(...)``: N initial states in parallel;
+* ``simulate_compiled_chunks(..., chunk_records=...)`` / ``run_scenario_compiled_chunks(sc, chunk_records)``:
+  the same run as consecutive SimulationResult pieces (memory per piece).
 """
 
 from __future__ import annotations
@@ -27,12 +29,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NotCompiledError
-from .compiled import kernel_supports, run_compiled_batch, run_scenario_compiled, simulate_compiled  # noqa: F401
+from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
+                       run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
 from .packing import (RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, pack_current, pack_gains,
                       pack_params, pack_reference, pack_state)
 
 __all__ = ["KernelRun", "KernelBatch", "run_zoh", "run_zoh_batch", "loop_timing", "kernel_supports",
-           "simulate_compiled", "run_scenario_compiled", "run_compiled_batch"]
+           "simulate_compiled", "run_scenario_compiled", "run_compiled_batch", "simulate_compiled_chunks",
+           "run_scenario_compiled_chunks"]
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import NotCompiledError
 
-__all__ = ["kernel_supports", "simulate_compiled", "run_scenario_compiled", "run_compiled_batch", "COMPONENTS"]
+__all__ = ["kernel_supports", "simulate_compiled", "simulate_compiled_chunks", "run_scenario_compiled",
+           "run_scenario_compiled_chunks", "run_compiled_batch", "COMPONENTS"]
 
 #: the components of a run, as in :class:`auvtrack.sim.scenario.Run` / ``simulate``'s arguments
 COMPONENTS = ("plant", "controller", "trajectory", "initial", "actuators", "current", "disturbance", "compensator",
@@ -50,9 +51,10 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     Gauss-Markov path covers the run (default: the scenario's duration).
 
     Compiled: the :class:`~auvtrack.GeometricController` (corrected law, linear or log
-    shaping, quadratic or saturated potential; any controller model: mismatch), the
-    references StationKeeping, ConstantTwist (line, circle, helix) and CurveTrajectory on a
-    Helix or FigureEight; ideal actuation or ThrusterActuators (clipped pseudo-inverse or
+    shaping, quadratic or saturated potential; any controller model: mismatch), every
+    :class:`~auvtrack.trajectories.Trajectory` (StationKeeping, ConstantTwist and
+    CurveTrajectory on a Helix or FigureEight evaluated in the loop, any other sampled at
+    the control instants); ideal actuation or ThrusterActuators (clipped pseudo-inverse or
     saturating allocation, <= 10 thrusters, with or without lag); current None,
     ConstantCurrent or GaussMarkovCurrent; disturbance None, ConstantWrench or
     ConstantWorldForce; compensator None or ObserverCompensation; MeasurementNoise;
@@ -159,14 +161,81 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     cross-check). Raises NotCompiledError (with the reason) for components the kernel does not
     support: check with :func:`kernel_supports` first. ``progress`` is called once, with
     1.0, after the loop (the loop itself does not call back into Python).
+
+    The run is one segment of :func:`simulate_compiled_chunks` (all records in one piece).
     """
-    from .. import __version__
+    run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
+                   compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
+                   derive)
+    (res,) = _pieces(run, run.n_rec, None, final_only=True)
+    if progress is not None:
+        progress(1.0)
+    return res
+
+
+def simulate_compiled_chunks(plant, controller, trajectory, initial, duration: float, *, chunk_records: int = 1000,
+                             dt: float = 0.005, control_rate: float | None = 100.0, actuators=None, current=None,
+                             disturbance=None, compensator=None, noise=None, record_dt: float | None = None,
+                             check_steps: bool = True, progress: Callable[[float], None] | None = None,
+                             metadata: dict[str, Any] | None = None, position_tolerance: float = 0.05,
+                             attitude_tolerance_deg: float = 2.0, derive: str = "kernel"):
+    """:func:`simulate_compiled` in pieces: an iterator of consecutive
+    :class:`~auvtrack.sim.SimulationResult` of at most ``chunk_records`` samples each.
+
+    The pieces do not overlap; concatenated along time they are :func:`simulate_compiled`'s
+    result bit for bit in every schema variable (``t`` included). Each piece is one segment
+    of the compiled loop, resumed from the carry the previous one handed back (state,
+    compensator and thruster states, dissipated energy and the trapezoid's previous rate,
+    settling bookkeeping, next control instant), and its variables are derived alone, so
+    the memory a piece needs grows with ``chunk_records``, not with the run: the sampled
+    reference (a Trajectory without an analytic kernel) and the noise draws are made per
+    piece as well. Every piece but the last has ``status = "running"``; the last carries the
+    run's status and message (``"completed"``, or ``"diverged"``, after which no piece
+    follows). ``metadata`` of a piece adds ``piece`` (index), ``first_record`` (index of its
+    first sample in the run) and ``final`` (bool); wall times are the piece's.
+    ``progress(fraction)`` is called after each piece. Validation (same errors as
+    ``simulate``) happens at the call, before the first piece.
+
+    Parameters
+    ----------
+    chunk_records : int
+        Samples per piece (>= 1); larger than the run: one piece.
+    Other parameters: as :func:`simulate_compiled`.
+
+    Examples
+    --------
+    >>> from auvtrack.sim.scenario import build_run, bundled_scenario_path, load_scenario
+    >>> r = build_run(load_scenario(bundled_scenario_path("station_keeping")))
+    >>> pieces = list(simulate_compiled_chunks(r.plant, r.controller, r.trajectory, r.initial, 1.0,
+    ...                                        chunk_records=40, actuators=r.actuators))
+    >>> [len(p.t) for p in pieces], [p.status for p in pieces]
+    ([40, 40, 21], ['running', 'running', 'completed'])
+    """
+    from ..errors import ParameterError
+
+    if isinstance(chunk_records, bool) or not isinstance(chunk_records, (int, np.integer)) or chunk_records < 1:
+        raise ParameterError(f"chunk_records: expected a positive integer (samples per piece), got {chunk_records!r}")
+    run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
+                   compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
+                   derive)
+    return _pieces(run, int(chunk_records), progress, final_only=False)
+
+
+class _Prepared:
+    """A validated, packed run (what every segment of the loop needs)."""
+
+    __slots__ = ("plant", "controller", "trajectory", "act_obj", "current", "disturbance", "compensator", "noise",
+                 "duration", "dt", "period", "n_sub", "rec_every", "n_periods", "n_rec", "Pp", "Pc", "G", "Ref",
+                 "analytic", "act", "E", "gm_vel", "gm_slope", "n_thr", "x0", "initial", "pos_tol", "att_tol",
+                 "derive", "metadata")
+
+
+def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
+             compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
+             derive) -> _Prepared:
     from ..actuators import IdealActuation
-    from ..geometry import rotation_angle
-    from ..sim.result import SimulationResult
-    from ._loop import run_full_kernel
-    from .packing import (FULL_FIXED, SUMMARY_SIZE, pack_actuators, pack_environment, pack_gains, pack_noise,
-                          pack_params, pack_reference, pack_state)
+    from .packing import (REF_SIZE, pack_actuators, pack_environment, pack_gains, pack_params, pack_reference,
+                          reference_is_analytic)
 
     if derive not in ("kernel", "recorder"):
         raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
@@ -177,65 +246,106 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
                               control_rate=control_rate, duration=duration)
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
-    act_obj = IdealActuation() if actuators is None else actuators
-    initial, duration, dt, period, n_sub, rec_every, n_periods = _validate(
-        plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, act_obj, compensator,
+    r = _Prepared()
+    r.act_obj = IdealActuation() if actuators is None else actuators
+    r.initial, r.duration, r.dt, r.period, r.n_sub, r.rec_every, r.n_periods = _validate(
+        plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, r.act_obj, compensator,
         check_steps)
-    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
-    Ref, table = reference_arrays(trajectory, period, n_periods)
-    act = pack_actuators(actuators)
-    E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)
-    nz = pack_noise(noise, n_periods + 1)
-    n_thr = int(act[0][1])
-    n_rec = n_periods // rec_every + 1
-    out = np.full((n_rec, FULL_FIXED + n_thr), np.nan)
-    summary = np.zeros(SUMMARY_SIZE)
-    x0 = pack_state(initial)
-    wall0 = _time.perf_counter()
-    n = run_full_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, nz, act, x0, period, dt, n_sub, n_periods, rec_every,
-                        out, float(position_tolerance), math.radians(attitude_tolerance_deg), summary)
-    loop_wall = _time.perf_counter() - wall0
-    status, message = "completed", ""
-    if summary[6]:
-        status = "diverged"
-        message = f"state left the finite range after t = {summary[7]:.6g} s"
+    r.plant, r.controller, r.trajectory = plant, controller, trajectory
+    r.current, r.disturbance, r.compensator, r.noise = current, disturbance, compensator, noise
+    r.n_rec = r.n_periods // r.rec_every + 1
+    r.Pp, r.Pc, r.G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    r.analytic = reference_is_analytic(trajectory)
+    r.Ref = pack_reference(trajectory) if r.analytic else np.zeros(REF_SIZE)
+    r.act = pack_actuators(actuators)
+    r.E, r.gm_vel, r.gm_slope = pack_environment(current, disturbance, compensator)
+    r.n_thr = int(r.act[0][1])
+    r.pos_tol, r.att_tol = float(position_tolerance), math.radians(attitude_tolerance_deg)
+    r.derive, r.metadata = derive, metadata
+    return r
 
-    # -- the result variables -----------------------------------------------------------
+
+def _pieces(r: _Prepared, chunk_records: int, progress, *, final_only: bool):
+    """The run in segments of ``chunk_records`` samples: a generator of SimulationResult."""
+    from ._loop import run_full_kernel
+    from .packing import FULL_FIXED, REF_ROW, SUMMARY_SIZE, new_carry, noise_stream, sample_reference_table
+
+    carry = new_carry(r.initial, r.n_thr)
+    draw = noise_stream(r.noise)
+    empty_table = np.empty((0, REF_ROW))
+    summary = np.zeros(SUMMARY_SIZE)
+    first = 0  # index of the piece's first sample in the run
+    piece = 0
+    while first < r.n_rec:
+        n_piece = min(chunk_records, r.n_rec - first)
+        k0 = first * r.rec_every
+        k1 = min((first + n_piece) * r.rec_every - 1, r.n_periods)  # the control instants of this piece
+        table = empty_table if r.analytic else sample_reference_table(r.trajectory, r.period, k0, k1)
+        nz = draw(k1 - k0 + 1)
+        out = np.full((n_piece, FULL_FIXED + r.n_thr), np.nan)
+        wall0 = _time.perf_counter()
+        n = run_full_kernel(r.Pp, r.Pc, r.G, r.Ref, table, r.E, r.gm_vel, r.gm_slope, nz, r.act, carry, k0, r.period,
+                            r.dt, r.n_sub, r.n_periods, k1, r.rec_every, out, r.pos_tol, r.att_tol, summary)
+        loop_wall = _time.perf_counter() - wall0
+        diverged = bool(summary[6])
+        last = diverged or first + n_piece >= r.n_rec
+        status, message = "running", ""
+        if diverged:
+            status, message = "diverged", f"state left the finite range after t = {summary[7]:.6g} s"
+        elif last:
+            status = "completed"
+        res = _result(r, out[:n], first, status, message, loop_wall)
+        del out, table, nz
+        if not final_only:
+            res.metadata.update(piece=piece, first_record=first, final=last)
+        if progress is not None:
+            progress(min(1.0, (first + n - 1) * r.rec_every * r.period / r.duration))
+        yield res
+        if last:
+            return
+        first += n_piece
+        piece += 1
+
+
+def _result(r: _Prepared, rows, first: int, status: str, message: str, loop_wall: float):
+    """The SimulationResult of the recorded rows ``rows`` (samples ``first ..`` of the run)."""
+    from .. import __version__
+    from ..geometry import rotation_angle
+    from ..sim.result import SimulationResult
+
     wall1 = _time.perf_counter()
-    rows = out[:n]
-    if derive == "recorder":
-        arrays = _derive_with_recorder(rows, n_rec, plant, controller, trajectory, act_obj, n_thr, current,
-                                       disturbance, compensator)
+    n = rows.shape[0]
+    ctrl, comp, dist, cur = r.controller, r.compensator, r.disturbance, r.current
+    if r.derive == "recorder":
+        arrays = _derive_with_recorder(rows, n, r.plant, ctrl, r.trajectory, r.act_obj, r.n_thr, cur, dist, comp)
     else:
-        arrays = _arrays_from_rows(rows, controller, n_thr, current, disturbance, compensator)
-    if progress is not None:
-        progress(1.0)
+        arrays = _arrays_from_rows(rows, ctrl, r.n_thr, cur, dist, comp)
     derive_wall = _time.perf_counter() - wall1
-    continuous = False
     meta = {
         "auvtrack_version": __version__,
-        "vehicle": plant.key,
-        "controller_model": controller.params.key,
-        "controller": controller.describe(),
-        "actuators": act_obj.describe() if hasattr(act_obj, "describe") else type(act_obj).__name__,
-        "trajectory": trajectory.describe(),
-        "dt": dt,
-        "control_rate_hz": 0.0 if continuous else 1.0 / period,
-        "control_mode": "continuous" if continuous else "zero-order hold",
-        "duration": duration,
+        "vehicle": r.plant.key,
+        "controller_model": ctrl.params.key,
+        "controller": ctrl.describe(),
+        "actuators": r.act_obj.describe() if hasattr(r.act_obj, "describe") else type(r.act_obj).__name__,
+        "trajectory": r.trajectory.describe(),
+        "dt": r.dt,
+        "control_rate_hz": 1.0 / r.period,
+        "control_mode": "zero-order hold",
+        "duration": r.duration,
         "wall_time_s": loop_wall + derive_wall,
-        "compensator": compensator.describe() if compensator is not None else "none",
-        "disturbance_bound": disturbance.declared_bound() if hasattr(disturbance, "declared_bound") else "",
-        "current_bound": current.declared_bound() if hasattr(current, "declared_bound") else "",
-        "measurement_noise": noise.declared_bound() if noise is not None else "none",
+        "compensator": comp.describe() if comp is not None else "none",
+        "disturbance_bound": dist.declared_bound() if hasattr(dist, "declared_bound") else "",
+        "current_bound": cur.declared_bound() if hasattr(cur, "declared_bound") else "",
+        "measurement_noise": r.noise.declared_bound() if r.noise is not None else "none",
     }
-    meta.update(metadata or {})
+    meta.update(r.metadata or {})
     meta.update(path="compiled", run_wall_time_s=loop_wall, derive_wall_time_s=derive_wall)
+    act = r.act_obj
     return SimulationResult(
-        t=np.arange(n) * rec_every * period, arrays=arrays,
+        t=np.arange(first, first + n) * r.rec_every * r.period, arrays=arrays,  # simulate's t, sample for sample
         attitude_error=rotation_angle(arrays["Q"]) if n else np.zeros(0),
-        thrusters={"names": tuple(act_obj.names), "thrust_max": np.asarray(act_obj.thrust_max, dtype=float),
-                   "thrust_min": np.asarray(act_obj.thrust_min, dtype=float)},
+        thrusters={"names": tuple(act.names), "thrust_max": np.asarray(act.thrust_max, dtype=float),
+                   "thrust_min": np.asarray(act.thrust_min, dtype=float)},
         status=status, message=message, metadata=meta,
     )
 
@@ -331,29 +441,59 @@ def run_scenario_compiled(sc, progress=None, *, controller_type: str | None = No
 
     The result's metadata says which ran: ``path`` (``"compiled"`` or ``"reference"``),
     ``run_wall_time_s`` (the loop's wall time) and, on the reference path,
-    ``kernel_unsupported`` (the reason). With ``fallback=False`` an unsupported scenario
-    raises NotCompiledError (a NotImplementedError).
+    ``kernel_unsupported`` (the reason, one line; ``auvtrack run`` prints it). With
+    ``fallback=False`` an unsupported scenario raises NotCompiledError (a NotImplementedError).
     """
-    from ..errors import ConfigError
-    from ..sim.scenario import _mismatch_metadata, build_run, run_scenario
+    run, why = _scenario_run(sc, controller_type, ideal_actuation, fallback)
+    if why:
+        return _reference_fallback(sc, progress, controller_type, ideal_actuation, why)
+    return _scenario_call(simulate_compiled, sc, run, progress)
+
+
+def run_scenario_compiled_chunks(sc, chunk_records: int = 1000, progress=None, *, controller_type: str | None = None,
+                                 ideal_actuation: bool = False, fallback: bool = True):
+    """:func:`run_scenario_compiled` in pieces of at most ``chunk_records`` samples (an
+    iterator of SimulationResult, see :func:`simulate_compiled_chunks`; the scenario's
+    metadata is in every piece). On the reference path (``fallback`` and a scenario the
+    kernel does not run) the iterator yields one piece, the whole ``run_scenario`` result."""
+    run, why = _scenario_run(sc, controller_type, ideal_actuation, fallback)
+    if why:
+        return iter([_reference_fallback(sc, progress, controller_type, ideal_actuation, why)])
+    return _scenario_call(simulate_compiled_chunks, sc, run, progress, chunk_records=chunk_records)
+
+
+def _scenario_run(sc, controller_type, ideal_actuation, fallback):
+    """``(build_run(sc), "")``, or ``(run, reason)`` when the kernel does not run it and
+    ``fallback``; NotCompiledError without ``fallback``."""
+    from ..sim.scenario import build_run
 
     run = build_run(sc, controller_type=controller_type, ideal_actuation=ideal_actuation)
     ok, why = kernel_supports(run)
-    if not ok:
-        if not fallback:
-            raise NotCompiledError(f"kernels: {why}")
-        res = run_scenario(sc, progress, controller_type=controller_type, ideal_actuation=ideal_actuation)
-        res.metadata.update(path="reference", run_wall_time_s=res.metadata["wall_time_s"], kernel_unsupported=why)
-        return res
+    if not ok and not fallback:
+        raise NotCompiledError(f"kernels: {why}")
+    return run, ("" if ok else " ".join(why.split()))
+
+
+def _reference_fallback(sc, progress, controller_type, ideal_actuation, why):
+    from ..sim.scenario import run_scenario
+
+    res = run_scenario(sc, progress, controller_type=controller_type, ideal_actuation=ideal_actuation)
+    res.metadata.update(path="reference", run_wall_time_s=res.metadata["wall_time_s"], kernel_unsupported=why)
+    return res
+
+
+def _scenario_call(fn, sc, run, progress, **kw):
+    from ..errors import ConfigError
+    from ..sim.scenario import _mismatch_metadata
+
     sim = sc.simulation
     try:
-        return simulate_compiled(run.plant, run.controller, run.trajectory, run.initial, sim.duration, dt=sim.dt,
-                                 control_rate=sim.control_rate_hz, record_dt=sim.record_dt, progress=progress,
-                                 current=run.current, disturbance=run.disturbance, compensator=run.compensator,
-                                 noise=run.noise, actuators=run.actuators,
-                                 metadata={"scenario_name": sc.scenario.name,
-                                           "scenario_description": sc.scenario.description,
-                                           "scenario_toml": sc.text, **_mismatch_metadata(run)})
+        return fn(run.plant, run.controller, run.trajectory, run.initial, sim.duration, dt=sim.dt,
+                  control_rate=sim.control_rate_hz, record_dt=sim.record_dt, progress=progress,
+                  current=run.current, disturbance=run.disturbance, compensator=run.compensator,
+                  noise=run.noise, actuators=run.actuators,
+                  metadata={"scenario_name": sc.scenario.name, "scenario_description": sc.scenario.description,
+                            "scenario_toml": sc.text, **_mismatch_metadata(run)}, **kw)
     except ConfigError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith("simulation") else f"simulation: {msg}") from None

@@ -299,6 +299,28 @@ for _name, _w in [("t", 1), ("p_n", 3), ("R_nb", 9), ("nu_b", 3), ("omega_b", 3)
 FULL_FIXED = _i  # 86
 
 
+#: The carry of a run between two segments of the loop (``_loop._run_full``), a float vector
+#: of ``CARRY_FIXED + n_thrusters``::
+#:
+#:     [0:18] state p_n, R_nb (row-major), nu_b, omega_b (pack_state's layout)
+#:     [18:36] compensator states   [36] dissipated energy   [37] the trapezoid's previous rate
+#:     [38] last check sample outside the tolerances   [39] check samples so far   [40] peak |x|
+#:     [41] last |x|   [42] last attitude error   [43] V(0)   [44] last V   [45] last time
+#:     [46] next control instant k   [47] diverged   [48] started   [49] finished
+#:     [50:50+n] thruster states
+C_STATE, C_COMP, C_DISSIPATED, C_DISS_PREV, C_LAST_OUT, C_N_CHECK, C_PEAK_PE = 0, 18, 36, 37, 38, 39, 40
+C_FINAL_PE, C_FINAL_ATT, C_V0, C_V_LAST, C_T_LAST, C_K, C_DIVERGED, C_STARTED, C_DONE = 41, 42, 43, 44, 45, 46, 47, 48, 49
+CARRY_FIXED = 50
+
+
+def new_carry(initial, n_thrusters: int) -> NDArray[np.float64]:
+    """The carry of a run that has not started: the initial state, the rest zero (the loop
+    sets the compensator's initial state and its bookkeeping at ``k = 0``)."""
+    c = np.zeros(CARRY_FIXED + int(n_thrusters))
+    c[:STATE_SIZE] = pack_state(initial)
+    return c
+
+
 def pack_actuators(actuators) -> tuple:
     """The thruster tuple ``(ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv, table)`` of
     the full loop from ``None``/:class:`~auvtrack.actuators.IdealActuation` (``ai[0] = 0``)
@@ -388,12 +410,19 @@ def pack_environment(current=None, disturbance=None, compensator=None):
 def pack_noise(noise, n_samples: int) -> NDArray[np.float64]:
     """The scaled normals ``(n_samples, 12)`` a fresh ``noise.sampler()`` would draw, one
     row per control instant (``n_p, n_theta, n_nu, n_omega``); ``(0, 12)`` without noise."""
+    return noise_stream(noise)(n_samples)
+
+
+def noise_stream(noise):
+    """``draw(m) -> (m, 12)``: the next ``m`` rows of scaled normals of one fresh
+    ``noise.sampler()`` (consecutive draws continue the same stream, so a run drawn piece
+    by piece sees the numbers of one draw); ``(0, 12)`` without noise."""
     if noise is None:
-        return np.zeros((0, 12))
+        return lambda m: np.zeros((0, 12))
     from ..disturbances.noise import MeasurementNoise
 
     if type(noise) is not MeasurementNoise:
         raise NotCompiledError(f"kernels: noise {type(noise).__name__} is not compiled; expected "
                                   "MeasurementNoise")
     s = noise.sampler()
-    return np.ascontiguousarray(s._rng.standard_normal((int(n_samples), 12)) * s._std)
+    return lambda m: np.ascontiguousarray(s._rng.standard_normal((int(m), 12)) * s._std)
