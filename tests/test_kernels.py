@@ -344,12 +344,6 @@ from auvtrack.schema import RESULT_VARIABLES  # noqa: E402
 from auvtrack.sim.scenario import (build_run, bundled_scenario_path, bundled_scenarios, load_scenario,  # noqa: E402
                                    run_scenario)
 
-#: bundled scenarios the compiled loop does not run, and the component that stops it
-UNSUPPORTED = {
-    "current_paper": "PaperRejection", "internal_model_rejection": "InternalModelDisturbance",
-    "sheared_current_tether": "DepthProfileCurrent",
-}
-
 #: bundled scenarios whose reference has no analytic kernel: sampled at the control instants
 SAMPLED_REFERENCE = {"compare_flip", "compare_pitch90", "flip", "csv_track", "thrust_schedule", "survey"}
 
@@ -400,7 +394,7 @@ class _OneUlp:
 
 def test_bundled_scenarios_listed():
     names = set(bundled_scenarios())
-    assert set(UNSUPPORTED) <= names and SENSITIVE <= names - set(UNSUPPORTED)
+    assert SENSITIVE <= names and SAMPLED_REFERENCE <= names
 
 
 @pytest.mark.parametrize("name", bundled_scenarios())
@@ -408,15 +402,7 @@ def test_bundled_scenario_agrees_with_simulate(name):
     sc = load_scenario(bundled_scenario_path(name))
     run = build_run(sc)
     ok, why = kernels.kernel_supports(run)
-    if name in UNSUPPORTED:
-        assert not ok and UNSUPPORTED[name] in why, why
-        res = kernels.run_scenario_compiled(sc, fallback=True) if name == "thrust_schedule" else None
-        if res is not None:  # the fallback runs the reference and says so
-            assert res.metadata["path"] == "reference" and UNSUPPORTED[name] in res.metadata["kernel_unsupported"]
-        with pytest.raises(NotCompiledError, match=UNSUPPORTED[name]):
-            kernels.run_scenario_compiled(sc, fallback=False)
-        return
-    assert ok, why
+    assert ok, why  # every bundled scenario runs compiled
     ref = run_scenario(sc)
     got = kernels.run_scenario_compiled(sc, fallback=False)
     assert got.metadata["path"] == "compiled" and got.metadata["run_wall_time_s"] > 0
@@ -634,6 +620,183 @@ def test_divergence_full_loop():
     got = kernels.simulate_compiled(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
     assert got.status == ref.status == "diverged" and got.message == ref.message
     assert len(got.t) == len(ref.t)
+
+
+# -- environment: time- and state-dependent wrenches, depth-profile current ---------------------
+
+def _wrench_parts():
+    from auvtrack.disturbances import SinusoidWrench, StepWrench, TetherDrag
+
+    return [ConstantWrench([3.0, -2.0, 4.0], [0.2, -0.1, 0.3]), ConstantWorldForce([5.0, 1.0, -2.0], [0.0, 0.1, 0.0]),
+            StepWrench([(1.0, [2.0, 0, 0], [0, 0, 0.1]), (3.0, [0, 1.0, -1.0], [0.05, 0, 0.2])]),
+            SinusoidWrench([2.0, 1.0, 3.0], [0.05, 0.05, 0.0], 0.125, phase=0.3, bias_force=[0.1, 0, 0],
+                           bias_torque=[0, 0, -0.02]),
+            TetherDrag([-0.2, 0.0, -0.1], diameter=0.0076, length=30.0, max_speed=1.0)]
+
+
+def test_disturbance_kernel_equals_the_classes(rng):
+    """Each wrench class and their sum (nested sums flattened) at random times and states,
+    and the step at its switch times (the new value from t_i on), to 1e-14."""
+    from auvtrack.disturbances import SumOfWrenches
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    parts = _wrench_parts()
+    cases = parts + [SumOfWrenches(parts), SumOfWrenches([parts[2], SumOfWrenches(parts[3:])])]
+    for d in cases:
+        D = pack_disturbance(d)
+        for t in np.concatenate([[0.0, 0.999999, 1.0, 3.0, 3.0000001], rng.uniform(0.0, 20.0, 30)]):
+            p, R, nu, om = random_state(rng)
+            got = _loop.disturbance_at(float(t), T(p), T(R), T(nu), T(om), D)
+            want = d(float(t), p, R, nu, om)
+            for g, w in zip(got, want):
+                close(g, w, 1e-14, scale=1e-300 if np.any(w) else 1.0)
+
+
+def test_depth_current_kernel_equals_the_class(rng):
+    """DepthProfileCurrent's interpolation (held above and below the table, the segment
+    below at a table depth) and a_c = dv_c/dz (R nu)_z, to 1e-15."""
+    from auvtrack.disturbances import DepthProfileCurrent
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    cur = DepthProfileCurrent.from_csv("current_profile.csv")
+    D = pack_disturbance(None, cur)
+    for z in np.concatenate([[-1.0, 0.0, 2.0, 5.0, 19.999, 20.0, 25.0], rng.uniform(-2.0, 22.0, 40)]):
+        _, R, nu, _ = random_state(rng)
+        p = np.array([1.0, -2.0, z])
+        mode, v, a = _loop.depth_current(T(p), T(R), T(nu), D)
+        v_want, a_want = cur(0.0, p, R @ nu)
+        assert mode == 2
+        close(v, v_want, 1e-15, scale=1.0)
+        close(a, a_want, 1e-15, scale=1.0)
+
+
+def test_uncompiled_disturbance_is_named():
+    from auvtrack.kernels.packing import pack_disturbance
+    from auvtrack.disturbances import SumOfWrenches
+
+    class Gust:
+        def __call__(self, t, p, R, nu, om):
+            return np.zeros(3), np.zeros(3)
+
+        def declared_bound(self):
+            return ""
+
+        def bound_ratio(self, *a):
+            return 0.0
+
+    with pytest.raises(NotCompiledError, match="disturbance Gust is not compiled"):
+        pack_disturbance(SumOfWrenches([ConstantWrench([1.0, 0, 0]), Gust()]))
+
+
+# -- the paper's rejection (25)-(30) and internal-model disturbance (16)-(18) -------------------
+
+def _internal_model(zeta_f=(0.0, 2.0, 4.0), zeta_t=(3.0, 0.0, 0.0), Xi0_f=(0.1, 0.0, 0.2), Xi0_t=(0.0, 0.1, 0.0)):
+    from auvtrack.disturbances.internal_model import ConingChannel, InternalModel
+
+    f = ConingChannel(P=[[0.01, 0.002, 0.0], [0.002, 0.012, 0.0], [0.0, 0.0, 0.009]], estimate0=[5.0, -3.0, 2.0],
+                      Xi0=Xi0_f, eps=0.02, zeta=np.radians(zeta_f), kappa=0.01, name="force")
+    t = ConingChannel(P=[4.0, 3.0, 5.0], estimate0=[0.2, -0.1, 0.1], Xi0=Xi0_t, eps=0.05, zeta=np.radians(zeta_t),
+                      kappa=0.02, name="torque")
+    return InternalModel(f, t)
+
+
+def test_internal_model_disturbance_kernel_equals_the_class(rng):
+    """(16)-(18) with the closed-form generator (29)-(30), b(t), the transient (21) and a
+    scale != 1, against InternalModelDisturbance, to 1e-13 of its size."""
+    from auvtrack.disturbances.internal_model import InternalModelDisturbance
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    d = InternalModelDisturbance(_internal_model(), b_amplitude=0.3, b_frequency=0.05, transient_force=[0.2, 0, -0.1],
+                                 transient_torque=[0.0, 0.05, 0.0], scale=1.3)
+    D = pack_disturbance(d)
+    for t in np.concatenate([[0.0], rng.uniform(0.0, 300.0, 60)]):
+        p, R, nu, om = random_state(rng)
+        got = _loop.disturbance_at(float(t), T(p), T(R), T(nu), T(om), D)
+        for g, w in zip(got, d(float(t), p, R, nu, om)):
+            close(g, w, 1e-13)
+
+
+@pytest.mark.parametrize("with_eta", [True, False])
+def test_generator_steps_are_rkmk4s_stages(with_eta):
+    """The generator (29)-(30) integrated alone equals, bit for bit, its part of rkmk4_step
+    on the closed-loop state, because its derivative depends on no other state: the numpy
+    integrator with PaperRejection.derivative (generator estimates), or (observer estimates)
+    (30) alone, 400 steps."""
+    from auvtrack.control import PaperRejection
+    from auvtrack.geometry import cross as gcross
+    from auvtrack.kernels import _loop
+
+    model = _internal_model()
+    comp, ch = PaperRejection(model), model.force
+
+    def field(t, R, z):
+        if with_eta:
+            d = comp.derivative(t, np.concatenate([z, np.zeros(6)]), None, None, None, None, None, None)[:6]
+        else:
+            d = np.concatenate([np.zeros(3), gcross(ch.zeta, z[3:6])])
+        return np.zeros(3), d
+
+    h, n = 0.005, 400
+    R, z = np.eye(3), np.concatenate([ch.eta_bar0, ch.Xi0])
+    for j in range(n):
+        R, z = rkmk4_step(field, j * h, R, z, h)
+    got = _loop.generator_steps(T(ch.eta_bar0), T(ch.Xi0), ch.eps, ch.kappa, T(ch.zeta), h, n, with_eta)
+    np.testing.assert_array_equal(np.concatenate(got), z)
+    assert np.abs(z[3:] - ch.Xi0).max() > 1e-3  # Xi_bar turned
+
+
+def test_paper_rejection_with_observer_estimates_agrees():
+    """PaperRejection with the momentum observer's estimates (eq. 27 with eta_bar = P^1/2 R^T F_hat)
+    under a constant current and a constant world force: compiled = simulate to 1e-9."""
+    from auvtrack.control import MomentumObserver, PaperRejection
+
+    run = build_run(load_scenario(bundled_scenario_path("current_paper")))
+    zero = (0.0, 0.0, 0.0)
+    comp = PaperRejection(_internal_model(zero, zero, zero, zero), estimates="observer",
+                          observer=MomentumObserver(run.controller.params, 1.0, 1.5))
+    got, ref = _short_run("current_paper", 20.0, compensator=comp, disturbance=ConstantWorldForce([3.0, -1.0, 2.0]))
+    errs = result_errors(got, ref)
+    assert max(errs.values()) <= LOOP_RTOL, errs
+    assert np.abs(ref.phi_comp[-1]).max() > 1.0  # the estimates are at work
+
+
+class _Gust:
+    """A user-defined disturbance class: the loop cannot compile it."""
+
+    def __call__(self, t, p_n, R_nb, nu_b, omega_b):
+        return np.array([1.0, 0.0, 0.5 * math.sin(t)]), np.zeros(3)
+
+    def declared_bound(self):
+        return "|F| <= 1.2 N"
+
+    def bound_ratio(self, t, p_n, R_nb, nu_b, omega_b):
+        return 1.0
+
+
+def test_user_component_falls_back_with_a_one_line_notice(monkeypatch):
+    """A scenario whose run holds a user-defined disturbance class runs on the reference
+    path with the reason in one line (``auvtrack run`` prints it); fallback=False raises."""
+    import auvtrack.sim.scenario as scenario_module
+
+    real = scenario_module.build_run
+    monkeypatch.setattr(scenario_module, "build_run",
+                        lambda sc, **kw: real(sc, **kw).model_copy(update={"disturbance": _Gust()}))
+    text = bundled_scenario_path("circle").read_text().replace("duration = 40.0", "duration = 2.0")
+    sc = scenario_module.parse_scenario(text, folder=bundled_scenario_path("circle").parent)
+    res = kernels.run_scenario_compiled(sc)
+    why = res.metadata["kernel_unsupported"]
+    assert res.metadata["path"] == "reference" and res.status == "completed"
+    assert "disturbance _Gust is not compiled" in why and "\n" not in why
+    assert np.allclose(res.disturbance_bound_ratio, 1.0)  # the user's class ran
+    (piece,) = kernels.run_scenario_compiled_chunks(sc, 50)
+    assert piece.metadata["path"] == "reference" and len(piece.t) == len(res.t)
+    with pytest.raises(NotCompiledError, match="_Gust"):
+        kernels.run_scenario_compiled(sc, fallback=False)
+    with pytest.raises(NotCompiledError, match="_Gust"):
+        kernels.run_scenario_compiled_chunks(sc, 50, fallback=False)
 
 
 # -- resumable segments: the run in pieces (simulate_compiled_chunks) ------------------------

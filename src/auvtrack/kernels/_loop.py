@@ -6,23 +6,27 @@ One control period, as ``simulate`` (docs/seams.md):
 
 1. the measurement (true state, or corrupted by pre-drawn noise) and the reference;
 2. the compensator's output (momentum observer, ``phi_u^c = R^T F_hat``, ``tau_u^c =
-   tau_hat``), then the geometric law (8)-(9) minus the compensation (25)-(26);
+   tau_hat``; or the paper's (27)-(28) from the generator (29)-(30) or from the observer's
+   estimates), then the geometric law (8)-(9) minus the compensation (25)-(26);
 3. the thruster commands: ideal (the demand), the clipped pseudo-inverse, or the
    saturating box-constrained least squares (:func:`allocate_saturating`, the active-set
    method of :class:`auvtrack.actuators.SaturatingAllocator` step for step), **held**;
 4. ``n_sub`` RKMK4 steps of the augmented state ``(R, p, nu, Omega, xi, T)``: plant under
    the thrust produced (the first-order lag ``T' = (u - T)/tau`` moves within the period),
-   the disturbance wrench and the current at the stage time; the observer state with the
-   measurement held and the **applied** wrench;
+   the disturbance wrench and the current at the stage time and state; the observer state
+   with the measurement held and the **applied** wrench; the paper's generator (which
+   depends on no other state) over the same steps (:func:`generator_steps`);
 5. one row of :data:`FULL_COLUMNS` every ``record_every`` periods (the state, demand,
    applied wrench, thrust, saturated flag, compensation and dissipated energy; the
    Python side derives the remaining result variables with the numpy recorder).
 
 Thruster data arrive as a tuple ``act = (ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv,
 table)`` built by :func:`auvtrack.kernels.packing.pack_actuators`; the environment as a
-float vector ``E`` (:data:`auvtrack.kernels.packing.ENV_SIZE`) and the arrays ``gm_vel``,
-``gm_slope`` (Gauss-Markov current path) and ``noise`` (pre-drawn, scaled normals, one
-row of 12 per control instant).
+float vector ``E`` (:data:`auvtrack.kernels.packing.ENV_SIZE`), the arrays ``gm_vel``,
+``gm_slope`` (Gauss-Markov current path), ``D`` (the disturbance's parts and a depth
+profile, :func:`auvtrack.kernels.packing.pack_disturbance`) and ``noise`` (pre-drawn,
+scaled normals, one row of 12 per control instant); a run's state between two segments as
+the carry (:data:`auvtrack.kernels.packing.CARRY_FIXED`).
 
 This module imports numba; import it only through :mod:`auvtrack.kernels`.
 """
@@ -251,10 +255,12 @@ def body_accelerations_current(R, nu, om, f_b, t_b, P, mode, vc, ac):
 
 @njit(inline="always", **_JIT)
 def current_at(t, E, gm_vel, gm_slope):
-    """``(mode, v_c, a_c)`` at ``t``: ``E[0]`` 0 none, 1 constant ``E[1:4]``, 2 Gauss-Markov
-    path (grid step ``E[4]``, linear interpolation, as GaussMarkovCurrent.__call__)."""
+    """``(mode, v_c, a_c)`` at ``t`` of a current that depends on time only: ``E[0]`` 0 none,
+    1 constant ``E[1:4]``, 2 Gauss-Markov path (grid step ``E[4]``, linear interpolation, as
+    GaussMarkovCurrent.__call__); 3 (a depth profile, evaluated at the state by
+    :func:`depth_current`) gives still water here."""
     kind = int(E[0])
-    if kind == 0:
+    if kind == 0 or kind == 3:
         return 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     if kind == 1:
         return 1, (E[1], E[2], E[3]), (0.0, 0.0, 0.0)
@@ -268,13 +274,139 @@ def current_at(t, E, gm_vel, gm_slope):
 
 
 @njit(inline="always", **_JIT)
-def disturbance_at(R, E):
-    """``(phi_u, tau_u)``: ``E[5]`` 0 none, 1 ConstantWrench ``E[6:9], E[9:12]``,
-    2 ConstantWorldForce (``R^T E[6:9]``, torque ``E[9:12]``)."""
-    kind = E[5]
-    if kind == 1.0:
-        return (E[6], E[7], E[8]), (E[9], E[10], E[11])
-    return mtv(R, (E[6], E[7], E[8])), (E[9], E[10], E[11])
+def depth_current(p, R, nu, D):
+    """``(2, v_c, a_c)`` of DepthProfileCurrent at the state: each NED component linear in
+    the depth ``z = p[2]`` between the table's depths (rows ``D[0, 2] ..`` of ``D``: depth,
+    v_c, slope), held beyond them; ``a_c = dv_c/dz * (R nu)[2]`` (zero outside the table; at
+    a table depth the segment below), as DepthProfileCurrent.__call__."""
+    r0 = int(D[0, 2])
+    n = int(D[0, 3])
+    z = p[2]
+    k = -1  # searchsorted(depths, z, side="right") - 1
+    for i in range(n):
+        if D[r0 + i, 0] <= z:
+            k = i
+        else:
+            break
+    if k < 0:
+        return 2, (D[r0, 1], D[r0, 2], D[r0, 3]), (0.0, 0.0, 0.0)
+    if k >= n - 1:
+        e = r0 + n - 1
+        return 2, (D[e, 1], D[e, 2], D[e, 3]), (0.0, 0.0, 0.0)
+    row = D[r0 + k]
+    dz = z - row[0]
+    dpz = R[6] * nu[0] + R[7] * nu[1] + R[8] * nu[2]  # (R nu)[2], the depth rate
+    return 2, (row[1] + row[4] * dz, row[2] + row[5] * dz, row[3] + row[6] * dz), (row[4] * dpz, row[5] * dpz,
+                                                                                  row[6] * dpz)
+
+
+@njit(**_JIT)
+def _internal_model_channel(d, o, t, b, scale):
+    """One channel of InternalModelDisturbance at ``t`` (``ConingChannel.closed_form`` and
+    ``_channel``): the closed-form solution of (29)-(30),
+    ``Xi_bar = exp(t hat(zeta)) Xi0``,
+    ``eta_bar = e^{-eps t} eta_bar0 - kappa (eps I + hat(zeta))^-1 (exp(t hat(zeta)) - e^{-eps t} I) Xi0``,
+    then ``Xi = Xi_bar + b eta_bar`` (18) and
+    ``phi = P^-1/2 (scale (eta_bar + Xi x eta_bar) + e^{-eps t} exp(t hat(zeta)) e0)`` (16)-(17), (21).
+    Row ``d`` from ``o``: zeta (3), eps, kappa, Xi0 (3), eta_bar0 (3), resolvent (9), P^-1/2 (9), e0 (3)."""
+    zeta = (d[o], d[o + 1], d[o + 2])
+    eps, kappa = d[o + 3], d[o + 4]
+    Xi0 = (d[o + 5], d[o + 6], d[o + 7])
+    eta0 = (d[o + 8], d[o + 9], d[o + 10])
+    Em = exp_so3(scl(t, zeta))
+    decay = math.exp(-eps * t)
+    Xi_bar = mv(Em, Xi0)  # (30)
+    Ed = (Em[0] - decay, Em[1], Em[2], Em[3], Em[4] - decay, Em[5], Em[6], Em[7], Em[8] - decay)
+    eta = sub(scl(decay, eta0), scl(kappa, mv(mat(d, o + 11), mv(Ed, Xi0))))  # (29), closed form
+    Xi = add(Xi_bar, scl(b, eta))  # (18)
+    transient = scl(math.exp(-eps * t), mv(exp_so3(scl(t, zeta)), (d[o + 29], d[o + 30], d[o + 31])))  # (21)
+    return mv(mat(d, o + 20), add(scl(scale, add(eta, cross(Xi, eta))), transient))  # (16)-(17)
+
+
+@njit(inline="always", **_JIT)
+def coning_signal(Sinv, eta, Xi):
+    """``P^-1/2 (I + hat(Xi)) eta`` (ConingChannel.signal: (16) with Xi, (27) with Xi_bar)."""
+    return mv(Sinv, add(eta, cross(Xi, eta)))
+
+
+@njit(inline="always", **_JIT)
+def _generator_rates(eta, Xi, eps, kappa, zeta):
+    """(29)-(30), errata: ``(-eps eta_bar - kappa Xi_bar, zeta x Xi_bar)`` (ConingChannel.rates)."""
+    return sub(scl(-eps, eta), scl(kappa, Xi)), cross(zeta, Xi)
+
+
+@njit(**_JIT)
+def generator_steps(eta, Xi, eps, kappa, zeta, h, n_steps, with_eta):
+    """``n_steps`` RK4 steps of the generator (29)-(30) of one channel (``with_eta`` False:
+    only ``Xi' = zeta x Xi``, as with observer estimates). Its state enters no other state's
+    derivative and no other state enters its own, so these are exactly the generator's
+    stages of ``rkmk4_step`` on the whole closed-loop state (same operations, same order)."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    z3 = (0.0, 0.0, 0.0)
+    for _ in range(n_steps):
+        if with_eta:
+            a1, b1 = _generator_rates(eta, Xi, eps, kappa, zeta)
+            a2, b2 = _generator_rates(add(eta, scl(hh, a1)), add(Xi, scl(hh, b1)), eps, kappa, zeta)
+            a3, b3 = _generator_rates(add(eta, scl(hh, a2)), add(Xi, scl(hh, b2)), eps, kappa, zeta)
+            a4, b4 = _generator_rates(add(eta, scl(h, a3)), add(Xi, scl(h, b3)), eps, kappa, zeta)
+            eta = _rk_comb(eta, h6, a1, a2, a3, a4)
+        else:
+            b1 = cross(zeta, Xi)
+            b2 = cross(zeta, add(Xi, scl(hh, b1)))
+            b3 = cross(zeta, add(Xi, scl(hh, b2)))
+            b4 = cross(zeta, add(Xi, scl(h, b3)))
+            a1 = z3
+        Xi = _rk_comb(Xi, h6, b1, b2, b3, b4)
+    return eta, Xi
+
+
+@njit(inline="always", **_JIT)
+def disturbance_at(t, p, R, nu, om, D):
+    """``(phi_u, tau_u)`` [N, N m, body] of the disturbance wrench at time ``t`` and the
+    state: the sum over the parts in rows ``1 .. D[0, 0]`` of ``D`` (packing.pack_disturbance),
+    each as its class's ``__call__``: 1 ConstantWrench, 2 ConstantWorldForce, 3 StepWrench,
+    4 SinusoidWrench, 5 TetherDrag, 6 InternalModelDisturbance; added in order from zero,
+    as SumOfWrenches."""
+    f = (0.0, 0.0, 0.0)
+    tq = (0.0, 0.0, 0.0)
+    for j in range(1, int(D[0, 0]) + 1):
+        d = D[j]
+        kind = d[0]
+        if kind == 1.0:  # ConstantWrench
+            pf, pt = (d[1], d[2], d[3]), (d[4], d[5], d[6])
+        elif kind == 2.0:  # ConstantWorldForce: R^T F_n
+            pf, pt = mtv(R, (d[1], d[2], d[3])), (d[4], d[5], d[6])
+        elif kind == 3.0:  # StepWrench: the last step with t_i <= t, zero before the first
+            r0 = int(d[1])
+            i = -1
+            for m in range(int(d[2])):
+                if D[r0 + m, 0] <= t:
+                    i = m
+                else:
+                    break
+            if i < 0:
+                pf, pt = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+            else:
+                sr = D[r0 + i]
+                pf, pt = (sr[1], sr[2], sr[3]), (sr[4], sr[5], sr[6])
+        elif kind == 4.0:  # SinusoidWrench: bias + amplitude sin(2 pi f t + phase)
+            sn = math.sin(2.0 * math.pi * d[7] * t + d[8])
+            pf = (d[9] + d[1] * sn, d[10] + d[2] * sn, d[11] + d[3] * sn)
+            pt = (d[12] + d[4] * sn, d[13] + d[5] * sn, d[14] + d[6] * sn)
+        elif kind == 5.0:  # TetherDrag: F_n = -k |v_n| v_n at the attachment, v_n = R (nu + omega x a)
+            a = (d[1], d[2], d[3])
+            vn = mv(R, add(nu, cross(om, a)))
+            c = -d[4] * math.sqrt(vn[0] ** 2 + vn[1] ** 2 + vn[2] ** 2)
+            pf = mtv(R, scl(c, vn))
+            pt = cross(a, pf)
+        else:  # InternalModelDisturbance, (16)-(18)
+            b = d[1] * math.sin(2.0 * math.pi * d[2] * t)  # b(t) of (18)
+            pf = _internal_model_channel(d, 4, t, b, d[3])
+            pt = _internal_model_channel(d, 36, t, b, d[3])
+        f = add(f, pf)
+        tq = add(tq, pt)
+    return f, tq
 
 
 @njit(inline="always", **_JIT)
@@ -340,15 +472,18 @@ def lyapunov_rate(x, Q, v, w, R, nu, om, dp, dnu, dom, ref, Pc, G):
 
 
 @njit(**_JIT)
-def recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E, gm_vel, gm_slope):
+def recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E, gm_vel, gm_slope, D):
     """``(V', phi_u, tau_u)`` at a sample, as ``Recorder.record``: the true plant's
-    accelerations under the applied wrench (disturbance and current at ``t``), V' by the
-    chain rule, the lumped disturbance seen through the controller's model."""
+    accelerations under the applied wrench (disturbance and current at ``t`` and the
+    state), V' by the chain rule, the lumped disturbance seen through the controller's model."""
     f, tq = fa, ta
-    if E[5] != 0.0:
-        phi_d, tau_d = disturbance_at(R, E)
+    if D[0, 0] > 0.0:
+        phi_d, tau_d = disturbance_at(t, p, R, nu, om, D)
         f, tq = add(fa, phi_d), add(ta, tau_d)
-    mode, vc, ac = current_at(t, E, gm_vel, gm_slope)
+    if D[0, 1] != 0.0:
+        mode, vc, ac = depth_current(p, R, nu, D)
+    else:
+        mode, vc, ac = current_at(t, E, gm_vel, gm_slope)
     dnu, dom = body_accelerations_current(R, nu, om, f, tq, Pp, mode, vc, ac)
     Vd = lyapunov_rate(x, Q, v, w, R, nu, om, mv(R, nu), dnu, dom, ref, Pc, G)
     f_nom, t_nom = nominal_wrench(R, nu, om, Pc)
@@ -368,12 +503,13 @@ TH_TAU, TH_CMD, TH_K, TH_T, TH_TS = 6, 7, 8, 12, 13
 
 
 @njit(inline="always", **_JIT)
-def _field(R, p, nu, om, xF, xT, srow, ks, cur, obs, dist, Pp, TH, lag, f_fix, t_fix):
-    """``(dp, dnu, dom, dxF, dxT)`` at one stage; with ``lag`` the thrust is the state
-    ``TH[srow]`` and its rate goes to ``TH[ks]``, else the held command's wrench
-    ``(f_fix, t_fix)`` is applied. ``cur = (mode, v_c, a_c)`` at the stage time; ``obs`` the
-    observer's terms that are constant over the period (measurement held); ``dist`` the
-    disturbance wrench."""
+def _field(tt, R, p, nu, om, xF, xT, srow, ks, cur, obs, D, Pp, TH, lag, f_fix, t_fix):
+    """``(dp, dnu, dom, dxF, dxT)`` at one stage (time ``tt``); with ``lag`` the thrust is the
+    state ``TH[srow]`` and its rate goes to ``TH[ks]``, else the held command's wrench
+    ``(f_fix, t_fix)`` is applied. ``cur = (mode, v_c, a_c)`` at the stage time (a depth
+    profile in ``D`` is evaluated here, at the stage state); ``obs`` the observer's terms that
+    are constant over the period (measurement held); ``D`` the disturbance parts
+    (:func:`disturbance_at`, at the stage time and state, as ``simulate``'s plant_accel)."""
     if lag:
         n = TH.shape[1]
         a0 = a1 = a2 = a3 = a4 = a5 = 0.0
@@ -390,9 +526,11 @@ def _field(R, p, nu, om, xF, xT, srow, ks, cur, obs, dist, Pp, TH, lag, f_fix, t
     else:
         f, tq = f_fix, t_fix
     fa, ta = f, tq
-    if dist[0] != 0.0:
-        phi_u = dist[1] if dist[0] == 1.0 else mtv(R, dist[1])
-        fa, ta = add(f, phi_u), add(tq, dist[2])
+    if D[0, 0] > 0.0:
+        phi_u, tau_u = disturbance_at(tt, p, R, nu, om, D)
+        fa, ta = add(f, phi_u), add(tq, tau_u)
+    if D[0, 1] != 0.0:
+        cur = depth_current(p, R, nu, D)
     dnu, dom = body_accelerations_current(R, nu, om, fa, ta, Pp, cur[0], cur[1], cur[2])
     dp = mv(R, nu)
     if obs[0] != 0.0:  # MomentumObserver.derivative with the measurement held
@@ -413,12 +551,14 @@ def _stage_T(TH, hh, ks):
 
 
 @njit(inline="always", **_JIT)
-def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag, f_fix, t_fix):
-    """One RKMK4 step (``lie_rk4.rkmk4_step``) of the augmented state; the thruster states
-    ``TH[12]`` are advanced in place when ``lag``; ``c1, c2, c4`` the current at the stage
-    times ``t, t + h/2, t + h``."""
+def rkmk4_step_full(R, p, nu, om, xF, xT, t, h, c1, c2, c4, obs, D, Pp, TH, lag, f_fix, t_fix):
+    """One RKMK4 step (``lie_rk4.rkmk4_step``) from time ``t`` of the augmented state; the
+    thruster states ``TH[12]`` are advanced in place when ``lag``; ``c1, c2, c4`` the current
+    at the stage times ``t, t + h/2, t + h``; ``D`` the disturbance parts (and depth profile)."""
     hh = 0.5 * h
-    dp1, dn1, do1, dF1, dT1 = _field(R, p, nu, om, xF, xT, TH_T, TH_K, c1, obs, dist, Pp, TH, lag, f_fix, t_fix)
+    t2 = t + 0.5 * h  # the stage times of rkmk4_step
+    t4 = t + h
+    dp1, dn1, do1, dF1, dT1 = _field(t, R, p, nu, om, xF, xT, TH_T, TH_K, c1, obs, D, Pp, TH, lag, f_fix, t_fix)
     U1 = scl(h, om)
     u = scl(0.5, U1)
     R2 = mm(R, exp_so3(u))
@@ -426,7 +566,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
     xF2, xT2 = add(xF, scl(hh, dF1)), add(xT, scl(hh, dT1))
     if lag:
         _stage_T(TH, hh, TH_K)
-    dp2, dn2, do2, dF2, dT2 = _field(R2, p2, nu2, om2, xF2, xT2, TH_TS, TH_K + 1, c2, obs, dist, Pp, TH, lag,
+    dp2, dn2, do2, dF2, dT2 = _field(t2, R2, p2, nu2, om2, xF2, xT2, TH_TS, TH_K + 1, c2, obs, D, Pp, TH, lag,
                                       f_fix, t_fix)
     U2 = scl(h, dexp_inv_so3(neg(u), om2))
     u = scl(0.5, U2)
@@ -435,7 +575,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
     xF3, xT3 = add(xF, scl(hh, dF2)), add(xT, scl(hh, dT2))
     if lag:
         _stage_T(TH, hh, TH_K + 1)
-    dp3, dn3, do3, dF3, dT3 = _field(R3, p3, nu3, om3, xF3, xT3, TH_TS, TH_K + 2, c2, obs, dist, Pp, TH, lag,
+    dp3, dn3, do3, dF3, dT3 = _field(t2, R3, p3, nu3, om3, xF3, xT3, TH_TS, TH_K + 2, c2, obs, D, Pp, TH, lag,
                                       f_fix, t_fix)
     U3 = scl(h, dexp_inv_so3(neg(u), om3))
     R4 = mm(R, exp_so3(U3))
@@ -443,7 +583,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
     xF4, xT4 = add(xF, scl(h, dF3)), add(xT, scl(h, dT3))
     if lag:
         _stage_T(TH, h, TH_K + 2)
-    dp4, dn4, do4, dF4, dT4 = _field(R4, p4, nu4, om4, xF4, xT4, TH_TS, TH_K + 3, c4, obs, dist, Pp, TH, lag,
+    dp4, dn4, do4, dF4, dT4 = _field(t4, R4, p4, nu4, om4, xF4, xT4, TH_TS, TH_K + 3, c4, obs, D, Pp, TH, lag,
                                       f_fix, t_fix)
     U4 = scl(h, dexp_inv_so3(neg(U3), om4))
     uu = ((U1[0] + 2.0 * U2[0] + 2.0 * U3[0] + U4[0]) / 6.0, (U1[1] + 2.0 * U2[1] + 2.0 * U3[1] + U4[1]) / 6.0,
@@ -463,7 +603,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
 
 
 @njit(**_JIT)
-def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist, Pp, TH, lag, f_fix,
+def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D, Pp, TH, lag, f_fix,
              t_fix):
     """The ``n_sub`` RKMK4 steps of one control period. ``gm``: the current is the
     Gauss-Markov path (evaluated at each stage time), else the constant ``cur``."""
@@ -475,7 +615,7 @@ def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, o
             c4 = current_at(tj + dt, E, gm_vel, gm_slope)
         else:
             c1 = c2 = c4 = cur
-        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, dt, c1, c2, c4, obs, dist, Pp, TH, lag,
+        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, tj, dt, c1, c2, c4, obs, D, Pp, TH, lag,
                                                f_fix, t_fix)
     return R, p, nu, om, xF, xT
 
@@ -521,7 +661,7 @@ def fresh_carry(x0, n):
 
 
 @njit(**_JIT)
-def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
               n_periods, k_end, check_every, store_every, out, pos_tol, att_tol, summary):
     """One segment of a closed-loop run: the control instants ``k = carry[C_K] .. k_end``
     (and the periods after them; the run ends at ``n_periods``), resumed from and handed
@@ -544,8 +684,13 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
     R = mat(carry, 3)
     nu = vec(carry, 12)
     om = vec(carry, 15)
-    has_comp = E[12] != 0.0
+    comp_kind = int(E[12])  # 0 none, 1 momentum observer, 2 paper (25)-(30) generator, 3 paper, observer estimates
+    has_comp = comp_kind != 0
+    has_obs = comp_kind == 1 or comp_kind == 3
+    paper = comp_kind >= 2
     kF, kTq = E[13], E[14]
+    SP_f, SPi_f, eps_f, kap_f, zeta_f = mat(E, 16), mat(E, 25), E[34], E[35], vec(E, 36)
+    SP_t, SPi_t, eps_t, kap_t, zeta_t = mat(E, 45), mat(E, 54), E[63], E[64], vec(E, 65)
     z3 = (0.0, 0.0, 0.0)
     TH = np.zeros((14, n))
     for i in range(n):
@@ -553,11 +698,13 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
             TH[r, i] = B[r, i]
         TH[TH_TAU, i] = tau[i]
     if carry[C_STARTED] == 0.0:  # a new run
-        if has_comp:  # zero initial estimates (MomentumObserver.initial_state)
+        if has_obs:  # zero initial estimates (MomentumObserver.initial_state)
             xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
             xT = scl(-kTq, mv(mat(Pc, 9), om))
         else:
             xF, xT = z3, z3
+        # the paper's generator from its initial estimates (PaperRejection.initial_state)
+        eta_f, Xi_f, eta_t, Xi_t = vec(E, 39), vec(E, 42), vec(E, 68), vec(E, 71)
         dissipated = 0.0
         diss_prev = 0.0
         last_out = -1
@@ -571,6 +718,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
         k0 = 0
     else:
         xF, xT = vec(carry, C_COMP), vec(carry, C_COMP + 3)
+        eta_f, Xi_f = vec(carry, C_COMP + 6), vec(carry, C_COMP + 9)
+        eta_t, Xi_t = vec(carry, C_COMP + 12), vec(carry, C_COMP + 15)
         for i in range(n):
             TH[TH_T, i] = carry[CARRY_FIXED + i]
         dissipated = carry[C_DISSIPATED]
@@ -589,7 +738,6 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
     work = np.zeros((6, n))
     gm = E[0] == 2.0
     cur = current_at(0.0, E, gm_vel, gm_slope)
-    dist = (E[5], (E[6], E[7], E[8]), (E[9], E[10], E[11]))
     store = out.shape[0] > 0
     n_rows = 0
     diverged = carry[C_DIVERGED]
@@ -608,9 +756,13 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
         else:
             mp, mR, mnu, mom = p, R, nu, om
         meas = (mp, mR, mnu, mom)
-        if has_comp:
+        if has_obs:
             Fh, Th = observer_estimates(xF, xT, mR, mnu, mom, Pc, kF, kTq)
-            phi_c, tau_c = mtv(mR, Fh), Th
+            if comp_kind == 1:
+                phi_c, tau_c = mtv(mR, Fh), Th  # ObserverCompensation.output
+            else:  # (27)-(28) with the observer's estimates: eta_bar = P^1/2 R^T F_hat, P^1/2 tau_hat
+                phi_c = coning_signal(SPi_f, mv(SP_f, mtv(mR, Fh)), Xi_f)
+                tau_c = coning_signal(SPi_t, mv(SP_t, Th), Xi_t)
             # the observer's terms that do not change over the period (measurement held)
             c1 = scl(kF, mv(mR, mv(mat(Pc, 0), mnu)))
             c2 = scl(kTq, mv(mat(Pc, 9), mom))
@@ -618,11 +770,14 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
             f_known = sub(f_nom, cross(mv(mat(Pc, 0), mnu), mom))
             obs = (1.0, kF, kTq, c1, c2, f_known, t_nom, mR)
         else:
-            phi_c, tau_c = z3, z3
+            if paper:  # (27)-(28): P^1/2 phi_u^c = (I + hat(Xi_bar)) eta_bar
+                phi_c, tau_c = coning_signal(SPi_f, eta_f, Xi_f), coning_signal(SPi_t, eta_t, Xi_t)
+            else:
+                phi_c, tau_c = z3, z3
             obs = (0.0, 0.0, 0.0, z3, z3, z3, z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
         mx, mQ, mv_, mw, mnu_r, mdnu_r = tracking_errors(mp, mR, mnu, mom, ref)
         f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
-        if has_comp:
+        if has_comp:  # (25)-(26): the law minus the compensation
             f_d, t_d = sub(f_d, phi_c), sub(t_d, tau_c)
         if has_noise:
             x, Q, v, w, nu_r, dnu_r = tracking_errors(p, R, nu, om, ref)
@@ -708,8 +863,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
                     row[55 + i] = ref[1][i]
                 _put3(row, 64, ref[2])
                 _put3(row, 67, ref[3])
-                Vd, phi_u, tau_u = recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
-                                                        gm_vel, gm_slope)
+                Vd, phi_u, tau_u = recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
+                                                        gm_vel, gm_slope, D)
                 row[70] = Vd
                 _put3(row, 71, phi_u)
                 _put3(row, 74, tau_u)
@@ -719,10 +874,15 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
         if k == n_periods:
             done = True
             break
-        R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist,
+        R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D,
                                         Pp, TH, lag, f_fix, t_fix)
+        if paper:  # the generator (29)-(30) over the same steps (decoupled: exact stages)
+            eta_f, Xi_f = generator_steps(eta_f, Xi_f, eps_f, kap_f, zeta_f, dt, n_sub, comp_kind == 2)
+            eta_t, Xi_t = generator_steps(eta_t, Xi_t, eps_t, kap_t, zeta_t, dt, n_sub, comp_kind == 2)
         k += 1
-        if not _finite_full(R, p, nu, om, xF, xT, TH):
+        lim = _DIVERGENCE_LIMIT
+        if not (_finite_full(R, p, nu, om, xF, xT, TH) and _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim)
+                and _ok(Xi_t, lim)):
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
             done = True
@@ -733,6 +893,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
         carry[15 + i] = om[i]
         carry[C_COMP + i] = xF[i]
         carry[C_COMP + 3 + i] = xT[i]
+        carry[C_COMP + 6 + i] = eta_f[i]
+        carry[C_COMP + 9 + i] = Xi_f[i]
+        carry[C_COMP + 12 + i] = eta_t[i]
+        carry[C_COMP + 15 + i] = Xi_t[i]
     for i in range(9):
         carry[3 + i] = R[i]
     for i in range(n):
@@ -767,18 +931,18 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry,
 
 
 @njit(**_JIT)
-def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
                     n_periods, k_end, record_every, out, pos_tol, att_tol, summary):
     """One segment of a single run of the full loop (:func:`_run_full`): control instants
     ``carry[C_K] .. k_end``, rows every ``record_every`` periods into ``out``; the reference
     from ``ref_table`` (one row per control instant from ``k_base`` on) when it has rows,
     else evaluated from ``Ref``. A whole run is one segment with ``k_end = n_periods``."""
-    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, carry, k_base, period, dt, n_sub,
+    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
                      n_periods, k_end, record_every, record_every, out, pos_tol, att_tol, summary)
 
 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
-def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, X0, period, dt, n_sub,
+def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt, n_sub,
                           n_periods, record_every, decimate, out, pos_tol, att_tol, summaries):
     """``X0.shape[0]`` runs of the full loop in parallel (``prange``); the reference table
     (``ref_table`` when it has rows, else evaluated from ``Ref``), the current path and the
@@ -786,7 +950,7 @@ def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise,
     N = X0.shape[0]
     table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
     for i in prange(N):
-        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
+        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
                   dt, n_sub, n_periods, n_periods, record_every, record_every * decimate, out[i], pos_tol, att_tol,
                   summaries[i])
     return N

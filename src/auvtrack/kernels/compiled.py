@@ -226,7 +226,7 @@ class _Prepared:
 
     __slots__ = ("plant", "controller", "trajectory", "act_obj", "current", "disturbance", "compensator", "noise",
                  "duration", "dt", "period", "n_sub", "rec_every", "n_periods", "n_rec", "Pp", "Pc", "G", "Ref",
-                 "analytic", "act", "E", "gm_vel", "gm_slope", "n_thr", "x0", "initial", "pos_tol", "att_tol",
+                 "analytic", "act", "E", "gm_vel", "gm_slope", "D", "n_thr", "x0", "initial", "pos_tol", "att_tol",
                  "derive", "metadata")
 
 
@@ -258,7 +258,7 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
     r.analytic = reference_is_analytic(trajectory)
     r.Ref = pack_reference(trajectory) if r.analytic else np.zeros(REF_SIZE)
     r.act = pack_actuators(actuators)
-    r.E, r.gm_vel, r.gm_slope = pack_environment(current, disturbance, compensator)
+    r.E, r.gm_vel, r.gm_slope, r.D = pack_environment(current, disturbance, compensator)
     r.n_thr = int(r.act[0][1])
     r.pos_tol, r.att_tol = float(position_tolerance), math.radians(attitude_tolerance_deg)
     r.derive, r.metadata = derive, metadata
@@ -284,7 +284,7 @@ def _pieces(r: _Prepared, chunk_records: int, progress, *, final_only: bool):
         nz = draw(k1 - k0 + 1)
         out = np.full((n_piece, FULL_FIXED + r.n_thr), np.nan)
         wall0 = _time.perf_counter()
-        n = run_full_kernel(r.Pp, r.Pc, r.G, r.Ref, table, r.E, r.gm_vel, r.gm_slope, nz, r.act, carry, k0, r.period,
+        n = run_full_kernel(r.Pp, r.Pc, r.G, r.Ref, table, r.E, r.gm_vel, r.gm_slope, r.D, nz, r.act, carry, k0, r.period,
                             r.dt, r.n_sub, r.n_periods, k1, r.rec_every, out, r.pos_tol, r.att_tol, summary)
         loop_wall = _time.perf_counter() - wall0
         diverged = bool(summary[6])
@@ -528,9 +528,9 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
     Ref, table = reference_arrays(trajectory, period, n_periods)
     act = pack_actuators(actuators)
-    E, gm_vel, gm_slope = pack_environment(current, disturbance, compensator)
+    E, gm_vel, gm_slope, D = pack_environment(current, disturbance, compensator)
     nz = pack_noise(noise, n_periods + 1)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
-    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
+    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
                           d, out, float(position_tolerance), math.radians(attitude_tolerance_deg), summaries)
     return KernelBatch(summaries, out if decimate is not None else None)

@@ -281,10 +281,13 @@ def pack_current(current) -> tuple[bool, NDArray[np.float64]]:
 
 #: Environment vector ``E`` of the full loop::
 #:
-#:     [0] current (0 none, 1 constant, 2 Gauss-Markov)  [1:4] constant v_c_n  [4] GM grid step
-#:     [5] disturbance (0 none, 1 ConstantWrench, 2 ConstantWorldForce)  [6:9] force  [9:12] torque
-#:     [12] compensator (0 none, 1 momentum observer)  [13] k_F  [14] k_T
-ENV_SIZE = 16
+#:     [0] current (0 none, 1 constant, 2 Gauss-Markov, 3 depth profile: in D)  [1:4] constant v_c_n
+#:     [4] GM grid step  [5] 1 if there is a disturbance wrench (its parts in D)
+#:     [12] compensator (0 none, 1 momentum observer, 2 PaperRejection with the generator,
+#:          3 PaperRejection with observer estimates)  [13] k_F  [14] k_T
+#:     [16:45] the paper's force channel, [45:74] its torque channel, each: P^1/2 (9), P^-1/2 (9),
+#:          eps, kappa, zeta (3), eta_bar(0) = P^1/2 phi_bar(0) (3), Xi_bar(0) (3)
+ENV_SIZE = 80
 
 #: fixed columns of a full-loop row (``_loop``); ``thrust`` takes the next n columns
 FULL_COLUMNS: dict[str, tuple[int, int]] = {}
@@ -362,14 +365,102 @@ def pack_actuators(actuators) -> tuple:
             f(al._table))
 
 
+#: Width of a row of the disturbance array ``D`` (:func:`pack_disturbance`).
+DIST_WIDTH = 72
+DIST_CONSTANT_WRENCH, DIST_WORLD_FORCE, DIST_STEPS, DIST_SINUSOID, DIST_TETHER, DIST_INTERNAL_MODEL = 1, 2, 3, 4, 5, 6
+
+
+def pack_disturbance(disturbance=None, current=None) -> NDArray[np.float64]:
+    """The array ``D`` (rows of :data:`DIST_WIDTH` floats) the loop evaluates at every stage:
+    the disturbance wrench's parts and a depth-profile current. Raises NotCompiledError for
+    parts it does not know (e.g. a user-defined class)::
+
+        row 0 (header): [0] number of parts P, [1] 1 if the current is a depth profile,
+                        [2] its first row, [3] its number of depths N
+        rows 1..P, one part each, [0] = kind:
+          1 ConstantWrench      [1:4] force_b, [4:7] torque_b
+          2 ConstantWorldForce  [1:4] force_n, [4:7] torque_b
+          3 StepWrench          [1] first row of its steps, [2] their number;
+                                a step row: [0] t_i, [1:4] force_b, [4:7] torque_b
+          4 SinusoidWrench      [1:4] force amplitude, [4:7] torque amplitude, [7] frequency,
+                                [8] phase, [9:12] bias force, [12:15] bias torque
+          5 TetherDrag          [1:4] attachment_b, [4] 0.5 rho C_d d L
+          6 InternalModelDisturbance  [1] b amplitude, [2] b frequency, [3] scale; the force
+                                channel from [4], the torque channel from [36], each: zeta (3),
+                                eps, kappa, Xi0 (3), eta_bar0 (3), (eps I + hat(zeta))^-1 (9),
+                                P^-1/2 (9), the transient's e0 (3)
+        depth rows: [0] depth, [1:4] v_c_n, [4:7] slope to the next depth (0 in the last)
+
+    A SumOfWrenches contributes its parts in order (nested sums flattened); a single
+    disturbance is one part.
+    """
+    from ..disturbances.currents import DepthProfileCurrent
+    from ..disturbances.internal_model import InternalModelDisturbance
+    from ..disturbances.wrenches import (ConstantWorldForce, ConstantWrench, SinusoidWrench, StepWrench,
+                                         SumOfWrenches, TetherDrag)
+
+    parts: list = []
+
+    def flatten(d):
+        if type(d) is SumOfWrenches:
+            for q in d.parts:
+                flatten(q)
+        else:
+            parts.append(d)
+
+    if disturbance is not None:
+        flatten(disturbance)
+    rows = [np.zeros(DIST_WIDTH) for _ in range(1 + len(parts))]
+    extra: list = []
+    first_extra = 1 + len(parts)
+    for j, d in enumerate(parts, start=1):
+        r = rows[j]
+        if type(d) is ConstantWrench:
+            r[0], r[1:4], r[4:7] = DIST_CONSTANT_WRENCH, d.force_b, d.torque_b
+        elif type(d) is ConstantWorldForce:
+            r[0], r[1:4], r[4:7] = DIST_WORLD_FORCE, d.force_n, d.torque_b
+        elif type(d) is StepWrench:
+            r[0], r[1], r[2] = DIST_STEPS, first_extra + len(extra), len(d.times)
+            for t_i, f_i, q_i in zip(d.times, d.forces_b, d.torques_b):
+                e = np.zeros(DIST_WIDTH)
+                e[0], e[1:4], e[4:7] = t_i, f_i, q_i
+                extra.append(e)
+        elif type(d) is SinusoidWrench:
+            r[0], r[1:4], r[4:7], r[7], r[8] = DIST_SINUSOID, d.force_amplitude, d.torque_amplitude, d.frequency, d.phase
+            r[9:12], r[12:15] = d.bias_force, d.bias_torque
+        elif type(d) is TetherDrag:
+            r[0], r[1:4], r[4] = DIST_TETHER, d.attachment_b, d._k
+        elif type(d) is InternalModelDisturbance:
+            r[0], r[1], r[2], r[3] = DIST_INTERNAL_MODEL, d.b_amplitude, d.b_frequency, d.scale
+            for o, ch, e0 in ((4, d.model.force, d.transient_force), (36, d.model.torque, d.transient_torque)):
+                r[o:o + 3], r[o + 3], r[o + 4], r[o + 5:o + 8] = ch.zeta, ch.eps, ch.kappa, ch.Xi0
+                r[o + 8:o + 11], r[o + 11:o + 20] = ch.eta_bar0, np.ravel(ch._resolvent)
+                r[o + 20:o + 29], r[o + 29:o + 32] = np.ravel(ch._sqrtP_inv), e0
+        else:
+            raise NotCompiledError(f"kernels: disturbance {type(d).__name__} is not compiled; expected None, "
+                                   "ConstantWrench, ConstantWorldForce, StepWrench, SinusoidWrench, TetherDrag, "
+                                   "InternalModelDisturbance or a SumOfWrenches of them")
+    rows[0][0] = len(parts)
+    if type(current) is DepthProfileCurrent:
+        rows[0][1:4] = 1.0, first_extra + len(extra), len(current.depths)
+        for i, z in enumerate(current.depths):
+            e = np.zeros(DIST_WIDTH)
+            e[0], e[1:4] = z, current.velocities_n[i]
+            if i < len(current.depths) - 1:
+                e[4:7] = current._slope[i]
+            extra.append(e)
+    return np.ascontiguousarray(np.stack(rows + extra))
+
+
 def pack_environment(current=None, disturbance=None, compensator=None):
-    """``(E, gm_vel, gm_slope)`` for the full loop: the current (None, a NED vector,
-    ConstantCurrent or GaussMarkovCurrent: its pre-drawn path), the disturbance wrench
-    (None, ConstantWrench, ConstantWorldForce) and the compensator (None or
-    ObserverCompensation). Raises NotCompiledError for anything else."""
+    """``(E, gm_vel, gm_slope, D)`` for the full loop: the current (None, a NED vector,
+    ConstantCurrent, GaussMarkovCurrent: its pre-drawn path, or DepthProfileCurrent: in
+    ``D``), the disturbance wrench (:func:`pack_disturbance`) and the compensator (None,
+    ObserverCompensation or PaperRejection, eq. (25)-(30), with either estimates). Raises
+    NotCompiledError for anything else."""
     from ..control.observer import ObserverCompensation
-    from ..disturbances.currents import ConstantCurrent, GaussMarkovCurrent
-    from ..disturbances.wrenches import ConstantWorldForce, ConstantWrench
+    from ..control.rejection import PaperRejection
+    from ..disturbances.currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent
 
     E = np.zeros(ENV_SIZE)
     gm_vel = np.zeros((1, 3))
@@ -379,32 +470,33 @@ def pack_environment(current=None, disturbance=None, compensator=None):
         E[4] = float(current.step)
         gm_vel = np.ascontiguousarray(current.velocity_path, dtype=float)
         gm_slope = np.ascontiguousarray(current._slope, dtype=float)
+    elif type(current) is DepthProfileCurrent:
+        E[0] = 3.0
     elif current is not None:
         if not (current.__class__ is ConstantCurrent or not callable(current)):
             raise NotCompiledError(f"kernels: current {type(current).__name__} is not compiled; expected None, a "
-                                      "NED 3-vector, ConstantCurrent or GaussMarkovCurrent")
+                                      "NED 3-vector, ConstantCurrent, GaussMarkovCurrent or DepthProfileCurrent")
         has, v = pack_current(current)
         E[0] = 1.0
         E[1:4] = v
-    if disturbance is not None:
-        if type(disturbance) is ConstantWrench:
-            E[5] = 1.0
-            E[6:9] = disturbance.force_b
-        elif type(disturbance) is ConstantWorldForce:
-            E[5] = 2.0
-            E[6:9] = disturbance.force_n
-        else:
-            raise NotCompiledError(f"kernels: disturbance {type(disturbance).__name__} is not compiled; expected "
-                                      "None, ConstantWrench or ConstantWorldForce")
-        E[9:12] = disturbance.torque_b
+    D = pack_disturbance(disturbance, current)
+    E[5] = 1.0 if D[0, 0] > 0 else 0.0
     if compensator is not None:
-        if type(compensator) is not ObserverCompensation:
+        if type(compensator) is ObserverCompensation:
+            E[12] = 1.0
+        elif type(compensator) is PaperRejection:
+            E[12] = 2.0 if compensator.observer is None else 3.0
+            for o, ch in ((16, compensator.model.force), (45, compensator.model.torque)):
+                E[o:o + 9], E[o + 9:o + 18] = np.ravel(ch.sqrtP), np.ravel(ch._sqrtP_inv)
+                E[o + 18], E[o + 19], E[o + 20:o + 23] = ch.eps, ch.kappa, ch.zeta
+                E[o + 23:o + 26], E[o + 26:o + 29] = ch.eta_bar0, ch.Xi0
+        else:
             raise NotCompiledError(f"kernels: compensator {type(compensator).__name__} is not compiled; expected "
-                                      "None or ObserverCompensation")
-        E[12] = 1.0
-        E[13] = float(compensator.observer.k_F)
-        E[14] = float(compensator.observer.k_T)
-    return E, gm_vel, gm_slope
+                                      "None, ObserverCompensation or PaperRejection")
+        if compensator.observer is not None:
+            E[13] = float(compensator.observer.k_F)
+            E[14] = float(compensator.observer.k_T)
+    return E, gm_vel, gm_slope, D
 
 
 def pack_noise(noise, n_samples: int) -> NDArray[np.float64]:
