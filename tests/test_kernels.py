@@ -314,6 +314,21 @@ def test_divergence_is_reported(helix_run):
     assert math.isnan(run.summary_dict()["settling_time"])
 
 
+def test_run_zoh_is_the_full_loop_with_ideal_actuation(helix_run):
+    """run_zoh is a view of the full loop (ideal actuation): its columns are
+    simulate_compiled's variables sample for sample, bit for bit."""
+    veh, ctrl, traj, init = helix_run
+    start = VehicleState.make(*init)  # the validated (re-projected) state simulate_compiled starts from
+    run = kernels.run_zoh(veh, ctrl, traj, start, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    res = kernels.simulate_compiled(veh, ctrl, traj, init, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    np.testing.assert_array_equal(run.t, res.t)
+    for k in ("p_n", "R_nb", "nu_b", "omega_b", "x", "v", "w", "force_b", "torque_b", "V", "dissipation",
+              "dissipated"):
+        np.testing.assert_array_equal(getattr(run, k), getattr(res, k), err_msg=k)
+    close(run.attitude_error, res.attitude_error, 1e-13, scale=1.0)
+    assert run.summary_dict()["settling_time"] == res.summary().settling_time
+
+
 # -- batched == single ------------------------------------------------------------------------
 
 def test_batch_equals_single_sample_for_sample(helix_run, rng):

@@ -307,6 +307,15 @@ def test_engine_compiled_refuses_an_unsupported_scenario(tmp_path, capsys):
 
     if not available():
         pytest.skip(available().reason)
-    code = main(["run", "flip", "-q", "--no-figure", "-o", str(tmp_path), "--engine", "compiled"])
-    assert code == 2 and "--engine compiled" in capsys.readouterr().err
-    assert not list(tmp_path.iterdir())
+    # every bundled scenario runs compiled; continuous control does not
+    from auvtrack.sim.scenario import bundled_scenario_path
+
+    text = bundled_scenario_path("station_keeping").read_text()
+    src = tmp_path / "continuous.toml"
+    src.write_text(text.replace("control_rate_hz = 100.0", 'control_rate_hz = "continuous"'))
+    out = tmp_path / "out"
+    out.mkdir()
+    code = main(["run", str(src), "-q", "--no-figure", "-o", str(out), "--engine", "compiled"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--engine compiled" in err and "continuous" in err
+    assert not list(out.iterdir())

@@ -18,7 +18,8 @@ Public names (see docs/kernels.md):
 * :func:`available` (no numba import needed),
 * pure-numpy packing: :func:`pack_params`, :func:`pack_gains`, :func:`pack_reference`,
   :func:`pack_state`, :data:`RECORD_COLUMNS`, :data:`SUMMARY_FIELDS`,
-* front ends: :func:`run_zoh`, :func:`run_zoh_batch` (lazy, need numba),
+* front ends: :func:`run_zoh`, :func:`run_zoh_batch` (lazy, need numba; the full loop with
+  ideal actuation, rows in the :data:`RECORD_COLUMNS` layout),
 * the full loop (thrusters, observer, disturbances, noise): :func:`kernel_supports` (no
   numba needed), :func:`simulate_compiled` (a ``simulate()`` result),
   :func:`run_scenario_compiled` (``run_scenario`` with fallback), :func:`run_compiled_batch`,
@@ -26,8 +27,8 @@ Public names (see docs/kernels.md):
   consecutive pieces, memory per piece),
 * raw kernels (lazy): ``exp_so3``, ``dexp_inv_so3``, ``tracking_errors``,
   ``body_accelerations``, ``geometric_control``, ``lyapunov_function``,
-  ``dissipation_rate``, ``reference``, ``rkmk4_step_zoh``, ``run_zoh_kernel``,
-  ``run_zoh_batch_kernel``, ``integrate_zoh_steps``.
+  ``dissipation_rate``, ``reference``, ``rkmk4_step_zoh``, ``integrate_zoh_steps`` (the bare
+  integrator), ``reference_table``, ``run_full_kernel``, ``run_full_batch_kernel``.
 
 The compiled code is cached on disk (numba ``cache=True``): next to these sources in
 ``__pycache__``, or under ``$NUMBA_CACHE_DIR`` when set (use that in CI and for
@@ -54,10 +55,10 @@ MIN_NUMBA = (0, 59)
 
 _LAZY = {
     "run_zoh": "api", "run_zoh_batch": "api", "simulate_compiled": "api", "run_scenario_compiled": "api",
-    "run_compiled_batch": "api", "simulate_compiled_chunks": "api", "run_scenario_compiled_chunks": "api",
+    "run_compiled_batch": "api", "run_scenario_compiled_chunks": "api",
     "run_full_kernel": "_loop", "run_full_batch_kernel": "_loop",
     "allocate_saturating": "_loop", "thruster_command": "_loop", "KernelRun": "api", "KernelBatch": "api", "loop_timing": "api",
-    "run_zoh_kernel": "_driver", "run_zoh_batch_kernel": "_driver", "integrate_zoh_steps": "_driver", "reference_table": "_driver",
+    "integrate_zoh_steps": "_core", "reference_table": "_core", "simulate_compiled_chunks": "api",
     "exp_so3": "_core", "dexp_inv_so3": "_core", "tracking_errors": "_core", "body_accelerations": "_core",
     "geometric_control": "_core", "lyapunov_function": "_core", "dissipation_rate": "_core",
     "reference": "_core", "rkmk4_step_zoh": "_core", "controller_output": "_core", "rotation_angle": "_core",

@@ -15,7 +15,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
+
+from .packing import REF_ROW
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
@@ -485,3 +488,51 @@ def _rk_comb(z, h6, k1, k2, k3, k4):
     return (z[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
             z[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
             z[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]))
+
+
+# ---------------------------------------------------------------------------------
+# the reference at every control instant (shared by a batch's vehicles)
+# ---------------------------------------------------------------------------------
+@njit(**_JIT)
+def reference_table(Ref, period, n_periods):
+    """The reference at every control instant ``k T``, one row of :data:`REF_ROW` each
+    (the batch shares it between vehicles; the values are those of :func:`reference`)."""
+    out = np.empty((n_periods + 1, REF_ROW))
+    for k in range(n_periods + 1):
+        ref = reference(k * period, Ref)
+        row = out[k]
+        for i in range(3):
+            row[i] = ref[0][i]
+            row[12 + i] = ref[2][i]
+            row[15 + i] = ref[3][i]
+            row[18 + i] = ref[4][i]
+            row[21 + i] = ref[5][i]
+        for i in range(9):
+            row[3 + i] = ref[1][i]
+    return out
+
+
+@njit(**_JIT)
+def _table_ref(T, k):
+    """Row ``k`` of a reference table as the tuple :func:`reference` returns."""
+    row = T[k]
+    return vec(row, 0), mat(row, 3), vec(row, 12), vec(row, 15), vec(row, 18), vec(row, 21)
+
+
+@njit(**_JIT)
+def integrate_zoh_steps(Pp, x0, f_arr, t_arr, dt, n_steps, has_current, vc_arr):
+    """``n_steps`` RKMK4 steps with a constant wrench from the packed state ``x0``;
+    returns the packed final state (benchmarking / testing of the bare integrator)."""
+    vc = vec(vc_arr, 0)
+    p, R, nu, om = vec(x0, 0), mat(x0, 3), vec(x0, 12), vec(x0, 15)
+    f, tq = vec(f_arr, 0), vec(t_arr, 0)
+    for _ in range(n_steps):
+        R, p, nu, om = rkmk4_step_zoh(R, p, nu, om, dt, f, tq, Pp, has_current, vc)
+    out = np.empty(18)
+    for i in range(3):
+        out[i] = p[i]
+        out[12 + i] = nu[i]
+        out[15 + i] = om[i]
+    for i in range(9):
+        out[3 + i] = R[i]
+    return out

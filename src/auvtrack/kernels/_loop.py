@@ -41,8 +41,8 @@ from numba import njit, prange
 from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
-from ._driver import REF_ROW, _table_ref, reference_table
-from .packing import (C_COMP, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT, C_FINAL_PE, C_K,
+from ._core import _table_ref, reference_table
+from .packing import (RECORD_SIZE, C_COMP, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT, C_FINAL_PE, C_K,
                       C_LAST_OUT, C_N_CHECK, C_PEAK_PE, C_STARTED, C_T_LAST, C_V0, C_V_LAST, CARRY_FIXED)
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
@@ -651,6 +651,28 @@ def _put3(row, i, a):
 
 # -- the carry: everything one segment of a run hands to the next (layout: packing.CARRY_*) --
 @njit(**_JIT)
+def _compact_row(row, t, p, R, nu, om, x, v, w, f, tq, V, diss, dissipated, att, pe):
+    """One row of :data:`~auvtrack.kernels.packing.RECORD_COLUMNS` (39 columns)."""
+    row[0] = t
+    for i in range(3):
+        row[1 + i] = p[i]
+        row[13 + i] = nu[i]
+        row[16 + i] = om[i]
+        row[19 + i] = x[i]
+        row[22 + i] = v[i]
+        row[25 + i] = w[i]
+        row[28 + i] = f[i]
+        row[31 + i] = tq[i]
+    for i in range(9):
+        row[4 + i] = R[i]
+    row[34] = V
+    row[35] = diss
+    row[36] = dissipated
+    row[37] = att
+    row[38] = pe
+
+
+@njit(**_JIT)
 def fresh_carry(x0, n):
     """The carry of a run that has not started: the packed initial state ``x0`` (18), the
     rest zero (the loop sets the compensator's initial state and the bookkeeping)."""
@@ -669,8 +691,9 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     thruster states, dissipated energy and the trapezoid's previous value, settling
     bookkeeping, next ``k``), so that consecutive segments are one run bit for bit.
 
-    Rows of :data:`FULL_FIXED` + n columns every ``store_every`` periods into ``out`` (none if
-    it has no rows); settling checked every ``check_every`` periods; ``ref_table`` (when it
+    Rows of :data:`FULL_FIXED` + n columns (or, when ``out`` has
+    :data:`~auvtrack.kernels.packing.RECORD_SIZE` columns, the compact rows of
+    ``RECORD_COLUMNS``) every ``store_every`` periods into ``out`` (none if it has no rows); settling checked every ``check_every`` periods; ``ref_table`` (when it
     has rows) and ``noise`` hold the instants from ``k_base`` on. ``summary`` as
     :data:`~auvtrack.kernels.packing.SUMMARY_FIELDS` for the run so far (``summary[7]`` the
     final time, ``simulate``'s ``t``); returns the number of rows written."""
@@ -689,8 +712,6 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     has_obs = comp_kind == 1 or comp_kind == 3
     paper = comp_kind >= 2
     kF, kTq = E[13], E[14]
-    SP_f, SPi_f, eps_f, kap_f, zeta_f = mat(E, 16), mat(E, 25), E[34], E[35], vec(E, 36)
-    SP_t, SPi_t, eps_t, kap_t, zeta_t = mat(E, 45), mat(E, 54), E[63], E[64], vec(E, 65)
     z3 = (0.0, 0.0, 0.0)
     TH = np.zeros((14, n))
     for i in range(n):
@@ -739,6 +760,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     gm = E[0] == 2.0
     cur = current_at(0.0, E, gm_vel, gm_slope)
     store = out.shape[0] > 0
+    compact = out.shape[1] == RECORD_SIZE  # rows of RECORD_COLUMNS instead of FULL_COLUMNS
     n_rows = 0
     diverged = carry[C_DIVERGED]
     done = carry[C_DONE] != 0.0 or diverged != 0.0
@@ -761,8 +783,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             if comp_kind == 1:
                 phi_c, tau_c = mtv(mR, Fh), Th  # ObserverCompensation.output
             else:  # (27)-(28) with the observer's estimates: eta_bar = P^1/2 R^T F_hat, P^1/2 tau_hat
-                phi_c = coning_signal(SPi_f, mv(SP_f, mtv(mR, Fh)), Xi_f)
-                tau_c = coning_signal(SPi_t, mv(SP_t, Th), Xi_t)
+                phi_c = coning_signal(mat(E, 25), mv(mat(E, 16), mtv(mR, Fh)), Xi_f)
+                tau_c = coning_signal(mat(E, 54), mv(mat(E, 45), Th), Xi_t)
             # the observer's terms that do not change over the period (measurement held)
             c1 = scl(kF, mv(mR, mv(mat(Pc, 0), mnu)))
             c2 = scl(kTq, mv(mat(Pc, 9), mom))
@@ -771,7 +793,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             obs = (1.0, kF, kTq, c1, c2, f_known, t_nom, mR)
         else:
             if paper:  # (27)-(28): P^1/2 phi_u^c = (I + hat(Xi_bar)) eta_bar
-                phi_c, tau_c = coning_signal(SPi_f, eta_f, Xi_f), coning_signal(SPi_t, eta_t, Xi_t)
+                phi_c, tau_c = coning_signal(mat(E, 25), eta_f, Xi_f), coning_signal(mat(E, 54), eta_t, Xi_t)
             else:
                 phi_c, tau_c = z3, z3
             obs = (0.0, 0.0, 0.0, z3, z3, z3, z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
@@ -827,7 +849,16 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             final_pe = pe
             final_att = att
             n_check += 1
-            if store and k % store_every == 0 and n_rows < out.shape[0]:
+            if store and k % store_every == 0 and n_rows < out.shape[0] and compact:
+                # the compact row (packing.RECORD_COLUMNS): the state, errors, applied wrench, V
+                row = out[n_rows]
+                if mode_act == 0:
+                    fa, ta = f_d, t_d
+                else:
+                    fa, ta = thruster_wrench(B, TH[TH_T] if lag else cmd)
+                _compact_row(row, t, p, R, nu, om, x, v, w, fa, ta, V, diss, dissipated, att, pe)
+                n_rows += 1
+            elif store and k % store_every == 0 and n_rows < out.shape[0]:
                 row = out[n_rows]
                 row[0] = t
                 _put3(row, 1, p)
@@ -876,13 +907,14 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             break
         R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D,
                                         Pp, TH, lag, f_fix, t_fix)
+        finite = True
         if paper:  # the generator (29)-(30) over the same steps (decoupled: exact stages)
-            eta_f, Xi_f = generator_steps(eta_f, Xi_f, eps_f, kap_f, zeta_f, dt, n_sub, comp_kind == 2)
-            eta_t, Xi_t = generator_steps(eta_t, Xi_t, eps_t, kap_t, zeta_t, dt, n_sub, comp_kind == 2)
+            eta_f, Xi_f = generator_steps(eta_f, Xi_f, E[34], E[35], vec(E, 36), dt, n_sub, comp_kind == 2)
+            eta_t, Xi_t = generator_steps(eta_t, Xi_t, E[63], E[64], vec(E, 65), dt, n_sub, comp_kind == 2)
+            lim = _DIVERGENCE_LIMIT
+            finite = _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim) and _ok(Xi_t, lim)
         k += 1
-        lim = _DIVERGENCE_LIMIT
-        if not (_finite_full(R, p, nu, om, xF, xT, TH) and _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim)
-                and _ok(Xi_t, lim)):
+        if not (finite and _finite_full(R, p, nu, om, xF, xT, TH)):
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
             done = True

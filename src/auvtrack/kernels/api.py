@@ -1,8 +1,9 @@
 """Python front ends of the compiled closed loop: validation, packing, allocation.
 
-:func:`run_zoh` mirrors :func:`auvtrack.sim.simulate` (sampled mode, no disturbance
-hooks) and :func:`run_zoh_batch` runs many initial states in parallel. Both return
-plain arrays; the column layout is :data:`auvtrack.kernels.packing.RECORD_COLUMNS`.
+:func:`run_zoh` mirrors :func:`auvtrack.sim.simulate` (sampled mode, ideal actuation,
+no disturbance hooks) and :func:`run_zoh_batch` runs many initial states in parallel,
+both on the full compiled loop (:mod:`auvtrack.kernels._loop`) with ideal actuation. Both
+return plain arrays; the column layout is :data:`auvtrack.kernels.packing.RECORD_COLUMNS`.
 
 The full loop (thrusters, observer, disturbance wrench, currents, noise), from
 :mod:`auvtrack.kernels.compiled`:
@@ -31,8 +32,8 @@ from numpy.typing import NDArray
 from ..errors import NotCompiledError
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
-from .packing import (RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, pack_current, pack_gains,
-                      pack_params, pack_reference, pack_state)
+from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_gains, pack_params, \
+    pack_state
 
 __all__ = ["KernelRun", "KernelBatch", "run_zoh", "run_zoh_batch", "loop_timing", "kernel_supports",
            "simulate_compiled", "run_scenario_compiled", "run_compiled_batch", "simulate_compiled_chunks",
@@ -100,36 +101,43 @@ def _timing(duration, dt, control_rate, record_dt):
 loop_timing = _timing
 
 
-def _pack_all(plant, controller, trajectory, current):
-    Pp = pack_params(plant)
-    Pc = pack_params(controller.params)
-    G = pack_gains(controller.gains)
-    Ref = pack_reference(trajectory)
-    has_c, vc = pack_current(current)
-    return Pp, Pc, G, Ref, has_c, vc
+def _ideal_loop_arrays(plant, controller, trajectory, current, period, n_periods):
+    """What the full loop needs for ideal actuation, no compensator, no noise."""
+    from .compiled import reference_arrays
+    from .packing import pack_actuators, pack_environment
+
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    Ref, table = reference_arrays(trajectory, period, n_periods)
+    E, gm_vel, gm_slope, D = pack_environment(current, None, None)
+    return Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, pack_actuators(None)
 
 
 def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: float = 0.005,
             control_rate: float = 100.0, record_dt: float | None = None, current=None,
             position_tolerance: float = 0.05, attitude_tolerance_deg: float = 2.0) -> KernelRun:
-    """Compiled closed loop, the sampled mode of :func:`auvtrack.sim.simulate`.
+    """Compiled closed loop, the sampled mode of :func:`auvtrack.sim.simulate`, with ideal
+    actuation: the full loop (:func:`auvtrack.kernels.simulate_compiled`'s) without
+    thrusters, compensator or noise, writing its compact rows (:data:`RECORD_COLUMNS`).
 
     ``plant``: :class:`~auvtrack.models.VehicleParams`; ``controller``: a
     :class:`~auvtrack.control.GeometricController` (its ``params`` may differ from the
-    plant's); ``trajectory``: StationKeeping, ConstantTwist or a Helix/FigureEight
-    CurveTrajectory; ``initial``: a :class:`~auvtrack.sim.VehicleState` (used as given);
-    ``current``: ``None``, a NED 3-vector or a ConstantCurrent. No step-size check is done
-    (call :func:`auvtrack.sim.simulate.check_step_sizes` first if in doubt).
+    plant's); ``trajectory``: any Trajectory (StationKeeping, ConstantTwist, a
+    Helix/FigureEight CurveTrajectory in the loop, others sampled at the control instants);
+    ``initial``: a :class:`~auvtrack.sim.VehicleState` (used as given); ``current``:
+    ``None``, a NED 3-vector or a current the full loop runs (ConstantCurrent,
+    GaussMarkovCurrent, DepthProfileCurrent). No step-size check is done (call
+    :func:`auvtrack.sim.simulate.check_step_sizes` first if in doubt).
     """
-    from ._driver import run_zoh_kernel
+    from ._loop import run_full_kernel
 
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
-    Pp, Pc, G, Ref, has_c, vc = _pack_all(plant, controller, trajectory, current)
-    x0 = pack_state(initial)
-    out = np.full((n_periods // rec_every + 1, RECORD_SIZE), np.nan)
+    Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
+                                                                           period, n_periods)
+    out = np.full((n_periods // rec_every + 1, RECORD_SIZE), np.nan)  # the loop's compact rows
     summary = np.zeros(SUMMARY_SIZE)
-    n = run_zoh_kernel(Pp, Pc, G, Ref, has_c, vc, x0, period, dt, n_sub, n_periods, rec_every, out,
-                       float(position_tolerance), math.radians(attitude_tolerance_deg), summary)
+    n = run_full_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, new_carry(initial, 0),
+                        0, period, dt, n_sub, n_periods, n_periods, rec_every, out, float(position_tolerance),
+                        math.radians(attitude_tolerance_deg), summary)
     status = "diverged" if summary[6] else "completed"
     return KernelRun(out[:n], summary, status)
 
@@ -156,18 +164,21 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
                   control_rate: float = 100.0, record_dt: float | None = None, current=None,
                   decimate: int | None = None, position_tolerance: float = 0.05,
                   attitude_tolerance_deg: float = 2.0) -> KernelBatch:
-    """:func:`run_zoh` for ``N`` initial states in parallel (numba ``prange``).
+    """:func:`run_zoh` for ``N`` initial states in parallel (numba ``prange``): the full
+    loop's batch (:func:`auvtrack.kernels.run_compiled_batch`) with ideal actuation.
 
     ``initials``: an array (N, 18) of packed states (:func:`~auvtrack.kernels.packing.pack_state`)
     or a sequence of VehicleState. Settling is judged at every ``record_dt`` as in
     :func:`run_zoh`; with ``decimate = d`` the rows of every ``d``-th record are kept,
     ``records[i] == run_zoh(... initials[i] ...).records[::d]`` exactly.
     """
-    from ._driver import run_zoh_batch_kernel
+    from ._loop import run_full_batch_kernel
 
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
-    Pp, Pc, G, Ref, has_c, vc = _pack_all(plant, controller, trajectory, current)
+    Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
+                                                                           period, n_periods)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, RECORD_SIZE)
-    run_zoh_batch_kernel(Pp, Pc, G, Ref, has_c, vc, X0, period, dt, n_sub, n_periods, rec_every, d, out,
-                         float(position_tolerance), math.radians(attitude_tolerance_deg), summaries)
+    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, X0, period, dt, n_sub,
+                          n_periods, rec_every, d, out, float(position_tolerance), math.radians(attitude_tolerance_deg),
+                          summaries)
     return KernelBatch(summaries, out if decimate is not None else None)

@@ -56,9 +56,12 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     CurveTrajectory on a Helix or FigureEight evaluated in the loop, any other sampled at
     the control instants); ideal actuation or ThrusterActuators (clipped pseudo-inverse or
     saturating allocation, <= 10 thrusters, with or without lag); current None,
-    ConstantCurrent or GaussMarkovCurrent; disturbance None, ConstantWrench or
-    ConstantWorldForce; compensator None or ObserverCompensation; MeasurementNoise;
-    sampled (zero-order-hold) control only.
+    ConstantCurrent, GaussMarkovCurrent or DepthProfileCurrent; disturbance None,
+    ConstantWrench, ConstantWorldForce, StepWrench, SinusoidWrench, TetherDrag,
+    InternalModelDisturbance or a SumOfWrenches of them; compensator None,
+    ObserverCompensation or PaperRejection (generator or observer estimates);
+    MeasurementNoise; sampled (zero-order-hold) control only. User-defined classes are
+    not compiled (the reason names them).
     """
     from ..control.geometric import GeometricController
     from . import available

@@ -3,4 +3,4 @@
 try:
     import numba  # noqa: F401
 except Exception:  # pragma: no cover - depends on the environment
-    collect_ignore = ["_core.py", "_driver.py", "api.py"]
+    collect_ignore = ["_core.py", "_loop.py", "api.py"]
