@@ -618,9 +618,9 @@ def test_kernel_supports_reasons():
     comps = dict(plant=run.plant, controller=run.controller, trajectory=run.trajectory, actuators=run.actuators)
     from auvtrack.control.baselines import CONTROLLERS
 
-    other = CONTROLLERS["euler_pid"].default_gains(run.plant)
-    ok, why = kernels.kernel_supports({**comps, "controller": other})
-    assert not ok and "EulerPID" in why
+    assert kernels.kernel_supports({**comps, "controller": CONTROLLERS["euler_pid"].default_gains(run.plant)})[0]
+    ok, why = kernels.kernel_supports({**comps, "controller": object()})  # rivals: tests/test_kernels_rivals.py
+    assert not ok and "controller object is not compiled" in why
     ok, why = kernels.kernel_supports({**comps, "current": lambda t, p, dp: (np.zeros(3), np.zeros(3))})
     assert not ok and "current" in why
 
@@ -844,6 +844,23 @@ def test_chunks_concatenate_to_the_whole_run(name, chunk):
     whole = kernels.simulate_compiled(*args, 8.0, **c)
     pieces = list(kernels.simulate_compiled_chunks(*args, 8.0, chunk_records=chunk, **c))
     assert len(pieces) == -(-801 // chunk)
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+@pytest.mark.parametrize("chunk", [1, 7])
+@pytest.mark.parametrize("ctype", ["euler_pid", "quaternion"])
+def test_chunks_carry_the_controllers_state(ctype, chunk):
+    """A law with its own state (the PID's integral, the quaternion law's propagated
+    quaternions) resumes from the carry: the pieces are the run bit for bit."""
+    from auvtrack.kernels import packing, rival_packing
+
+    assert packing.CTRL_SLOTS == rival_packing.STATE_SLOTS
+    run = build_run(load_scenario(bundled_scenario_path("compare_current")), controller_type=ctype)
+    assert run.controller.n_states > 0
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory", "initial")]
+    whole = kernels.simulate_compiled(*args, 6.0, **c)
+    pieces = list(kernels.simulate_compiled_chunks(*args, 6.0, chunk_records=chunk, **c))
     _assert_pieces_are_the_run(pieces, whole, chunk)
 
 

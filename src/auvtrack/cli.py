@@ -23,7 +23,7 @@ import sys
 import threading
 import warnings
 from pathlib import Path
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from . import __version__
 from .errors import AuvtrackError, ConfigError, InputFileError, NotCompiledError, ResultFileError
@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--engine", choices=("auto", "compiled", "reference"), default="auto",
                      help="auto (default): the compiled loop (numba, the 'fast' extra) when the scenario's parts "
                           "are compiled, else the numpy reference; compiled: require it; reference: numpy")
+    run.add_argument("--compress", action="store_true",
+                     help="compress the results file (zlib level 4, lossless; about 1.5x smaller, slower to write)")
 
     plot = sub.add_parser("plot", help="redraw the figure from a results file",
                           description="Draw the tracking figure from a results file written by 'auvtrack run'.")
@@ -87,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--no-figure", action="store_true", help="do not draw the overlay figure")
     _add_sweep_parser(sub)
     _add_animate_parser(sub)
+    _add_report_parser(sub)
     return p
 
 
@@ -95,7 +98,7 @@ def _err(msg: str) -> None:
 
 
 def _cmd_run(args) -> int:
-    from .sim.scenario import DEFAULT_SCENARIO, load_scenario, run_scenario
+    from .sim.scenario import DEFAULT_SCENARIO, load_scenario
 
     sc = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO)
     out = args.output_dir
@@ -123,25 +126,25 @@ def _cmd_run(args) -> int:
                 bar.update(pct - bar.n)
 
     try:
-        result = _run_with_engine(sc, args.engine, progress)
+        run = stream_run(_run_pieces(sc, args.engine, progress), results, compress=args.compress)
     finally:
         if bar is not None:
             bar.close()
-    summary = result.summary()
+    summary = run.summary
     print(f"scenario   {name}: {sc.scenario.description}")
-    info = result.info
+    info = run.info
     print(f"vehicle    {info.vehicle}    trajectory {info.trajectory}")
     print(f"controller {info.controller}")
-    if "model_mismatch" in result.metadata:  # a scenario fact (run_scenario), not a component's
-        print(f"model      controller's model differs from the plant: {result.metadata['model_mismatch']}")
+    if "model_mismatch" in run.metadata:  # a scenario fact (run_scenario), not a component's
+        print(f"model      controller's model differs from the plant: {run.metadata['model_mismatch']}")
     if info.measurement_noise != "none":
         print(f"noise      {info.measurement_noise}")
     print(f"run        {info.duration:g} s, dt {info.dt:g} s, "
           f"{info.control_mode} at {info.control_rate_hz:g} Hz, "
           f"wall time {info.wall_time_s:.2f} s")
-    why = result.metadata.get("kernel_unsupported")
-    print(f"path       {result.metadata.get('path', 'reference')}"
-          f" (loop {float(result.metadata.get('run_wall_time_s', info.wall_time_s)):.3g} s)"
+    why = run.metadata.get("kernel_unsupported")
+    print(f"path       {run.metadata.get('path', 'reference')}"
+          f" (loop {float(run.metadata.get('run_wall_time_s', info.wall_time_s)):.3g} s)"
           + (f"; not compiled: {why}" if why else ""))
     print(summary.table())
     if summary.thrusters is not None and summary.thrusters.demand_exceeded:
@@ -150,41 +153,78 @@ def _cmd_run(args) -> int:
               f"guarantee (Theorem 1 assumes the demand is applied)")
     if summary.critical_point is not None:
         _warn(f"the run ended at rest at the saddle Q = {summary.critical_point} of Lemma 1, not at Q = I")
-    result.save(results)
     print(f"results    {results}")
     if figure is not None:
-        for path in _draw(result, figure, f"{name}: {sc.scenario.description}"):
+        for path in _draw_file(results, figure, f"{name}: {sc.scenario.description}"):
             print(f"figure     {path}")
-    if result.status != "completed":
-        _err(f"simulation {result.status}: {result.message}")
+    if run.status != "completed":
+        _err(f"simulation {run.status}: {run.message}")
         return EXIT_DIVERGED
     return EXIT_OK
 
 
-def _run_with_engine(sc, engine: str, progress):
-    """``auvtrack run``'s loop: the compiled kernel where it applies (``auto``), or as asked."""
-    from .kernels import available
-    from .sim.scenario import run_scenario
+class StreamedRun(NamedTuple):
+    """What ``auvtrack run`` reports of a run written by :func:`stream_run` (the samples are
+    in the file only)."""
 
-    ok = available()
-    if engine == "reference" or (engine == "auto" and not ok):
-        res = run_scenario(sc, progress=progress)
-        if engine == "auto":
-            res.metadata["kernel_unsupported"] = ok.reason
-        return res
-    if not ok:
-        raise ConfigError(f"--engine compiled: {ok.reason}")
-    from .kernels import run_scenario_compiled
+    path: Path
+    summary: object  # TrackingSummary
+    info: object  # RunInfo
+    status: str
+    message: str
+    metadata: dict
+    n_samples: int
+
+
+def stream_run(pieces, results: Path, *, compress: bool = False) -> StreamedRun:
+    """Consume ``pieces`` (an iterator of consecutive :class:`~auvtrack.sim.SimulationResult`
+    pieces of one run): append each to the results file as it comes
+    (:func:`auvtrack.io.write_pieces`, atomic: renamed into place at the end) and add it
+    to the summary (:class:`~auvtrack.sim.result.SummaryAccumulator`); only the piece in
+    hand is kept in memory. Status, message, metadata and info are the last piece's, with
+    the wall times summed over the pieces (:func:`auvtrack.sim.result.run_metadata`)."""
+    from .io.writer import write_pieces
+    from .sim.result import SummaryAccumulator
+
+    acc = SummaryAccumulator()
+    write_pieces(pieces, results, compress=compress, observe=acc.add, metadata=acc.metadata)
+    return StreamedRun(Path(results), acc.summary(), acc.info, acc.status, acc.message, acc.metadata(), acc.n)
+
+
+#: samples per piece of a streamed run (about 1 MB of result per piece)
+CHUNK_RECORDS = 1000
+
+
+def _run_pieces(sc, engine: str, progress):
+    """``auvtrack run``'s loop, as an iterator of consecutive result pieces for
+    :func:`stream_run`: the compiled kernel where it applies (``auto``), or as asked
+    (:func:`auvtrack.sim.compare.run_with_engine`).
+
+    Today every engine gives one piece, the whole result. TODO(kcov): stream the compiled
+    engines by replacing the one line marked below with
+    ``return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
+    (its pieces concatenate to ``run_scenario_compiled``'s result bit for bit; measured with
+    kcov's branch: a 3600 s run peaks at 254-256 MiB instead of 996 MiB, docs/performance.md,
+    "Memory of long runs"). The reference engine (``simulate``) stays one piece: see there."""
+    from . import kernels
+    from .sim.compare import run_with_engine
 
     try:
-        return run_scenario_compiled(sc, progress, fallback=engine == "auto")
-    except NotCompiledError as exc:
-        raise ConfigError(f"--engine compiled: {exc}") from None
+        if engine == "reference" or not kernels.available():  # the reference loop, or numba missing
+            return iter((run_with_engine(sc, progress, engine=engine),))
+        return iter((run_with_engine(sc, progress, engine=engine),))  # TODO(kcov): this line
+    except NotCompiledError as exc:  # --engine compiled and a part (or numba) not compiled
+        raise ConfigError(f"--engine compiled: {str(exc).removeprefix('kernels: ')}") from None
+
+
+def _run_with_engine(sc, engine: str, progress):
+    """``auvtrack run``'s loop as one result (:func:`_run_pieces` joined)."""
+    from .sim.result import SimulationResult
+
+    return SimulationResult.concatenate(_run_pieces(sc, engine, progress))
 
 
 def _cmd_plot(args) -> int:
-    from .sim.result import SimulationResult
-
     from .io.files import check_input_file
 
     if args.three_d or args.overlay or args.more:
@@ -195,11 +235,7 @@ def _cmd_plot(args) -> int:
     if _same_path(fig_path, args.result):
         raise ConfigError(f"figure {str(fig_path)!r}: is the results file being read; give another path with -o")
     _check_outputs(None, fig_path)
-    res = SimulationResult.load(args.result)
-    name, desc = res.metadata.get("scenario_name"), res.metadata.get("scenario_description")
-    title = f"{name}: {desc}" if name and desc else name
-    title = str(title) if title is not None else None
-    for path in _draw(res, fig_path, title):
+    for path in _draw_file(args.result, fig_path, None):
         print(f"figure     {path}")
     return EXIT_OK
 
@@ -252,10 +288,26 @@ def _has_disturbances(result) -> bool:
     return result.info.has_disturbances
 
 
+def _draw_file(results: Path, path: Path, title: str | None) -> list[Path]:
+    """The figures of a results file, reading only the variables they draw, decimated to
+    what they draw (:data:`~auvtrack.plotting.figures.FIGURE_VARIABLES`, ``MAX_POINTS``), so
+    a long run's figure does not load the run. ``title`` None: the scenario's name and
+    description from the file."""
+    from .plotting.figures import FIGURE_VARIABLES, MAX_POINTS
+    from .sim.result import SimulationResult
+
+    res = SimulationResult.load(results, variables=FIGURE_VARIABLES, max_points=MAX_POINTS)
+    if title is None:
+        name, desc = res.metadata.get("scenario_name"), res.metadata.get("scenario_description")
+        title = f"{name}: {desc}" if name and desc else name
+        title = str(title) if title is not None else None
+    return _draw(res, path, title)
+
+
 def _draw(result, path: Path, title: str | None) -> list[Path]:
     """The tracking figure, and with disturbances also ``<stem>_disturbance<suffix>``
     (phi_u against phi_u^c, tau_u against tau_u^c, V and V_bar)."""
-    from .plotting import disturbance_figure, save_figure, tracking_figure
+    from .plotting.figures import disturbance_figure, save_figure, tracking_figure
 
     out = [save_figure(tracking_figure(result, title=title), path)]
     if _has_disturbances(result):
@@ -373,6 +425,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"run": _cmd_run, "plot": _cmd_plot, "vehicles": _cmd_vehicles, "scenarios": _cmd_scenarios,
                 "compare": _cmd_compare, "sweep": _cmd_sweep}
     handlers["animate"] = _cmd_animate
+    handlers["report"] = _cmd_report
     from .io.atomic import Terminated, raise_terminated
 
     main_thread = threading.current_thread() is threading.main_thread()
@@ -525,6 +578,27 @@ def _cmd_animate(args) -> int:
     check_output_path(out, "animation", {"gif": "GIF", "mp4": "MP4"})
     res = SimulationResult.load(args.result)
     print(f"animation  {animate(res, out, fps=args.fps, every=args.every, progress=not args.quiet)}")
+    return EXIT_OK
+
+
+def _add_report_parser(sub) -> None:
+    rp = sub.add_parser("report", help="regenerate the simulation report the paper promised (HTML, PNG/PDF, CSV)",
+                        description="Run the bundled scenarios and the almost-global study and write the report into "
+                                    "DIR: report.html (self-contained, opens offline), every figure as PNG and PDF, "
+                                    "every table as CSV (docs/report.md). The folder is written beside DIR and renamed "
+                                    "into place when complete. Exit codes: 0 written, 2 invalid option or a missing "
+                                    "extra (matplotlib, zarr), 4 DIR cannot be written (a file, not writable, a folder "
+                                    "of other files), 130/143 interrupted (DIR unchanged, nothing left behind).")
+    rp.add_argument("--out", type=Path, default=Path("report"),
+                    help="report folder (default: report); created, or replaced when it holds a previous report")
+    rp.add_argument("--quick", action="store_true",
+                    help="reduced durations and study size (about a minute on 2 cores); stated in the report")
+
+
+def _cmd_report(args) -> int:
+    from .report import write_report
+
+    write_report(args.out, quick=args.quick)
     return EXIT_OK
 
 

@@ -41,9 +41,13 @@ from numba import njit, prange
 from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
+from ._core import nominal_wrench  # plant.nominal_wrench; in _core since _rivals uses it too
 from ._core import _table_ref, reference_table
-from .packing import (RECORD_SIZE, C_COMP, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT, C_FINAL_PE, C_K,
-                      C_LAST_OUT, C_N_CHECK, C_PEAK_PE, C_STARTED, C_T_LAST, C_V0, C_V_LAST, CARRY_FIXED)
+from ._rivals import advance_controller_state, controller_demand, controller_initial_state, controller_kind, \
+    controller_state_ok, uncertified
+from .packing import (RECORD_SIZE, C_COMP, C_CTRL, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT,
+                      C_FINAL_PE, C_K, C_LAST_OUT, C_N_CHECK, C_PEAK_PE, C_STARTED, C_T_LAST, C_V0, C_V_LAST,
+                      CARRY_FIXED, CTRL_SLOTS)
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _DIVERGENCE_LIMIT = 1e6
@@ -410,18 +414,6 @@ def disturbance_at(t, p, R, nu, om, D):
 
 
 @njit(inline="always", **_JIT)
-def nominal_wrench(R, nu, om, P):
-    """``plant.nominal_wrench``: the modelled part of (2) without control and disturbance."""
-    g_b = (R[6], R[7], R[8])
-    f_rest = scl(P[46] - P[47], g_b)
-    t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    Mnu = mv(mat(P, 0), nu)
-    f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-    t = add(add(add(cross(mv(mat(P, 9), om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
-    return f, t
-
-
-@njit(inline="always", **_JIT)
 def observer_estimates(xF, xT, R, nu, om, P, kF, kT):
     """``MomentumObserver.estimates``: ``(F_hat_n, tau_hat_b)``."""
     F = add(xF, scl(kF, mv(R, mv(mat(P, 0), nu))))
@@ -713,6 +705,9 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     paper = comp_kind >= 2
     kF, kTq = E[13], E[14]
     z3 = (0.0, 0.0, 0.0)
+    # the controller: G is kernels.rival_packing.pack_controller (kind 0: the corrected law's gains)
+    ck = controller_kind(G)
+    no_cert = uncertified(G)
     TH = np.zeros((14, n))
     for i in range(n):
         for r in range(6):
@@ -726,6 +721,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             xF, xT = z3, z3
         # the paper's generator from its initial estimates (PaperRejection.initial_state)
         eta_f, Xi_f, eta_t, Xi_t = vec(E, 39), vec(E, 42), vec(E, 68), vec(E, 71)
+        xc = controller_initial_state(G, R, _table_ref(ref_table, 0) if use_table else reference(0.0, Ref))
         dissipated = 0.0
         diss_prev = 0.0
         last_out = -1
@@ -741,6 +737,9 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
         xF, xT = vec(carry, C_COMP), vec(carry, C_COMP + 3)
         eta_f, Xi_f = vec(carry, C_COMP + 6), vec(carry, C_COMP + 9)
         eta_t, Xi_t = vec(carry, C_COMP + 12), vec(carry, C_COMP + 15)
+        xc = np.empty(CTRL_SLOTS)
+        for i in range(CTRL_SLOTS):
+            xc[i] = carry[C_CTRL + i]
         for i in range(n):
             TH[TH_T, i] = carry[CARRY_FIXED + i]
         dissipated = carry[C_DISSIPATED]
@@ -798,7 +797,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                 phi_c, tau_c = z3, z3
             obs = (0.0, 0.0, 0.0, z3, z3, z3, z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
         mx, mQ, mv_, mw, mnu_r, mdnu_r = tracking_errors(mp, mR, mnu, mom, ref)
-        f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
+        if ck == 0.0:
+            f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
+        else:  # printed forms, rival laws (kernels._rivals)
+            f_d, t_d = controller_demand(G, xc, mx, mQ, mv_, mw, mnu_r, mdnu_r, mp, mR, mnu, mom, ref, Pc)
         if has_comp:  # (25)-(26): the law minus the compensation
             f_d, t_d = sub(f_d, phi_c), sub(t_d, tau_c)
         if has_noise:
@@ -807,6 +809,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             x, Q, v, w = mx, mQ, mv_, mw
         V = lyapunov_function(x, Q, v, w, Pc, G)
         diss = dissipation_rate(v, w, G)
+        if no_cert:  # no certificate: V, V', dissipation recorded NaN, nothing dissipated (Recorder)
+            V, diss = math.nan, 0.0
         # actuators: commands held over the period
         if mode_act == 0:
             f_fix, t_fix = f_d, t_d
@@ -856,7 +860,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                     fa, ta = f_d, t_d
                 else:
                     fa, ta = thruster_wrench(B, TH[TH_T] if lag else cmd)
-                _compact_row(row, t, p, R, nu, om, x, v, w, fa, ta, V, diss, dissipated, att, pe)
+                _compact_row(row, t, p, R, nu, om, x, v, w, fa, ta, V, math.nan if no_cert else diss, dissipated,
+                             att, pe)
                 n_rows += 1
             elif store and k % store_every == 0 and n_rows < out.shape[0]:
                 row = out[n_rows]
@@ -897,6 +902,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                 Vd, phi_u, tau_u = recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
                                                         gm_vel, gm_slope, D)
                 row[70] = Vd
+                if no_cert:
+                    row[40] = row[70] = math.nan
                 _put3(row, 71, phi_u)
                 _put3(row, 74, tau_u)
                 for i in range(9):
@@ -907,12 +914,14 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             break
         R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D,
                                         Pp, TH, lag, f_fix, t_fix)
-        finite = True
+        if ck != 0.0:  # the controller's state, the measurement and reference held (simulate's field)
+            advance_controller_state(G, xc, dt, n_sub, mp, mR, mnu, mom, ref)
+        finite = controller_state_ok(xc)
         if paper:  # the generator (29)-(30) over the same steps (decoupled: exact stages)
             eta_f, Xi_f = generator_steps(eta_f, Xi_f, E[34], E[35], vec(E, 36), dt, n_sub, comp_kind == 2)
             eta_t, Xi_t = generator_steps(eta_t, Xi_t, E[63], E[64], vec(E, 65), dt, n_sub, comp_kind == 2)
             lim = _DIVERGENCE_LIMIT
-            finite = _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim) and _ok(Xi_t, lim)
+            finite = finite and _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim) and _ok(Xi_t, lim)
         k += 1
         if not (finite and _finite_full(R, p, nu, om, xF, xT, TH)):
             diverged = 1.0
@@ -933,6 +942,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
         carry[3 + i] = R[i]
     for i in range(n):
         carry[CARRY_FIXED + i] = TH[TH_T, i]
+    for i in range(CTRL_SLOTS):
+        carry[C_CTRL + i] = xc[i]
     carry[C_DISSIPATED] = dissipated
     carry[C_DISS_PREV] = diss_prev
     carry[C_LAST_OUT] = last_out

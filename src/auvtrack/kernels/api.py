@@ -32,8 +32,7 @@ from numpy.typing import NDArray
 from ..errors import NotCompiledError
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
-from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_gains, pack_params, \
-    pack_state
+from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_params, pack_state
 
 __all__ = ["KernelRun", "KernelBatch", "run_zoh", "run_zoh_batch", "loop_timing", "kernel_supports",
            "simulate_compiled", "run_scenario_compiled", "run_compiled_batch", "simulate_compiled_chunks",
@@ -106,7 +105,9 @@ def _ideal_loop_arrays(plant, controller, trajectory, current, period, n_periods
     from .compiled import reference_arrays
     from .packing import pack_actuators, pack_environment
 
-    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    from .rival_packing import pack_controller
+
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_controller(controller)
     Ref, table = reference_arrays(trajectory, period, n_periods)
     E, gm_vel, gm_slope, D = pack_environment(current, None, None)
     return Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, pack_actuators(None)

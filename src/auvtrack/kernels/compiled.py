@@ -50,8 +50,11 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     from the Run's scenario (100 Hz when there is none). ``duration`` [s] checks that a
     Gauss-Markov path covers the run (default: the scenario's duration).
 
-    Compiled: the :class:`~auvtrack.GeometricController` (corrected law, linear or log
-    shaping, quadratic or saturated potential; any controller model: mismatch), every
+    Compiled: the :class:`~auvtrack.GeometricController` (corrected law or its printed
+    forms, linear or log shaping, quadratic or saturated potential; any controller model:
+    mismatch) and the rival laws of :mod:`auvtrack.control.baselines` (EulerPIDController,
+    QuaternionController, SlidingModeController, OpenLoopController;
+    :mod:`~auvtrack.kernels.rival_packing`), every
     :class:`~auvtrack.trajectories.Trajectory` (StationKeeping, ConstantTwist and
     CurveTrajectory on a Helix or FigureEight evaluated in the loop, any other sampled at
     the control instants); ideal actuation or ThrusterActuators (clipped pseudo-inverse or
@@ -63,7 +66,6 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     MeasurementNoise; sampled (zero-order-hold) control only. User-defined classes are
     not compiled (the reason names them).
     """
-    from ..control.geometric import GeometricController
     from . import available
 
     sc = _get(run_components, "scenario")
@@ -77,14 +79,11 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     if control_rate is None:
         return False, "continuous control (control_rate_hz = 'continuous') is not compiled"
     ctrl = _get(run_components, "controller")
-    if type(ctrl) is not GeometricController:
-        return False, f"controller {type(ctrl).__name__} is not compiled (only the geometric law)"
-    if ctrl.printed:
-        return False, f"the printed forms {sorted(ctrl.printed)} of the law are not compiled"
-    from .packing import pack_actuators, pack_environment, pack_gains, pack_noise, reference_is_analytic
+    from .packing import pack_actuators, pack_environment, pack_noise, reference_is_analytic
+    from .rival_packing import pack_controller
 
     checks = (("trajectory", lambda: reference_is_analytic(_get(run_components, "trajectory"))),
-              ("controller", lambda: pack_gains(ctrl.gains)),
+              ("controller", lambda: pack_controller(ctrl)),
               ("actuators", lambda: pack_actuators(_get(run_components, "actuators"))),
               ("disturbances", lambda: pack_environment(_get(run_components, "current"),
                                                         _get(run_components, "disturbance"),
@@ -237,8 +236,8 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
              compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
              derive) -> _Prepared:
     from ..actuators import IdealActuation
-    from .packing import (REF_SIZE, pack_actuators, pack_environment, pack_gains, pack_params, pack_reference,
-                          reference_is_analytic)
+    from .packing import REF_SIZE, pack_actuators, pack_environment, pack_params, pack_reference, reference_is_analytic
+    from .rival_packing import pack_controller
 
     if derive not in ("kernel", "recorder"):
         raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
@@ -257,7 +256,7 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
     r.plant, r.controller, r.trajectory = plant, controller, trajectory
     r.current, r.disturbance, r.compensator, r.noise = current, disturbance, compensator, noise
     r.n_rec = r.n_periods // r.rec_every + 1
-    r.Pp, r.Pc, r.G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    r.Pp, r.Pc, r.G = pack_params(plant), pack_params(controller.params), pack_controller(controller)
     r.analytic = reference_is_analytic(trajectory)
     r.Ref = pack_reference(trajectory) if r.analytic else np.zeros(REF_SIZE)
     r.act = pack_actuators(actuators)
@@ -518,8 +517,8 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     """
     from ._loop import run_full_batch_kernel
     from .api import KernelBatch, batch_buffers
-    from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_gains, pack_noise, pack_params, \
-        pack_reference
+    from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
+    from .rival_packing import pack_controller
     from .api import loop_timing
 
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
@@ -528,7 +527,7 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
     period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt)
-    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_gains(controller.gains)
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_controller(controller)
     Ref, table = reference_arrays(trajectory, period, n_periods)
     act = pack_actuators(actuators)
     E, gm_vel, gm_slope, D = pack_environment(current, disturbance, compensator)

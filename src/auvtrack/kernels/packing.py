@@ -310,10 +310,12 @@ FULL_FIXED = _i  # 86
 #:     [38] last check sample outside the tolerances   [39] check samples so far   [40] peak |x|
 #:     [41] last |x|   [42] last attitude error   [43] V(0)   [44] last V   [45] last time
 #:     [46] next control instant k   [47] diverged   [48] started   [49] finished
-#:     [50:50+n] thruster states
+#:     [50:58] the controller's state (kernels._rivals, rival_packing.STATE_SLOTS)
+#:     [58:58+n] thruster states
 C_STATE, C_COMP, C_DISSIPATED, C_DISS_PREV, C_LAST_OUT, C_N_CHECK, C_PEAK_PE = 0, 18, 36, 37, 38, 39, 40
 C_FINAL_PE, C_FINAL_ATT, C_V0, C_V_LAST, C_T_LAST, C_K, C_DIVERGED, C_STARTED, C_DONE = 41, 42, 43, 44, 45, 46, 47, 48, 49
-CARRY_FIXED = 50
+C_CTRL, CTRL_SLOTS = 50, 8  # CTRL_SLOTS == rival_packing.STATE_SLOTS (tested)
+CARRY_FIXED = C_CTRL + CTRL_SLOTS
 
 
 def new_carry(initial, n_thrusters: int) -> NDArray[np.float64]:
