@@ -26,7 +26,7 @@ from auvtrack.integrators.lie_rk4 import rkmk4_step  # noqa: E402
 from auvtrack.models import load_vehicle  # noqa: E402
 from auvtrack.models.plant import body_accelerations  # noqa: E402
 from auvtrack.trajectories import ConstantTwist, StationKeeping, figure_eight, helix_with_attitude  # noqa: E402
-from auvtrack.trajectories.base import ReferenceSample  # noqa: E402
+from auvtrack.trajectories.base import ReferenceSample, Trajectory  # noqa: E402
 from auvtrack.trajectories.curves import CurveTrajectory, Helix, Sinusoid  # noqa: E402
 
 RTOL = 1e-12
@@ -314,6 +314,21 @@ def test_divergence_is_reported(helix_run):
     assert math.isnan(run.summary_dict()["settling_time"])
 
 
+def test_run_zoh_is_the_full_loop_with_ideal_actuation(helix_run):
+    """run_zoh is a view of the full loop (ideal actuation): its columns are
+    simulate_compiled's variables sample for sample, bit for bit."""
+    veh, ctrl, traj, init = helix_run
+    start = VehicleState.make(*init)  # the validated (re-projected) state simulate_compiled starts from
+    run = kernels.run_zoh(veh, ctrl, traj, start, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    res = kernels.simulate_compiled(veh, ctrl, traj, init, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    np.testing.assert_array_equal(run.t, res.t)
+    for k in ("p_n", "R_nb", "nu_b", "omega_b", "x", "v", "w", "force_b", "torque_b", "V", "dissipation",
+              "dissipated"):
+        np.testing.assert_array_equal(getattr(run, k), getattr(res, k), err_msg=k)
+    close(run.attitude_error, res.attitude_error, 1e-13, scale=1.0)
+    assert run.summary_dict()["settling_time"] == res.summary().settling_time
+
+
 # -- batched == single ------------------------------------------------------------------------
 
 def test_batch_equals_single_sample_for_sample(helix_run, rng):
@@ -344,13 +359,8 @@ from auvtrack.schema import RESULT_VARIABLES  # noqa: E402
 from auvtrack.sim.scenario import (build_run, bundled_scenario_path, bundled_scenarios, load_scenario,  # noqa: E402
                                    run_scenario)
 
-#: bundled scenarios the compiled loop does not run, and the component that stops it
-UNSUPPORTED = {
-    "compare_flip": "AttitudeFlip", "compare_pitch90": "AttitudeFlip", "flip": "AttitudeFlip",
-    "csv_track": "CsvTrajectory", "thrust_schedule": "ThrustSchedule",
-    "current_paper": "PaperRejection", "internal_model_rejection": "InternalModelDisturbance",
-    "sheared_current_tether": "DepthProfileCurrent", "survey": "WaypointMission",
-}
+#: bundled scenarios whose reference has no analytic kernel: sampled at the control instants
+SAMPLED_REFERENCE = {"compare_flip", "compare_pitch90", "flip", "csv_track", "thrust_schedule", "survey"}
 
 #: Scenarios whose thrusters saturate in the ill-conditioned case of the saturating
 #: allocation: with more free thrusters than wrench components the box QP is regularised
@@ -399,7 +409,7 @@ class _OneUlp:
 
 def test_bundled_scenarios_listed():
     names = set(bundled_scenarios())
-    assert set(UNSUPPORTED) <= names and SENSITIVE <= names - set(UNSUPPORTED)
+    assert SENSITIVE <= names and SAMPLED_REFERENCE <= names
 
 
 @pytest.mark.parametrize("name", bundled_scenarios())
@@ -407,20 +417,15 @@ def test_bundled_scenario_agrees_with_simulate(name):
     sc = load_scenario(bundled_scenario_path(name))
     run = build_run(sc)
     ok, why = kernels.kernel_supports(run)
-    if name in UNSUPPORTED:
-        assert not ok and UNSUPPORTED[name] in why, why
-        res = kernels.run_scenario_compiled(sc, fallback=True) if name == "thrust_schedule" else None
-        if res is not None:  # the fallback runs the reference and says so
-            assert res.metadata["path"] == "reference" and UNSUPPORTED[name] in res.metadata["kernel_unsupported"]
-        with pytest.raises(NotCompiledError, match=UNSUPPORTED[name]):
-            kernels.run_scenario_compiled(sc, fallback=False)
-        return
-    assert ok, why
+    assert ok, why  # every bundled scenario runs compiled
     ref = run_scenario(sc)
     got = kernels.run_scenario_compiled(sc, fallback=False)
     assert got.metadata["path"] == "compiled" and got.metadata["run_wall_time_s"] > 0
     assert set(ref.metadata) <= set(got.metadata)
     assert got.thrusters["names"] == ref.thrusters["names"]
+    if name in SAMPLED_REFERENCE:  # the table holds trajectory.sample(k T) itself: the same numbers
+        for k in ("ref_p_n", "ref_R_nr", "ref_nu_r0", "ref_omega_r"):
+            np.testing.assert_array_equal(getattr(got, k), getattr(ref, k), err_msg=k)
     errs = result_errors(got, ref)
     bad = {k: e for k, e in errs.items() if e > LOOP_RTOL}
     if not bad:
@@ -431,6 +436,64 @@ def test_bundled_scenario_agrees_with_simulate(name):
                     control_rate=sim.control_rate_hz, current=run.current, disturbance=run.disturbance,
                     compensator=run.compensator, noise=run.noise, actuators=_OneUlp(run.actuators))
     assert_within_own_sensitivity(got, ref, pert)
+
+
+# -- sampled references ------------------------------------------------------------------------
+
+class _Logged(Trajectory):
+    """A user-defined Trajectory (not packable): delegates to ``inner`` and logs the times asked."""
+
+    kind = "logged"
+
+    def __init__(self, inner):
+        self.inner, self.times = inner, []
+
+    def sample(self, t):
+        self.times.append(t)
+        return self.inner.sample(t)
+
+
+def test_zoh_loop_reads_the_reference_only_at_control_instants():
+    """simulate() in sampled mode asks for the reference at t = k T only (the controller holds
+    it over the period; records are control instants), which is what makes a table exact."""
+    sc = load_scenario(bundled_scenario_path("flip"))
+    run = build_run(sc)
+    traj = _Logged(run.trajectory)
+    period = 1.0 / 100.0
+    simulate(run.plant, run.controller, traj, run.initial, 2.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    instants = {k * period for k in range(201)}
+    assert set(traj.times) <= instants and len(set(traj.times)) == 201
+
+
+def test_user_trajectory_runs_on_a_sampled_table():
+    """A Trajectory the loop has no kernel for runs from its samples; wrapping the analytic
+    helix that way gives the analytic kernel's run to 1e-12 (the kernel's reference agrees
+    with sample() to ~1e-14) and the reference path's numbers to the loop contract."""
+    sc = load_scenario(bundled_scenario_path("helix"))
+    run = build_run(sc)
+    wrapped = _Logged(run.trajectory)
+    assert kernels.kernel_supports({**_components(run), "trajectory": wrapped}) == (True, "")
+    kw = dict(actuators=run.actuators, current=run.current, compensator=run.compensator)
+    args = (run.plant, run.controller)
+    table = kernels.simulate_compiled(*args, wrapped, run.initial, 10.0, **kw)
+    assert sorted(set(wrapped.times)) == [k * 0.01 for k in range(1001)]
+    analytic = kernels.simulate_compiled(*args, run.trajectory, run.initial, 10.0, **kw)
+    ref = simulate(*args, wrapped, run.initial, 10.0, **kw)
+    for k in ("ref_p_n", "ref_R_nr", "ref_nu_r0", "ref_omega_r"):
+        np.testing.assert_array_equal(getattr(table, k), getattr(ref, k), err_msg=k)
+    assert max(result_errors(table, analytic).values()) <= 1e-12
+    assert max(result_errors(table, ref).values()) <= LOOP_RTOL
+
+
+def test_not_a_trajectory_is_not_compiled():
+    ok, why = kernels.kernel_supports({"controller": build_run(load_scenario(bundled_scenario_path("line"))).controller,
+                                       "trajectory": object()})
+    assert not ok and "trajectory object is not compiled" in why
+
+
+def _components(run):
+    return {k: getattr(run, k) for k in ("plant", "controller", "trajectory", "initial", "actuators", "current",
+                                          "disturbance", "compensator", "noise")}
 
 
 # -- thrusters ---------------------------------------------------------------------------------
@@ -610,6 +673,298 @@ def test_divergence_full_loop():
     got = kernels.simulate_compiled(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
     assert got.status == ref.status == "diverged" and got.message == ref.message
     assert len(got.t) == len(ref.t)
+
+
+# -- environment: time- and state-dependent wrenches, depth-profile current ---------------------
+
+def _wrench_parts():
+    from auvtrack.disturbances import SinusoidWrench, StepWrench, TetherDrag
+
+    return [ConstantWrench([3.0, -2.0, 4.0], [0.2, -0.1, 0.3]), ConstantWorldForce([5.0, 1.0, -2.0], [0.0, 0.1, 0.0]),
+            StepWrench([(1.0, [2.0, 0, 0], [0, 0, 0.1]), (3.0, [0, 1.0, -1.0], [0.05, 0, 0.2])]),
+            SinusoidWrench([2.0, 1.0, 3.0], [0.05, 0.05, 0.0], 0.125, phase=0.3, bias_force=[0.1, 0, 0],
+                           bias_torque=[0, 0, -0.02]),
+            TetherDrag([-0.2, 0.0, -0.1], diameter=0.0076, length=30.0, max_speed=1.0)]
+
+
+def test_disturbance_kernel_equals_the_classes(rng):
+    """Each wrench class and their sum (nested sums flattened) at random times and states,
+    and the step at its switch times (the new value from t_i on), to 1e-14."""
+    from auvtrack.disturbances import SumOfWrenches
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    parts = _wrench_parts()
+    cases = parts + [SumOfWrenches(parts), SumOfWrenches([parts[2], SumOfWrenches(parts[3:])])]
+    for d in cases:
+        D = pack_disturbance(d)
+        for t in np.concatenate([[0.0, 0.999999, 1.0, 3.0, 3.0000001], rng.uniform(0.0, 20.0, 30)]):
+            p, R, nu, om = random_state(rng)
+            got = _loop.disturbance_at(float(t), T(p), T(R), T(nu), T(om), D)
+            want = d(float(t), p, R, nu, om)
+            for g, w in zip(got, want):
+                close(g, w, 1e-14, scale=1e-300 if np.any(w) else 1.0)
+
+
+def test_depth_current_kernel_equals_the_class(rng):
+    """DepthProfileCurrent's interpolation (held above and below the table, the segment
+    below at a table depth) and a_c = dv_c/dz (R nu)_z, to 1e-15."""
+    from auvtrack.disturbances import DepthProfileCurrent
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    cur = DepthProfileCurrent.from_csv("current_profile.csv")
+    D = pack_disturbance(None, cur)
+    for z in np.concatenate([[-1.0, 0.0, 2.0, 5.0, 19.999, 20.0, 25.0], rng.uniform(-2.0, 22.0, 40)]):
+        _, R, nu, _ = random_state(rng)
+        p = np.array([1.0, -2.0, z])
+        mode, v, a = _loop.depth_current(T(p), T(R), T(nu), D)
+        v_want, a_want = cur(0.0, p, R @ nu)
+        assert mode == 2
+        close(v, v_want, 1e-15, scale=1.0)
+        close(a, a_want, 1e-15, scale=1.0)
+
+
+def test_uncompiled_disturbance_is_named():
+    from auvtrack.kernels.packing import pack_disturbance
+    from auvtrack.disturbances import SumOfWrenches
+
+    class Gust:
+        def __call__(self, t, p, R, nu, om):
+            return np.zeros(3), np.zeros(3)
+
+        def declared_bound(self):
+            return ""
+
+        def bound_ratio(self, *a):
+            return 0.0
+
+    with pytest.raises(NotCompiledError, match="disturbance Gust is not compiled"):
+        pack_disturbance(SumOfWrenches([ConstantWrench([1.0, 0, 0]), Gust()]))
+
+
+# -- the paper's rejection (25)-(30) and internal-model disturbance (16)-(18) -------------------
+
+def _internal_model(zeta_f=(0.0, 2.0, 4.0), zeta_t=(3.0, 0.0, 0.0), Xi0_f=(0.1, 0.0, 0.2), Xi0_t=(0.0, 0.1, 0.0)):
+    from auvtrack.disturbances.internal_model import ConingChannel, InternalModel
+
+    f = ConingChannel(P=[[0.01, 0.002, 0.0], [0.002, 0.012, 0.0], [0.0, 0.0, 0.009]], estimate0=[5.0, -3.0, 2.0],
+                      Xi0=Xi0_f, eps=0.02, zeta=np.radians(zeta_f), kappa=0.01, name="force")
+    t = ConingChannel(P=[4.0, 3.0, 5.0], estimate0=[0.2, -0.1, 0.1], Xi0=Xi0_t, eps=0.05, zeta=np.radians(zeta_t),
+                      kappa=0.02, name="torque")
+    return InternalModel(f, t)
+
+
+def test_internal_model_disturbance_kernel_equals_the_class(rng):
+    """(16)-(18) with the closed-form generator (29)-(30), b(t), the transient (21) and a
+    scale != 1, against InternalModelDisturbance, to 1e-13 of its size."""
+    from auvtrack.disturbances.internal_model import InternalModelDisturbance
+    from auvtrack.kernels import _loop
+    from auvtrack.kernels.packing import pack_disturbance
+
+    d = InternalModelDisturbance(_internal_model(), b_amplitude=0.3, b_frequency=0.05, transient_force=[0.2, 0, -0.1],
+                                 transient_torque=[0.0, 0.05, 0.0], scale=1.3)
+    D = pack_disturbance(d)
+    for t in np.concatenate([[0.0], rng.uniform(0.0, 300.0, 60)]):
+        p, R, nu, om = random_state(rng)
+        got = _loop.disturbance_at(float(t), T(p), T(R), T(nu), T(om), D)
+        for g, w in zip(got, d(float(t), p, R, nu, om)):
+            close(g, w, 1e-13)
+
+
+@pytest.mark.parametrize("with_eta", [True, False])
+def test_generator_steps_are_rkmk4s_stages(with_eta):
+    """The generator (29)-(30) integrated alone equals, bit for bit, its part of rkmk4_step
+    on the closed-loop state, because its derivative depends on no other state: the numpy
+    integrator with PaperRejection.derivative (generator estimates), or (observer estimates)
+    (30) alone, 400 steps."""
+    from auvtrack.control import PaperRejection
+    from auvtrack.geometry import cross as gcross
+    from auvtrack.kernels import _loop
+
+    model = _internal_model()
+    comp, ch = PaperRejection(model), model.force
+
+    def field(t, R, z):
+        if with_eta:
+            d = comp.derivative(t, np.concatenate([z, np.zeros(6)]), None, None, None, None, None, None)[:6]
+        else:
+            d = np.concatenate([np.zeros(3), gcross(ch.zeta, z[3:6])])
+        return np.zeros(3), d
+
+    h, n = 0.005, 400
+    R, z = np.eye(3), np.concatenate([ch.eta_bar0, ch.Xi0])
+    for j in range(n):
+        R, z = rkmk4_step(field, j * h, R, z, h)
+    got = _loop.generator_steps(T(ch.eta_bar0), T(ch.Xi0), ch.eps, ch.kappa, T(ch.zeta), h, n, with_eta)
+    np.testing.assert_array_equal(np.concatenate(got), z)
+    assert np.abs(z[3:] - ch.Xi0).max() > 1e-3  # Xi_bar turned
+
+
+def test_paper_rejection_with_observer_estimates_agrees():
+    """PaperRejection with the momentum observer's estimates (eq. 27 with eta_bar = P^1/2 R^T F_hat)
+    under a constant current and a constant world force: compiled = simulate to 1e-9."""
+    from auvtrack.control import MomentumObserver, PaperRejection
+
+    run = build_run(load_scenario(bundled_scenario_path("current_paper")))
+    zero = (0.0, 0.0, 0.0)
+    comp = PaperRejection(_internal_model(zero, zero, zero, zero), estimates="observer",
+                          observer=MomentumObserver(run.controller.params, 1.0, 1.5))
+    got, ref = _short_run("current_paper", 20.0, compensator=comp, disturbance=ConstantWorldForce([3.0, -1.0, 2.0]))
+    errs = result_errors(got, ref)
+    assert max(errs.values()) <= LOOP_RTOL, errs
+    assert np.abs(ref.phi_comp[-1]).max() > 1.0  # the estimates are at work
+
+
+class _Gust:
+    """A user-defined disturbance class: the loop cannot compile it."""
+
+    def __call__(self, t, p_n, R_nb, nu_b, omega_b):
+        return np.array([1.0, 0.0, 0.5 * math.sin(t)]), np.zeros(3)
+
+    def declared_bound(self):
+        return "|F| <= 1.2 N"
+
+    def bound_ratio(self, t, p_n, R_nb, nu_b, omega_b):
+        return 1.0
+
+
+def test_user_component_falls_back_with_a_one_line_notice(monkeypatch):
+    """A scenario whose run holds a user-defined disturbance class runs on the reference
+    path with the reason in one line (``auvtrack run`` prints it); fallback=False raises."""
+    import auvtrack.sim.scenario as scenario_module
+
+    real = scenario_module.build_run
+    monkeypatch.setattr(scenario_module, "build_run",
+                        lambda sc, **kw: real(sc, **kw).model_copy(update={"disturbance": _Gust()}))
+    text = bundled_scenario_path("circle").read_text().replace("duration = 40.0", "duration = 2.0")
+    sc = scenario_module.parse_scenario(text, folder=bundled_scenario_path("circle").parent)
+    res = kernels.run_scenario_compiled(sc)
+    why = res.metadata["kernel_unsupported"]
+    assert res.metadata["path"] == "reference" and res.status == "completed"
+    assert "disturbance _Gust is not compiled" in why and "\n" not in why
+    assert np.allclose(res.disturbance_bound_ratio, 1.0)  # the user's class ran
+    (piece,) = kernels.run_scenario_compiled_chunks(sc, 50)
+    assert piece.metadata["path"] == "reference" and len(piece.t) == len(res.t)
+    with pytest.raises(NotCompiledError, match="_Gust"):
+        kernels.run_scenario_compiled(sc, fallback=False)
+    with pytest.raises(NotCompiledError, match="_Gust"):
+        kernels.run_scenario_compiled_chunks(sc, 50, fallback=False)
+
+
+# -- resumable segments: the run in pieces (simulate_compiled_chunks) ------------------------
+
+def _concatenated(pieces):
+    return {k: np.concatenate([np.asarray(getattr(p, k)) for p in pieces]) for k in list(RESULT_VARIABLES) + ["t"]}
+
+
+def _assert_pieces_are_the_run(pieces, whole, chunk):
+    """No overlap, at most ``chunk`` samples each, the concatenation equal to the whole run
+    bit for bit (NaN where it has NaN), the last piece with the run's status and message."""
+    assert all(len(p.t) <= chunk for p in pieces) and all(len(p.t) for p in pieces)
+    assert [p.metadata["first_record"] for p in pieces] == list(np.cumsum([0] + [len(p.t) for p in pieces[:-1]]))
+    cat = _concatenated(pieces)
+    for k, a in cat.items():
+        np.testing.assert_array_equal(a, np.asarray(getattr(whole, k)), err_msg=k)
+    assert [p.status for p in pieces[:-1]] == ["running"] * (len(pieces) - 1)
+    assert (pieces[-1].status, pieces[-1].message) == (whole.status, whole.message)
+    assert [p.metadata["final"] for p in pieces] == [False] * (len(pieces) - 1) + [True]
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 10**6])
+@pytest.mark.parametrize("name", ["current_observer", "gauss_markov_observer", "flip"])
+def test_chunks_concatenate_to_the_whole_run(name, chunk):
+    """Thrusters with lag + observer + current; Gauss-Markov current + noise + mismatch;
+    a sampled reference: the pieces resume from the carry and are the run bit for bit."""
+    run = build_run(load_scenario(bundled_scenario_path(name)))
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory", "initial")]
+    whole = kernels.simulate_compiled(*args, 8.0, **c)
+    pieces = list(kernels.simulate_compiled_chunks(*args, 8.0, chunk_records=chunk, **c))
+    assert len(pieces) == -(-801 // chunk)
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+@pytest.mark.parametrize("chunk", [1, 7])
+@pytest.mark.parametrize("ctype", ["euler_pid", "quaternion"])
+def test_chunks_carry_the_controllers_state(ctype, chunk):
+    """A law with its own state (the PID's integral, the quaternion law's propagated
+    quaternions) resumes from the carry: the pieces are the run bit for bit."""
+    from auvtrack.kernels import packing, rival_packing
+
+    assert packing.CTRL_SLOTS == rival_packing.STATE_SLOTS
+    run = build_run(load_scenario(bundled_scenario_path("compare_current")), controller_type=ctype)
+    assert run.controller.n_states > 0
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory", "initial")]
+    whole = kernels.simulate_compiled(*args, 6.0, **c)
+    pieces = list(kernels.simulate_compiled_chunks(*args, 6.0, chunk_records=chunk, **c))
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 10**6])
+def test_chunks_of_a_diverging_run(chunk):
+    """A run that diverges mid-way: the piece where it diverges is the last, with simulate's
+    status and message; the concatenation is the whole (diverged) run."""
+    veh = load_vehicle("bluerov2_heavy")
+    run = build_run(load_scenario(bundled_scenario_path("station_keeping")), ideal_actuation=True)
+    stiff = GeometricController(veh, GeometricGains(K=[1.0, 1.5, 2.0], L_nu=3000.0, L_omega=150.0, N=15.0))
+    kw = dict(dt=0.05, control_rate=20.0, check_steps=False)
+    ref = simulate(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
+    whole = kernels.simulate_compiled(veh, stiff, run.trajectory, run.initial, 5.0, **kw)
+    assert whole.status == ref.status == "diverged" and whole.message == ref.message
+    assert len(whole.t) < 101
+    pieces = list(kernels.simulate_compiled_chunks(veh, stiff, run.trajectory, run.initial, 5.0, chunk_records=chunk,
+                                                   **kw))
+    _assert_pieces_are_the_run(pieces, whole, chunk)
+
+
+def test_chunk_memory_grows_with_the_piece_not_the_run():
+    """Peak Python-side memory (tracemalloc sees numpy's buffers) of a streamed run is that
+    of its pieces: a 10x longer run in pieces of 200 samples needs about the same peak,
+    far below the size of its whole result."""
+    import tracemalloc
+
+    run = build_run(load_scenario(bundled_scenario_path("current_observer")))
+    c = _components(run)
+    args = [c.pop(k) for k in ("plant", "controller", "trajectory")]
+    init = c.pop("initial")
+
+    def peak(duration):
+        it = kernels.simulate_compiled_chunks(*args, init, duration, chunk_records=200, **c)
+        tracemalloc.start()
+        n = 0
+        for piece in it:
+            n += len(piece.t)
+            del piece
+        p = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return p, n
+
+    kernels.simulate_compiled(*args, init, 1.0, **c)  # compiled before measuring
+    short, n_short = peak(20.0)
+    long, n_long = peak(200.0)
+    assert (n_short, n_long) == (2001, 20001)
+    whole_bytes = n_long * (kernels.FULL_FIXED + 8) * 8  # the loop's rows alone, one piece
+    assert long < 1.5 * short + 200_000 and long < whole_bytes / 5, (short, long, whole_bytes)
+
+
+def test_chunk_records_must_be_positive():
+    from auvtrack.errors import ParameterError
+
+    run = build_run(load_scenario(bundled_scenario_path("station_keeping")))
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ParameterError, match="chunk_records"):
+            kernels.simulate_compiled_chunks(run.plant, run.controller, run.trajectory, run.initial, 1.0,
+                                             chunk_records=bad)
+
+
+def test_run_scenario_compiled_chunks():
+    sc = load_scenario(bundled_scenario_path("line"))
+    whole = kernels.run_scenario_compiled(sc, fallback=False)
+    pieces = list(kernels.run_scenario_compiled_chunks(sc, 250, fallback=False))
+    _assert_pieces_are_the_run(pieces, whole, 250)
+    assert all(p.metadata["scenario_name"] == "line" and p.metadata["path"] == "compiled" for p in pieces)
 
 
 # -- batch == single with thrusters and the observer ------------------------------------------

@@ -203,48 +203,14 @@ def test_packing_layout_and_rejections(rov):
 
 # -- closed loop: the comparison scenarios, compiled against simulate() ------------------------------
 
-def _sampled_reference_shim(monkeypatch, trajectory, period, n_periods):
-    """Until the compiled loop samples references it cannot evaluate itself: a table of
-    ``trajectory.sample(k T)`` (the values simulate() uses, one row per control instant, the
-    layout of ``_driver.reference_table``) given to ``_run_full`` in place of its analytic
-    reference. Only used when kernel_supports rejects the trajectory."""
-    from auvtrack.kernels import _loop, packing
-
-    table = np.empty((n_periods + 1, 24))
-    for k in range(n_periods + 1):
-        r = trajectory.sample(k * period)
-        table[k] = np.concatenate([r.p_n, r.R_nr.ravel(), r.nu_r0, r.omega_r, r.dnu_r0, r.domega_r])
-    pack_ref = packing.pack_reference
-    monkeypatch.setattr(packing, "pack_reference",
-                        lambda tr: np.zeros(packing.REF_SIZE) if tr is trajectory else pack_ref(tr))
-
-    def run_full_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, noise, act, x0, period_, dt, n_sub, n_p, rec, out,
-                        pos_tol, att_tol, summary):
-        assert period_ == period and n_p == n_periods
-        return _loop._run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, x0, period_, dt, n_sub, n_p,
-                               rec, rec, out, pos_tol, att_tol, summary)
-
-    monkeypatch.setattr(_loop, "run_full_kernel", run_full_kernel)
-
-
-def compiled_and_reference(monkeypatch, name, ctype):
+def compiled_and_reference(name, ctype):
     """``(compiled, reference, run)``: the scenario with ``[controller] type = ctype``."""
     sc = load_scenario(bundled_scenario_path(name))
     run = build_run(sc, controller_type=ctype)
     ok, why = kernels.kernel_supports(run)
+    assert ok, why  # the AttitudeFlip reference of compare_flip/pitch90 is sampled at the control instants
     ref = run_scenario(sc, controller_type=ctype)
-    if ok:
-        got = kernels.run_scenario_compiled(sc, controller_type=ctype, fallback=False)
-    else:
-        assert "trajectory AttitudeFlip" in why, why  # the only part of these scenarios not compiled
-        sim = sc.simulation
-        n_periods = round(sim.duration * sim.control_rate_hz)
-        _sampled_reference_shim(monkeypatch, run.trajectory, 1.0 / sim.control_rate_hz, n_periods)
-        assert kernels.kernel_supports(run) == (True, "")
-        got = kernels.simulate_compiled(run.plant, run.controller, run.trajectory, run.initial, sim.duration,
-                                        dt=sim.dt, control_rate=sim.control_rate_hz, actuators=run.actuators,
-                                        current=run.current, disturbance=run.disturbance,
-                                        compensator=run.compensator, noise=run.noise)
+    got = kernels.run_scenario_compiled(sc, controller_type=ctype, fallback=False)
     return got, ref, run
 
 
@@ -274,8 +240,8 @@ def sample_errors(a, b):
 
 @pytest.mark.parametrize("ctype", RIVALS)
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_rival_on_the_comparison_scenarios_agrees_with_simulate(monkeypatch, name, ctype):
-    got, ref, run = compiled_and_reference(monkeypatch, name, ctype)
+def test_rival_on_the_comparison_scenarios_agrees_with_simulate(name, ctype):
+    got, ref, run = compiled_and_reference(name, ctype)
     assert got.metadata["path"] == "compiled" and got.metadata["controller"] == ref.metadata["controller"]
     errs = result_errors(got, ref)  # NaN patterns equal: V, V_dot, dissipation, V_bar NaN in both
     assert np.isnan(got.V).all() and np.isnan(got.V_dot).all() and (got.dissipated == 0.0).all()
@@ -360,11 +326,14 @@ def test_rival_batch_equals_single(rng, ctype):
 
 # -- auvtrack compare on the compiled loop ------------------------------------------------------
 
-def _short(name, duration, seconds):
+def _short(name, duration, seconds, continuous=False):
     from auvtrack.sim.scenario import parse_scenario
 
     text = bundled_scenario_path(name).read_text()
     assert text.count(f"duration = {duration}") == 1
+    if continuous:
+        assert text.count("control_rate_hz = 100.0") == 1
+        text = text.replace("control_rate_hz = 100.0", 'control_rate_hz = "continuous"')
     return parse_scenario(text.replace(f"duration = {duration}", f"duration = {seconds}"))
 
 
@@ -387,14 +356,14 @@ def test_compare_falls_back_and_says_why():
     from auvtrack.errors import ConfigError
     from auvtrack.sim.compare import compare_controllers, run_with_engine
 
-    sc = _short("compare_flip", "40.0", "2.0")
+    sc = _short("compare_flip", "40.0", "2.0", continuous=True)  # every bundled scenario compiles; this does not
     ok, why = kernels.kernel_supports(build_run(sc, controller_type="open_loop"))
+    assert not ok and "continuous control" in why
     cmp_ = compare_controllers(sc, ["open_loop", "quaternion"])
-    assert [r.path for r in cmp_.rows] == ["compiled" if ok else "reference"] * 2
-    if not ok:
-        assert f"not compiled (open_loop, quaternion): {why}" in cmp_.table()
-        assert cmp_.results["quaternion"].metadata["kernel_unsupported"] == why
-        with pytest.raises(NotCompiledError, match="AttitudeFlip"):
-            run_with_engine(sc, controller_type="open_loop", engine="compiled")
+    assert [r.path for r in cmp_.rows] == ["reference"] * 2
+    assert f"not compiled (open_loop, quaternion): {why}" in cmp_.table()
+    assert cmp_.results["quaternion"].metadata["kernel_unsupported"] == why
+    with pytest.raises(NotCompiledError, match="continuous control"):
+        run_with_engine(sc, controller_type="open_loop", engine="compiled")
     with pytest.raises(ConfigError, match="engine: expected 'auto', 'reference' or 'compiled', got 'fast'"):
         run_with_engine(sc, engine="fast")

@@ -6,23 +6,27 @@ One control period, as ``simulate`` (docs/seams.md):
 
 1. the measurement (true state, or corrupted by pre-drawn noise) and the reference;
 2. the compensator's output (momentum observer, ``phi_u^c = R^T F_hat``, ``tau_u^c =
-   tau_hat``), then the geometric law (8)-(9) minus the compensation (25)-(26);
+   tau_hat``; or the paper's (27)-(28) from the generator (29)-(30) or from the observer's
+   estimates), then the geometric law (8)-(9) minus the compensation (25)-(26);
 3. the thruster commands: ideal (the demand), the clipped pseudo-inverse, or the
    saturating box-constrained least squares (:func:`allocate_saturating`, the active-set
    method of :class:`auvtrack.actuators.SaturatingAllocator` step for step), **held**;
 4. ``n_sub`` RKMK4 steps of the augmented state ``(R, p, nu, Omega, xi, T)``: plant under
    the thrust produced (the first-order lag ``T' = (u - T)/tau`` moves within the period),
-   the disturbance wrench and the current at the stage time; the observer state with the
-   measurement held and the **applied** wrench;
+   the disturbance wrench and the current at the stage time and state; the observer state
+   with the measurement held and the **applied** wrench; the paper's generator (which
+   depends on no other state) over the same steps (:func:`generator_steps`);
 5. one row of :data:`FULL_COLUMNS` every ``record_every`` periods (the state, demand,
    applied wrench, thrust, saturated flag, compensation and dissipated energy; the
    Python side derives the remaining result variables with the numpy recorder).
 
 Thruster data arrive as a tuple ``act = (ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv,
 table)`` built by :func:`auvtrack.kernels.packing.pack_actuators`; the environment as a
-float vector ``E`` (:data:`auvtrack.kernels.packing.ENV_SIZE`) and the arrays ``gm_vel``,
-``gm_slope`` (Gauss-Markov current path) and ``noise`` (pre-drawn, scaled normals, one
-row of 12 per control instant).
+float vector ``E`` (:data:`auvtrack.kernels.packing.ENV_SIZE`), the arrays ``gm_vel``,
+``gm_slope`` (Gauss-Markov current path), ``D`` (the disturbance's parts and a depth
+profile, :func:`auvtrack.kernels.packing.pack_disturbance`) and ``noise`` (pre-drawn,
+scaled normals, one row of 12 per control instant); a run's state between two segments as
+the carry (:data:`auvtrack.kernels.packing.CARRY_FIXED`).
 
 This module imports numba; import it only through :mod:`auvtrack.kernels`.
 """
@@ -34,13 +38,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._core import (add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
+from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
 from ._core import nominal_wrench  # plant.nominal_wrench; in _core since _rivals uses it too
-from ._driver import REF_ROW, _table_ref, reference_table
+from ._core import _table_ref, reference_table
 from ._rivals import advance_controller_state, controller_demand, controller_initial_state, controller_kind, \
     controller_state_ok, uncertified
+from .packing import (RECORD_SIZE, C_COMP, C_CTRL, C_DISS_PREV, C_DISSIPATED, C_DIVERGED, C_DONE, C_FINAL_ATT,
+                      C_FINAL_PE, C_K, C_LAST_OUT, C_N_CHECK, C_PEAK_PE, C_STARTED, C_T_LAST, C_V0, C_V_LAST,
+                      CARRY_FIXED, CTRL_SLOTS)
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _DIVERGENCE_LIMIT = 1e6
@@ -252,10 +259,12 @@ def body_accelerations_current(R, nu, om, f_b, t_b, P, mode, vc, ac):
 
 @njit(inline="always", **_JIT)
 def current_at(t, E, gm_vel, gm_slope):
-    """``(mode, v_c, a_c)`` at ``t``: ``E[0]`` 0 none, 1 constant ``E[1:4]``, 2 Gauss-Markov
-    path (grid step ``E[4]``, linear interpolation, as GaussMarkovCurrent.__call__)."""
+    """``(mode, v_c, a_c)`` at ``t`` of a current that depends on time only: ``E[0]`` 0 none,
+    1 constant ``E[1:4]``, 2 Gauss-Markov path (grid step ``E[4]``, linear interpolation, as
+    GaussMarkovCurrent.__call__); 3 (a depth profile, evaluated at the state by
+    :func:`depth_current`) gives still water here."""
     kind = int(E[0])
-    if kind == 0:
+    if kind == 0 or kind == 3:
         return 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     if kind == 1:
         return 1, (E[1], E[2], E[3]), (0.0, 0.0, 0.0)
@@ -269,13 +278,139 @@ def current_at(t, E, gm_vel, gm_slope):
 
 
 @njit(inline="always", **_JIT)
-def disturbance_at(R, E):
-    """``(phi_u, tau_u)``: ``E[5]`` 0 none, 1 ConstantWrench ``E[6:9], E[9:12]``,
-    2 ConstantWorldForce (``R^T E[6:9]``, torque ``E[9:12]``)."""
-    kind = E[5]
-    if kind == 1.0:
-        return (E[6], E[7], E[8]), (E[9], E[10], E[11])
-    return mtv(R, (E[6], E[7], E[8])), (E[9], E[10], E[11])
+def depth_current(p, R, nu, D):
+    """``(2, v_c, a_c)`` of DepthProfileCurrent at the state: each NED component linear in
+    the depth ``z = p[2]`` between the table's depths (rows ``D[0, 2] ..`` of ``D``: depth,
+    v_c, slope), held beyond them; ``a_c = dv_c/dz * (R nu)[2]`` (zero outside the table; at
+    a table depth the segment below), as DepthProfileCurrent.__call__."""
+    r0 = int(D[0, 2])
+    n = int(D[0, 3])
+    z = p[2]
+    k = -1  # searchsorted(depths, z, side="right") - 1
+    for i in range(n):
+        if D[r0 + i, 0] <= z:
+            k = i
+        else:
+            break
+    if k < 0:
+        return 2, (D[r0, 1], D[r0, 2], D[r0, 3]), (0.0, 0.0, 0.0)
+    if k >= n - 1:
+        e = r0 + n - 1
+        return 2, (D[e, 1], D[e, 2], D[e, 3]), (0.0, 0.0, 0.0)
+    row = D[r0 + k]
+    dz = z - row[0]
+    dpz = R[6] * nu[0] + R[7] * nu[1] + R[8] * nu[2]  # (R nu)[2], the depth rate
+    return 2, (row[1] + row[4] * dz, row[2] + row[5] * dz, row[3] + row[6] * dz), (row[4] * dpz, row[5] * dpz,
+                                                                                  row[6] * dpz)
+
+
+@njit(**_JIT)
+def _internal_model_channel(d, o, t, b, scale):
+    """One channel of InternalModelDisturbance at ``t`` (``ConingChannel.closed_form`` and
+    ``_channel``): the closed-form solution of (29)-(30),
+    ``Xi_bar = exp(t hat(zeta)) Xi0``,
+    ``eta_bar = e^{-eps t} eta_bar0 - kappa (eps I + hat(zeta))^-1 (exp(t hat(zeta)) - e^{-eps t} I) Xi0``,
+    then ``Xi = Xi_bar + b eta_bar`` (18) and
+    ``phi = P^-1/2 (scale (eta_bar + Xi x eta_bar) + e^{-eps t} exp(t hat(zeta)) e0)`` (16)-(17), (21).
+    Row ``d`` from ``o``: zeta (3), eps, kappa, Xi0 (3), eta_bar0 (3), resolvent (9), P^-1/2 (9), e0 (3)."""
+    zeta = (d[o], d[o + 1], d[o + 2])
+    eps, kappa = d[o + 3], d[o + 4]
+    Xi0 = (d[o + 5], d[o + 6], d[o + 7])
+    eta0 = (d[o + 8], d[o + 9], d[o + 10])
+    Em = exp_so3(scl(t, zeta))
+    decay = math.exp(-eps * t)
+    Xi_bar = mv(Em, Xi0)  # (30)
+    Ed = (Em[0] - decay, Em[1], Em[2], Em[3], Em[4] - decay, Em[5], Em[6], Em[7], Em[8] - decay)
+    eta = sub(scl(decay, eta0), scl(kappa, mv(mat(d, o + 11), mv(Ed, Xi0))))  # (29), closed form
+    Xi = add(Xi_bar, scl(b, eta))  # (18)
+    transient = scl(math.exp(-eps * t), mv(exp_so3(scl(t, zeta)), (d[o + 29], d[o + 30], d[o + 31])))  # (21)
+    return mv(mat(d, o + 20), add(scl(scale, add(eta, cross(Xi, eta))), transient))  # (16)-(17)
+
+
+@njit(inline="always", **_JIT)
+def coning_signal(Sinv, eta, Xi):
+    """``P^-1/2 (I + hat(Xi)) eta`` (ConingChannel.signal: (16) with Xi, (27) with Xi_bar)."""
+    return mv(Sinv, add(eta, cross(Xi, eta)))
+
+
+@njit(inline="always", **_JIT)
+def _generator_rates(eta, Xi, eps, kappa, zeta):
+    """(29)-(30), errata: ``(-eps eta_bar - kappa Xi_bar, zeta x Xi_bar)`` (ConingChannel.rates)."""
+    return sub(scl(-eps, eta), scl(kappa, Xi)), cross(zeta, Xi)
+
+
+@njit(**_JIT)
+def generator_steps(eta, Xi, eps, kappa, zeta, h, n_steps, with_eta):
+    """``n_steps`` RK4 steps of the generator (29)-(30) of one channel (``with_eta`` False:
+    only ``Xi' = zeta x Xi``, as with observer estimates). Its state enters no other state's
+    derivative and no other state enters its own, so these are exactly the generator's
+    stages of ``rkmk4_step`` on the whole closed-loop state (same operations, same order)."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    z3 = (0.0, 0.0, 0.0)
+    for _ in range(n_steps):
+        if with_eta:
+            a1, b1 = _generator_rates(eta, Xi, eps, kappa, zeta)
+            a2, b2 = _generator_rates(add(eta, scl(hh, a1)), add(Xi, scl(hh, b1)), eps, kappa, zeta)
+            a3, b3 = _generator_rates(add(eta, scl(hh, a2)), add(Xi, scl(hh, b2)), eps, kappa, zeta)
+            a4, b4 = _generator_rates(add(eta, scl(h, a3)), add(Xi, scl(h, b3)), eps, kappa, zeta)
+            eta = _rk_comb(eta, h6, a1, a2, a3, a4)
+        else:
+            b1 = cross(zeta, Xi)
+            b2 = cross(zeta, add(Xi, scl(hh, b1)))
+            b3 = cross(zeta, add(Xi, scl(hh, b2)))
+            b4 = cross(zeta, add(Xi, scl(h, b3)))
+            a1 = z3
+        Xi = _rk_comb(Xi, h6, b1, b2, b3, b4)
+    return eta, Xi
+
+
+@njit(inline="always", **_JIT)
+def disturbance_at(t, p, R, nu, om, D):
+    """``(phi_u, tau_u)`` [N, N m, body] of the disturbance wrench at time ``t`` and the
+    state: the sum over the parts in rows ``1 .. D[0, 0]`` of ``D`` (packing.pack_disturbance),
+    each as its class's ``__call__``: 1 ConstantWrench, 2 ConstantWorldForce, 3 StepWrench,
+    4 SinusoidWrench, 5 TetherDrag, 6 InternalModelDisturbance; added in order from zero,
+    as SumOfWrenches."""
+    f = (0.0, 0.0, 0.0)
+    tq = (0.0, 0.0, 0.0)
+    for j in range(1, int(D[0, 0]) + 1):
+        d = D[j]
+        kind = d[0]
+        if kind == 1.0:  # ConstantWrench
+            pf, pt = (d[1], d[2], d[3]), (d[4], d[5], d[6])
+        elif kind == 2.0:  # ConstantWorldForce: R^T F_n
+            pf, pt = mtv(R, (d[1], d[2], d[3])), (d[4], d[5], d[6])
+        elif kind == 3.0:  # StepWrench: the last step with t_i <= t, zero before the first
+            r0 = int(d[1])
+            i = -1
+            for m in range(int(d[2])):
+                if D[r0 + m, 0] <= t:
+                    i = m
+                else:
+                    break
+            if i < 0:
+                pf, pt = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+            else:
+                sr = D[r0 + i]
+                pf, pt = (sr[1], sr[2], sr[3]), (sr[4], sr[5], sr[6])
+        elif kind == 4.0:  # SinusoidWrench: bias + amplitude sin(2 pi f t + phase)
+            sn = math.sin(2.0 * math.pi * d[7] * t + d[8])
+            pf = (d[9] + d[1] * sn, d[10] + d[2] * sn, d[11] + d[3] * sn)
+            pt = (d[12] + d[4] * sn, d[13] + d[5] * sn, d[14] + d[6] * sn)
+        elif kind == 5.0:  # TetherDrag: F_n = -k |v_n| v_n at the attachment, v_n = R (nu + omega x a)
+            a = (d[1], d[2], d[3])
+            vn = mv(R, add(nu, cross(om, a)))
+            c = -d[4] * math.sqrt(vn[0] ** 2 + vn[1] ** 2 + vn[2] ** 2)
+            pf = mtv(R, scl(c, vn))
+            pt = cross(a, pf)
+        else:  # InternalModelDisturbance, (16)-(18)
+            b = d[1] * math.sin(2.0 * math.pi * d[2] * t)  # b(t) of (18)
+            pf = _internal_model_channel(d, 4, t, b, d[3])
+            pt = _internal_model_channel(d, 36, t, b, d[3])
+        f = add(f, pf)
+        tq = add(tq, pt)
+    return f, tq
 
 
 @njit(inline="always", **_JIT)
@@ -329,15 +464,18 @@ def lyapunov_rate(x, Q, v, w, R, nu, om, dp, dnu, dom, ref, Pc, G):
 
 
 @njit(**_JIT)
-def recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E, gm_vel, gm_slope):
+def recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E, gm_vel, gm_slope, D):
     """``(V', phi_u, tau_u)`` at a sample, as ``Recorder.record``: the true plant's
-    accelerations under the applied wrench (disturbance and current at ``t``), V' by the
-    chain rule, the lumped disturbance seen through the controller's model."""
+    accelerations under the applied wrench (disturbance and current at ``t`` and the
+    state), V' by the chain rule, the lumped disturbance seen through the controller's model."""
     f, tq = fa, ta
-    if E[5] != 0.0:
-        phi_d, tau_d = disturbance_at(R, E)
+    if D[0, 0] > 0.0:
+        phi_d, tau_d = disturbance_at(t, p, R, nu, om, D)
         f, tq = add(fa, phi_d), add(ta, tau_d)
-    mode, vc, ac = current_at(t, E, gm_vel, gm_slope)
+    if D[0, 1] != 0.0:
+        mode, vc, ac = depth_current(p, R, nu, D)
+    else:
+        mode, vc, ac = current_at(t, E, gm_vel, gm_slope)
     dnu, dom = body_accelerations_current(R, nu, om, f, tq, Pp, mode, vc, ac)
     Vd = lyapunov_rate(x, Q, v, w, R, nu, om, mv(R, nu), dnu, dom, ref, Pc, G)
     f_nom, t_nom = nominal_wrench(R, nu, om, Pc)
@@ -362,15 +500,18 @@ LAG_NONE, LAG_EACH, LAG_EQUAL = 0, 1, 2
 
 
 @njit(inline="always", **_JIT)
-def _field(R, p, nu, om, xF, xT, cur, obs, dist, Pp, f, tq):
-    """``(dp, dnu, dom, dxF, dxT)`` at one stage under the thrusters' wrench ``(f, tq)``
-    (body frame). ``cur = (mode, v_c, a_c)`` at the stage time; ``obs`` the observer's
-    terms that are constant over the period (measurement held); ``dist`` the disturbance
-    wrench."""
+def _field(tt, R, p, nu, om, xF, xT, cur, obs, D, Pp, f, tq):
+    """``(dp, dnu, dom, dxF, dxT)`` at one stage (time ``tt``) under the thrusters' wrench
+    ``(f, tq)`` (body frame). ``cur = (mode, v_c, a_c)`` at the stage time (a depth profile
+    in ``D`` is evaluated here, at the stage state); ``obs`` the observer's terms that are
+    constant over the period (measurement held); ``D`` the disturbance parts
+    (:func:`disturbance_at`, at the stage time and state, as ``simulate``'s plant_accel)."""
     fa, ta = f, tq
-    if dist[0] != 0.0:
-        phi_u = dist[1] if dist[0] == 1.0 else mtv(R, dist[1])
-        fa, ta = add(f, phi_u), add(tq, dist[2])
+    if D[0, 0] > 0.0:
+        phi_u, tau_u = disturbance_at(tt, p, R, nu, om, D)
+        fa, ta = add(f, phi_u), add(tq, tau_u)
+    if D[0, 1] != 0.0:
+        cur = depth_current(p, R, nu, D)
     dnu, dom = body_accelerations_current(R, nu, om, fa, ta, Pp, cur[0], cur[1], cur[2])
     dp = mv(R, nu)
     if obs[0] != 0.0:  # MomentumObserver.derivative with the measurement held
@@ -421,7 +562,7 @@ def _acc2(s, k):
 
 
 @njit(inline="always", **_JIT)
-def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag, f_fix, t_fix, lc):
+def rkmk4_step_full(R, p, nu, om, xF, xT, t, h, c1, c2, c4, obs, D, Pp, TH, lag, f_fix, t_fix, lc):
     """One RKMK4 step (``lie_rk4.rkmk4_step``) of the augmented state ``(R, p, nu, Omega,
     xi)`` and the thrusts; ``c1, c2, c4`` the current at the stage times ``t, t + h/2, t + h``.
 
@@ -438,6 +579,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
     reference's order of operations (bit for bit the same), so that fewer stage rates stay
     live."""
     hh = 0.5 * h
+    t_mid, t_end = t + 0.5 * h, t + h  # the stage times of rkmk4_step
     if lag == LAG_EQUAL:
         fT, tT = _th_wrench(TH, TH_T)
         df, dt_ = sub(fT, f_fix), sub(tT, t_fix)
@@ -446,7 +588,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
         f1, t1 = _lag_stage(TH, TH_T, TH_K)
     else:
         f1, t1 = f_fix, t_fix
-    dp1, dn1, do1, dF1, dT1 = _field(R, p, nu, om, xF, xT, c1, obs, dist, Pp, f1, t1)
+    dp1, dn1, do1, dF1, dT1 = _field(t, R, p, nu, om, xF, xT, c1, obs, D, Pp, f1, t1)
     U1 = scl(h, om)
     u = scl(0.5, U1)
     R2 = mm(R, exp_so3(u))
@@ -460,7 +602,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
         f2, t2 = _lag_stage(TH, TH_TS, TH_K + 1)
     else:
         f2, t2 = f_fix, t_fix
-    dp2, dn2, do2, dF2, dT2 = _field(R2, p2, nu2, om2, xF2, xT2, c2, obs, dist, Pp, f2, t2)
+    dp2, dn2, do2, dF2, dT2 = _field(t_mid, R2, p2, nu2, om2, xF2, xT2, c2, obs, D, Pp, f2, t2)
     U2 = scl(h, dexp_inv_so3(neg(u), om2))
     u = scl(0.5, U2)
     R3 = mm(R, exp_so3(u))
@@ -475,7 +617,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
         f3, t3 = _lag_stage(TH, TH_TS, TH_K + 2)
     else:
         f3, t3 = f_fix, t_fix
-    dp3, dn3, do3, dF3, dT3 = _field(R3, p3, nu3, om3, xF3, xT3, c2, obs, dist, Pp, f3, t3)
+    dp3, dn3, do3, dF3, dT3 = _field(t_mid, R3, p3, nu3, om3, xF3, xT3, c2, obs, D, Pp, f3, t3)
     U3 = scl(h, dexp_inv_so3(neg(u), om3))
     R4 = mm(R, exp_so3(U3))
     p4, nu4, om4 = _lerp(p, h, dp3), _lerp(nu, h, dn3), _lerp(om, h, do3)
@@ -489,7 +631,7 @@ def rkmk4_step_full(R, p, nu, om, xF, xT, h, c1, c2, c4, obs, dist, Pp, TH, lag,
         f4, t4 = _lag_stage(TH, TH_TS, TH_K + 3)
     else:
         f4, t4 = f_fix, t_fix
-    dp4, dn4, do4, dF4, dT4 = _field(R4, p4, nu4, om4, xF4, xT4, c4, obs, dist, Pp, f4, t4)
+    dp4, dn4, do4, dF4, dT4 = _field(t_end, R4, p4, nu4, om4, xF4, xT4, c4, obs, D, Pp, f4, t4)
     U4 = scl(h, dexp_inv_so3(neg(U3), om4))
     sU = add(sU, U4)
     uu = (sU[0] / 6.0, sU[1] / 6.0, sU[2] / 6.0)
@@ -542,7 +684,7 @@ def _lag_mode(TH, lag):
 
 
 @njit(_nrt=False, **_JIT)
-def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist, Pp, TH, lag, f_fix,
+def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D, Pp, TH, lag, f_fix,
              t_fix):
     """The ``n_sub`` RKMK4 steps of one control period. ``gm``: the current is the
     Gauss-Markov path (evaluated at each stage time), else the constant ``cur``; ``lag``:
@@ -567,7 +709,7 @@ def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, o
             c4 = current_at(tj + dt, E, gm_vel, gm_slope)
         else:
             c1 = c2 = c4 = cur
-        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, dt, c1, c2, c4, obs, dist, Pp, TH, mode,
+        R, p, nu, om, xF, xT = rkmk4_step_full(R, p, nu, om, xF, xT, tj, dt, c1, c2, c4, obs, D, Pp, TH, mode,
                                                f_fix, t_fix, lc)
     return R, p, nu, om, xF, xT
 
@@ -601,64 +743,135 @@ def _put3(row, i, a):
     row[i + 2] = a[2]
 
 
+# -- the carry: everything one segment of a run hands to the next (layout: packing.CARRY_*) --
 @njit(**_JIT)
-def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
-              check_every, store_every, out, pos_tol, att_tol, summary):
-    """One closed-loop run; rows of :data:`FULL_FIXED` + n columns every ``store_every``
-    periods into ``out`` (none if it has no rows); settling checked every ``check_every``
-    periods; ``summary`` as :data:`~auvtrack.kernels.packing.SUMMARY_FIELDS`; returns the
-    number of rows written and ``summary[7]`` the final time (``simulate``'s ``t``)."""
+def _compact_row(row, t, p, R, nu, om, x, v, w, f, tq, V, diss, dissipated, att, pe):
+    """One row of :data:`~auvtrack.kernels.packing.RECORD_COLUMNS` (39 columns)."""
+    row[0] = t
+    for i in range(3):
+        row[1 + i] = p[i]
+        row[13 + i] = nu[i]
+        row[16 + i] = om[i]
+        row[19 + i] = x[i]
+        row[22 + i] = v[i]
+        row[25 + i] = w[i]
+        row[28 + i] = f[i]
+        row[31 + i] = tq[i]
+    for i in range(9):
+        row[4 + i] = R[i]
+    row[34] = V
+    row[35] = diss
+    row[36] = dissipated
+    row[37] = att
+    row[38] = pe
+
+
+@njit(**_JIT)
+def fresh_carry(x0, n):
+    """The carry of a run that has not started: the packed initial state ``x0`` (18), the
+    rest zero (the loop sets the compensator's initial state and the bookkeeping)."""
+    c = np.zeros(CARRY_FIXED + n)
+    for i in range(18):
+        c[i] = x0[i]
+    return c
+
+
+@njit(**_JIT)
+def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
+              n_periods, k_end, check_every, store_every, out, pos_tol, att_tol, summary):
+    """One segment of a closed-loop run: the control instants ``k = carry[C_K] .. k_end``
+    (and the periods after them; the run ends at ``n_periods``), resumed from and handed
+    back through ``carry`` (:func:`fresh_carry` for a new run; state, compensator and
+    thruster states, dissipated energy and the trapezoid's previous value, settling
+    bookkeeping, next ``k``), so that consecutive segments are one run bit for bit.
+
+    Rows of :data:`FULL_FIXED` + n columns (or, when ``out`` has
+    :data:`~auvtrack.kernels.packing.RECORD_SIZE` columns, the compact rows of
+    ``RECORD_COLUMNS``) every ``store_every`` periods into ``out`` (none if it has no rows); settling checked every ``check_every`` periods; ``ref_table`` (when it
+    has rows) and ``noise`` hold the instants from ``k_base`` on. ``summary`` as
+    :data:`~auvtrack.kernels.packing.SUMMARY_FIELDS` for the run so far (``summary[7]`` the
+    final time, ``simulate``'s ``t``); returns the number of rows written."""
     use_table = ref_table.shape[0] > 0
     has_noise = noise.shape[0] > 0
     ai, B, pinv, lo, hi, tau = act[0], act[1], act[2], act[3], act[4], act[5]
     mode_act = ai[0]
     n = ai[1]
     lag = mode_act != 0 and ai[2] != 0
-    p = vec(x0, 0)
-    R = mat(x0, 3)
-    nu = vec(x0, 12)
-    om = vec(x0, 15)
-    has_comp = E[12] != 0.0
+    p = vec(carry, 0)
+    R = mat(carry, 3)
+    nu = vec(carry, 12)
+    om = vec(carry, 15)
+    comp_kind = int(E[12])  # 0 none, 1 momentum observer, 2 paper (25)-(30) generator, 3 paper, observer estimates
+    has_comp = comp_kind != 0
+    has_obs = comp_kind == 1 or comp_kind == 3
+    paper = comp_kind >= 2
     kF, kTq = E[13], E[14]
     z3 = (0.0, 0.0, 0.0)
-    if has_comp:  # zero initial estimates (MomentumObserver.initial_state)
-        xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
-        xT = scl(-kTq, mv(mat(Pc, 9), om))
-    else:
-        xF, xT = z3, z3
     # the controller: G is kernels.rival_packing.pack_controller (kind 0: the corrected law's gains)
     ck = controller_kind(G)
     no_cert = uncertified(G)
-    xc = controller_initial_state(G, R, _table_ref(ref_table, 0) if use_table else reference(0.0, Ref))
-    cmd = np.zeros(n)
-    w6 = np.zeros(6)
-    work = np.zeros((6, n))
     TH = np.zeros((14, n))
     for i in range(n):
         for r in range(6):
             TH[r, i] = B[r, i]
         TH[TH_TAU, i] = tau[i]
+    if carry[C_STARTED] == 0.0:  # a new run
+        if has_obs:  # zero initial estimates (MomentumObserver.initial_state)
+            xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
+            xT = scl(-kTq, mv(mat(Pc, 9), om))
+        else:
+            xF, xT = z3, z3
+        # the paper's generator from its initial estimates (PaperRejection.initial_state)
+        eta_f, Xi_f, eta_t, Xi_t = vec(E, 39), vec(E, 42), vec(E, 68), vec(E, 71)
+        xc = controller_initial_state(G, R, _table_ref(ref_table, 0) if use_table else reference(0.0, Ref))
+        dissipated = 0.0
+        diss_prev = 0.0
+        last_out = -1
+        n_check = 0
+        peak_pe = 0.0
+        final_pe = math.nan
+        final_att = math.nan
+        V0 = math.nan
+        V_last = math.nan
+        t_last = 0.0
+        k0 = 0
+    else:
+        xF, xT = vec(carry, C_COMP), vec(carry, C_COMP + 3)
+        eta_f, Xi_f = vec(carry, C_COMP + 6), vec(carry, C_COMP + 9)
+        eta_t, Xi_t = vec(carry, C_COMP + 12), vec(carry, C_COMP + 15)
+        xc = np.empty(CTRL_SLOTS)
+        for i in range(CTRL_SLOTS):
+            xc[i] = carry[C_CTRL + i]
+        for i in range(n):
+            TH[TH_T, i] = carry[CARRY_FIXED + i]
+        dissipated = carry[C_DISSIPATED]
+        diss_prev = carry[C_DISS_PREV]
+        last_out = int(carry[C_LAST_OUT])
+        n_check = int(carry[C_N_CHECK])
+        peak_pe = carry[C_PEAK_PE]
+        final_pe = carry[C_FINAL_PE]
+        final_att = carry[C_FINAL_ATT]
+        V0 = carry[C_V0]
+        V_last = carry[C_V_LAST]
+        t_last = carry[C_T_LAST]
+        k0 = int(carry[C_K])
+    cmd = np.zeros(n)
+    w6 = np.zeros(6)
+    work = np.zeros((6, n))
     gm = E[0] == 2.0
     cur = current_at(0.0, E, gm_vel, gm_slope)
-    dist = (E[5], (E[6], E[7], E[8]), (E[9], E[10], E[11]))
     store = out.shape[0] > 0
-    dissipated = 0.0
-    diss_prev = 0.0
+    compact = out.shape[1] == RECORD_SIZE  # rows of RECORD_COLUMNS instead of FULL_COLUMNS
     n_rows = 0
-    last_out = -1
-    n_check = 0
-    peak_pe = 0.0
-    final_pe = math.nan
-    final_att = math.nan
-    V0 = math.nan
-    V_last = math.nan
-    t_last = 0.0
-    diverged = 0.0
-    for k in range(n_periods + 1):
+    diverged = carry[C_DIVERGED]
+    done = carry[C_DONE] != 0.0 or diverged != 0.0
+    k_stop = min(k_end, n_periods)
+    k = k0
+    while not done and k <= k_stop:
         t = k * period
-        ref = _table_ref(ref_table, k) if use_table else reference(t, Ref)
+        ref = _table_ref(ref_table, k - k_base) if use_table else reference(t, Ref)
         if has_noise:
-            nz = noise[k]
+            nz = noise[k - k_base]
             mp = (p[0] + nz[0], p[1] + nz[1], p[2] + nz[2])
             mR = mm(R, exp_so3((nz[3], nz[4], nz[5])))
             mnu = (nu[0] + nz[6], nu[1] + nz[7], nu[2] + nz[8])
@@ -666,9 +879,13 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
         else:
             mp, mR, mnu, mom = p, R, nu, om
         meas = (mp, mR, mnu, mom)
-        if has_comp:
+        if has_obs:
             Fh, Th = observer_estimates(xF, xT, mR, mnu, mom, Pc, kF, kTq)
-            phi_c, tau_c = mtv(mR, Fh), Th
+            if comp_kind == 1:
+                phi_c, tau_c = mtv(mR, Fh), Th  # ObserverCompensation.output
+            else:  # (27)-(28) with the observer's estimates: eta_bar = P^1/2 R^T F_hat, P^1/2 tau_hat
+                phi_c = coning_signal(mat(E, 25), mv(mat(E, 16), mtv(mR, Fh)), Xi_f)
+                tau_c = coning_signal(mat(E, 54), mv(mat(E, 45), Th), Xi_t)
             # the observer's terms that do not change over the period (measurement held)
             c1 = scl(kF, mv(mR, mv(mat(Pc, 0), mnu)))
             c2 = scl(kTq, mv(mat(Pc, 9), mom))
@@ -676,14 +893,17 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             f_known = sub(f_nom, cross(mv(mat(Pc, 0), mnu), mom))
             obs = (1.0, kF, kTq, c1, c2, f_known, t_nom, mR)
         else:
-            phi_c, tau_c = z3, z3
+            if paper:  # (27)-(28): P^1/2 phi_u^c = (I + hat(Xi_bar)) eta_bar
+                phi_c, tau_c = coning_signal(mat(E, 25), eta_f, Xi_f), coning_signal(mat(E, 54), eta_t, Xi_t)
+            else:
+                phi_c, tau_c = z3, z3
             obs = (0.0, 0.0, 0.0, z3, z3, z3, z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
         mx, mQ, mv_, mw, mnu_r, mdnu_r = tracking_errors(mp, mR, mnu, mom, ref)
         if ck == 0.0:
             f_d, t_d = geometric_control(mx, mQ, mv_, mw, mnu_r, mdnu_r, mR, mnu, mom, ref, Pc, G)
         else:  # printed forms, rival laws (kernels._rivals)
             f_d, t_d = controller_demand(G, xc, mx, mQ, mv_, mw, mnu_r, mdnu_r, mp, mR, mnu, mom, ref, Pc)
-        if has_comp:
+        if has_comp:  # (25)-(26): the law minus the compensation
             f_d, t_d = sub(f_d, phi_c), sub(t_d, tau_c)
         if has_noise:
             x, Q, v, w, nu_r, dnu_r = tracking_errors(p, R, nu, om, ref)
@@ -719,7 +939,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             else:
                 f_fix, t_fix = thruster_wrench(B, cmd)
         if k > 0:
-            dissipated += 0.5 * (diss_prev + diss) * period
+            dissipated += 0.5 * (diss_prev + diss) * period  # trapezoid of the sampled rate
         else:
             V0 = V
         diss_prev = diss
@@ -735,7 +955,17 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
             final_pe = pe
             final_att = att
             n_check += 1
-            if store and k % store_every == 0 and n_rows < out.shape[0]:
+            if store and k % store_every == 0 and n_rows < out.shape[0] and compact:
+                # the compact row (packing.RECORD_COLUMNS): the state, errors, applied wrench, V
+                row = out[n_rows]
+                if mode_act == 0:
+                    fa, ta = f_d, t_d
+                else:
+                    fa, ta = thruster_wrench(B, TH[TH_T] if lag else cmd)
+                _compact_row(row, t, p, R, nu, om, x, v, w, fa, ta, V, math.nan if no_cert else diss, dissipated,
+                             att, pe)
+                n_rows += 1
+            elif store and k % store_every == 0 and n_rows < out.shape[0]:
                 row = out[n_rows]
                 row[0] = t
                 _put3(row, 1, p)
@@ -771,8 +1001,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
                     row[55 + i] = ref[1][i]
                 _put3(row, 64, ref[2])
                 _put3(row, 67, ref[3])
-                Vd, phi_u, tau_u = recorded_derivatives(t, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
-                                                        gm_vel, gm_slope)
+                Vd, phi_u, tau_u = recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
+                                                        gm_vel, gm_slope, D)
                 row[70] = Vd
                 if no_cert:
                     row[40] = row[70] = math.nan
@@ -782,15 +1012,54 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
                     row[77 + i] = Q[i]
                 n_rows += 1
         if k == n_periods:
+            done = True
             break
-        R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, dist,
+        R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D,
                                         Pp, TH, lag, f_fix, t_fix)
         if ck != 0.0:  # the controller's state, the measurement and reference held (simulate's field)
             advance_controller_state(G, xc, dt, n_sub, mp, mR, mnu, mom, ref)
-        if not (_finite_full(R, p, nu, om, xF, xT, TH) and controller_state_ok(xc)):
+        finite = controller_state_ok(xc)
+        if paper:  # the generator (29)-(30) over the same steps (decoupled: exact stages)
+            eta_f, Xi_f = generator_steps(eta_f, Xi_f, E[34], E[35], vec(E, 36), dt, n_sub, comp_kind == 2)
+            eta_t, Xi_t = generator_steps(eta_t, Xi_t, E[63], E[64], vec(E, 65), dt, n_sub, comp_kind == 2)
+            lim = _DIVERGENCE_LIMIT
+            finite = finite and _ok(eta_f, lim) and _ok(Xi_f, lim) and _ok(eta_t, lim) and _ok(Xi_t, lim)
+        k += 1
+        if not (finite and _finite_full(R, p, nu, om, xF, xT, TH)):
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
-            break
+            done = True
+    # hand the run over to the next segment
+    for i in range(3):
+        carry[i] = p[i]
+        carry[12 + i] = nu[i]
+        carry[15 + i] = om[i]
+        carry[C_COMP + i] = xF[i]
+        carry[C_COMP + 3 + i] = xT[i]
+        carry[C_COMP + 6 + i] = eta_f[i]
+        carry[C_COMP + 9 + i] = Xi_f[i]
+        carry[C_COMP + 12 + i] = eta_t[i]
+        carry[C_COMP + 15 + i] = Xi_t[i]
+    for i in range(9):
+        carry[3 + i] = R[i]
+    for i in range(n):
+        carry[CARRY_FIXED + i] = TH[TH_T, i]
+    for i in range(CTRL_SLOTS):
+        carry[C_CTRL + i] = xc[i]
+    carry[C_DISSIPATED] = dissipated
+    carry[C_DISS_PREV] = diss_prev
+    carry[C_LAST_OUT] = last_out
+    carry[C_N_CHECK] = n_check
+    carry[C_PEAK_PE] = peak_pe
+    carry[C_FINAL_PE] = final_pe
+    carry[C_FINAL_ATT] = final_att
+    carry[C_V0] = V0
+    carry[C_V_LAST] = V_last
+    carry[C_T_LAST] = t_last
+    carry[C_K] = k
+    carry[C_DIVERGED] = diverged
+    carry[C_STARTED] = 1.0
+    carry[C_DONE] = 1.0 if done else 0.0
     summary[0] = final_pe
     summary[1] = final_att
     if diverged != 0.0 or last_out == n_check - 1:
@@ -807,21 +1076,26 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, noise, act, x0, pe
 
 
 @njit(**_JIT)
-def run_full_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, noise, act, x0, period, dt, n_sub, n_periods,
-                    record_every, out, pos_tol, att_tol, summary):
-    """Single run of the full loop; rows every ``record_every`` periods into ``out``."""
-    return _run_full(Pp, Pc, G, Ref, np.empty((0, REF_ROW)), E, gm_vel, gm_slope, noise, act, x0, period, dt,
-                     n_sub, n_periods, record_every, record_every, out, pos_tol, att_tol, summary)
+def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
+                    n_periods, k_end, record_every, out, pos_tol, att_tol, summary):
+    """One segment of a single run of the full loop (:func:`_run_full`): control instants
+    ``carry[C_K] .. k_end``, rows every ``record_every`` periods into ``out``; the reference
+    from ``ref_table`` (one row per control instant from ``k_base`` on) when it has rows,
+    else evaluated from ``Ref``. A whole run is one segment with ``k_end = n_periods``."""
+    return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
+                     n_periods, k_end, record_every, record_every, out, pos_tol, att_tol, summary)
 
 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
-def run_full_batch_kernel(Pp, Pc, G, Ref, E, gm_vel, gm_slope, noise, act, X0, period, dt, n_sub, n_periods,
-                          record_every, decimate, out, pos_tol, att_tol, summaries):
-    """``X0.shape[0]`` runs of the full loop in parallel (``prange``); the reference table,
-    the current path and the noise are shared; ``out`` (N, n_rows, width) or (N, 0, width)."""
+def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt, n_sub,
+                          n_periods, record_every, decimate, out, pos_tol, att_tol, summaries):
+    """``X0.shape[0]`` runs of the full loop in parallel (``prange``); the reference table
+    (``ref_table`` when it has rows, else evaluated from ``Ref``), the current path and the
+    noise are shared; ``out`` (N, n_rows, width) or (N, 0, width)."""
     N = X0.shape[0]
-    table = reference_table(Ref, period, n_periods)
+    table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
     for i in prange(N):
-        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, noise, act, X0[i], period, dt, n_sub, n_periods,
-                  record_every, record_every * decimate, out[i], pos_tol, att_tol, summaries[i])
+        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
+                  dt, n_sub, n_periods, n_periods, record_every, record_every * decimate, out[i], pos_tol, att_tol,
+                  summaries[i])
     return N

@@ -27,6 +27,10 @@ Reference (:func:`pack_reference`, length :data:`REF_SIZE`), ``[0]`` = kind::
         [20] yaw mode (0 tangent, 1 prescribed), [21:26] yaw sinusoid, [26] yaw_offset
 
 Initial state (:func:`pack_state`): ``[p_n (3), R_nb (9, row-major), nu_b (3), omega_b (3)]``.
+
+Sampled reference (:func:`sample_reference_table`, for any other
+:class:`~auvtrack.trajectories.Trajectory`): one row of :data:`REF_ROW` per control instant
+``k T``, ``[p_n (3), R_nr (9, row-major), nu_r0 (3), omega_r (3), dnu_r0 (3), domega_r (3)]``.
 """
 
 from __future__ import annotations
@@ -39,12 +43,14 @@ from ..errors import NotCompiledError
 __all__ = [
     "PARAMS_SIZE", "GAINS_SIZE", "REF_SIZE", "STATE_SIZE", "RECORD_COLUMNS", "RECORD_SIZE", "SUMMARY_FIELDS",
     "SUMMARY_SIZE", "pack_params", "pack_gains", "pack_reference", "pack_state", "pack_current", "record_slices",
+    "REF_ROW", "sample_reference_table", "reference_is_analytic",
 ]
 
 PARAMS_SIZE = 64
 GAINS_SIZE = 34
 REF_SIZE = 32
 STATE_SIZE = 18
+REF_ROW = 24  # one sampled reference: p_n (3), R_nr (9), nu_r0, omega_r, dnu_r0, domega_r
 
 REF_STATION, REF_TWIST, REF_CURVE = 0, 1, 2
 CURVE_HELIX, CURVE_FIGURE_EIGHT = 0, 1
@@ -193,6 +199,56 @@ def pack_reference(trajectory) -> NDArray[np.float64]:
     return out
 
 
+def reference_is_analytic(trajectory) -> bool:
+    """Whether the loop evaluates ``trajectory`` itself (:func:`pack_reference` packs it);
+    any other :class:`~auvtrack.trajectories.Trajectory` runs on a sampled table
+    (:func:`sample_reference_table`). Raises NotCompiledError for an object that is not a
+    Trajectory."""
+    from ..trajectories.base import Trajectory
+
+    try:
+        pack_reference(trajectory)
+    except NotCompiledError:
+        if not isinstance(trajectory, Trajectory):
+            raise NotCompiledError(f"kernels: trajectory {type(trajectory).__name__} is not compiled; expected an "
+                                   "auvtrack.trajectories.Trajectory") from None
+        return False
+    return True
+
+
+def sample_reference_table(trajectory, period: float, k0: int, k1: int) -> NDArray[np.float64]:
+    """``trajectory.sample(k * period)`` for ``k = k0 .. k1`` (inclusive), one row of
+    :data:`REF_ROW` each, shape ``(k1 - k0 + 1, REF_ROW)``.
+
+    In the zero-order-hold loop the controller, the compensator and the recorder read the
+    reference only at the control instants ``t_k = k T`` (``simulate`` samples it there and
+    holds the sample over the period), so the table is the reference the numpy loop sees,
+    number for number: same call, same ``t = k * period``. Memory: 192 bytes per control
+    instant (docs/kernels.md).
+
+    Examples
+    --------
+    >>> from auvtrack.trajectories import AttitudeFlip
+    >>> import numpy as np
+    >>> flip = AttitudeFlip(np.zeros(3), np.eye(3), np.array([1.0, 0.0, 0.0]), 5.0)
+    >>> tab = sample_reference_table(flip, 0.01, 0, 100)
+    >>> tab.shape, bool(np.array_equal(tab[50, 3:12], flip.sample(50 * 0.01).R_nr.ravel()))
+    ((101, 24), True)
+    """
+    k0, k1 = int(k0), int(k1)
+    out = np.empty((max(k1 - k0 + 1, 0), REF_ROW))
+    for i, k in enumerate(range(k0, k1 + 1)):
+        s = trajectory.sample(k * period)  # t = k * period, as simulate's loop
+        row = out[i]
+        row[0:3] = s.p_n
+        row[3:12] = np.ravel(s.R_nr)
+        row[12:15] = s.nu_r0
+        row[15:18] = s.omega_r
+        row[18:21] = s.dnu_r0
+        row[21:24] = s.domega_r
+    return out
+
+
 def pack_state(state) -> NDArray[np.float64]:
     """``[p_n, R_nb (row-major), nu_b, omega_b]`` from a :class:`~auvtrack.sim.VehicleState`
     (or any 4-tuple of arrays), length 18."""
@@ -225,10 +281,13 @@ def pack_current(current) -> tuple[bool, NDArray[np.float64]]:
 
 #: Environment vector ``E`` of the full loop::
 #:
-#:     [0] current (0 none, 1 constant, 2 Gauss-Markov)  [1:4] constant v_c_n  [4] GM grid step
-#:     [5] disturbance (0 none, 1 ConstantWrench, 2 ConstantWorldForce)  [6:9] force  [9:12] torque
-#:     [12] compensator (0 none, 1 momentum observer)  [13] k_F  [14] k_T
-ENV_SIZE = 16
+#:     [0] current (0 none, 1 constant, 2 Gauss-Markov, 3 depth profile: in D)  [1:4] constant v_c_n
+#:     [4] GM grid step  [5] 1 if there is a disturbance wrench (its parts in D)
+#:     [12] compensator (0 none, 1 momentum observer, 2 PaperRejection with the generator,
+#:          3 PaperRejection with observer estimates)  [13] k_F  [14] k_T
+#:     [16:45] the paper's force channel, [45:74] its torque channel, each: P^1/2 (9), P^-1/2 (9),
+#:          eps, kappa, zeta (3), eta_bar(0) = P^1/2 phi_bar(0) (3), Xi_bar(0) (3)
+ENV_SIZE = 80
 
 #: fixed columns of a full-loop row (``_loop``); ``thrust`` takes the next n columns
 FULL_COLUMNS: dict[str, tuple[int, int]] = {}
@@ -241,6 +300,30 @@ for _name, _w in [("t", 1), ("p_n", 3), ("R_nb", 9), ("nu_b", 3), ("omega_b", 3)
     FULL_COLUMNS[_name] = (_i, _w)
     _i += _w
 FULL_FIXED = _i  # 86
+
+
+#: The carry of a run between two segments of the loop (``_loop._run_full``), a float vector
+#: of ``CARRY_FIXED + n_thrusters``::
+#:
+#:     [0:18] state p_n, R_nb (row-major), nu_b, omega_b (pack_state's layout)
+#:     [18:36] compensator states   [36] dissipated energy   [37] the trapezoid's previous rate
+#:     [38] last check sample outside the tolerances   [39] check samples so far   [40] peak |x|
+#:     [41] last |x|   [42] last attitude error   [43] V(0)   [44] last V   [45] last time
+#:     [46] next control instant k   [47] diverged   [48] started   [49] finished
+#:     [50:58] the controller's state (kernels._rivals, rival_packing.STATE_SLOTS)
+#:     [58:58+n] thruster states
+C_STATE, C_COMP, C_DISSIPATED, C_DISS_PREV, C_LAST_OUT, C_N_CHECK, C_PEAK_PE = 0, 18, 36, 37, 38, 39, 40
+C_FINAL_PE, C_FINAL_ATT, C_V0, C_V_LAST, C_T_LAST, C_K, C_DIVERGED, C_STARTED, C_DONE = 41, 42, 43, 44, 45, 46, 47, 48, 49
+C_CTRL, CTRL_SLOTS = 50, 8  # CTRL_SLOTS == rival_packing.STATE_SLOTS (tested)
+CARRY_FIXED = C_CTRL + CTRL_SLOTS
+
+
+def new_carry(initial, n_thrusters: int) -> NDArray[np.float64]:
+    """The carry of a run that has not started: the initial state, the rest zero (the loop
+    sets the compensator's initial state and its bookkeeping at ``k = 0``)."""
+    c = np.zeros(CARRY_FIXED + int(n_thrusters))
+    c[:STATE_SIZE] = pack_state(initial)
+    return c
 
 
 def pack_actuators(actuators) -> tuple:
@@ -284,14 +367,102 @@ def pack_actuators(actuators) -> tuple:
             f(al._table))
 
 
+#: Width of a row of the disturbance array ``D`` (:func:`pack_disturbance`).
+DIST_WIDTH = 72
+DIST_CONSTANT_WRENCH, DIST_WORLD_FORCE, DIST_STEPS, DIST_SINUSOID, DIST_TETHER, DIST_INTERNAL_MODEL = 1, 2, 3, 4, 5, 6
+
+
+def pack_disturbance(disturbance=None, current=None) -> NDArray[np.float64]:
+    """The array ``D`` (rows of :data:`DIST_WIDTH` floats) the loop evaluates at every stage:
+    the disturbance wrench's parts and a depth-profile current. Raises NotCompiledError for
+    parts it does not know (e.g. a user-defined class)::
+
+        row 0 (header): [0] number of parts P, [1] 1 if the current is a depth profile,
+                        [2] its first row, [3] its number of depths N
+        rows 1..P, one part each, [0] = kind:
+          1 ConstantWrench      [1:4] force_b, [4:7] torque_b
+          2 ConstantWorldForce  [1:4] force_n, [4:7] torque_b
+          3 StepWrench          [1] first row of its steps, [2] their number;
+                                a step row: [0] t_i, [1:4] force_b, [4:7] torque_b
+          4 SinusoidWrench      [1:4] force amplitude, [4:7] torque amplitude, [7] frequency,
+                                [8] phase, [9:12] bias force, [12:15] bias torque
+          5 TetherDrag          [1:4] attachment_b, [4] 0.5 rho C_d d L
+          6 InternalModelDisturbance  [1] b amplitude, [2] b frequency, [3] scale; the force
+                                channel from [4], the torque channel from [36], each: zeta (3),
+                                eps, kappa, Xi0 (3), eta_bar0 (3), (eps I + hat(zeta))^-1 (9),
+                                P^-1/2 (9), the transient's e0 (3)
+        depth rows: [0] depth, [1:4] v_c_n, [4:7] slope to the next depth (0 in the last)
+
+    A SumOfWrenches contributes its parts in order (nested sums flattened); a single
+    disturbance is one part.
+    """
+    from ..disturbances.currents import DepthProfileCurrent
+    from ..disturbances.internal_model import InternalModelDisturbance
+    from ..disturbances.wrenches import (ConstantWorldForce, ConstantWrench, SinusoidWrench, StepWrench,
+                                         SumOfWrenches, TetherDrag)
+
+    parts: list = []
+
+    def flatten(d):
+        if type(d) is SumOfWrenches:
+            for q in d.parts:
+                flatten(q)
+        else:
+            parts.append(d)
+
+    if disturbance is not None:
+        flatten(disturbance)
+    rows = [np.zeros(DIST_WIDTH) for _ in range(1 + len(parts))]
+    extra: list = []
+    first_extra = 1 + len(parts)
+    for j, d in enumerate(parts, start=1):
+        r = rows[j]
+        if type(d) is ConstantWrench:
+            r[0], r[1:4], r[4:7] = DIST_CONSTANT_WRENCH, d.force_b, d.torque_b
+        elif type(d) is ConstantWorldForce:
+            r[0], r[1:4], r[4:7] = DIST_WORLD_FORCE, d.force_n, d.torque_b
+        elif type(d) is StepWrench:
+            r[0], r[1], r[2] = DIST_STEPS, first_extra + len(extra), len(d.times)
+            for t_i, f_i, q_i in zip(d.times, d.forces_b, d.torques_b):
+                e = np.zeros(DIST_WIDTH)
+                e[0], e[1:4], e[4:7] = t_i, f_i, q_i
+                extra.append(e)
+        elif type(d) is SinusoidWrench:
+            r[0], r[1:4], r[4:7], r[7], r[8] = DIST_SINUSOID, d.force_amplitude, d.torque_amplitude, d.frequency, d.phase
+            r[9:12], r[12:15] = d.bias_force, d.bias_torque
+        elif type(d) is TetherDrag:
+            r[0], r[1:4], r[4] = DIST_TETHER, d.attachment_b, d._k
+        elif type(d) is InternalModelDisturbance:
+            r[0], r[1], r[2], r[3] = DIST_INTERNAL_MODEL, d.b_amplitude, d.b_frequency, d.scale
+            for o, ch, e0 in ((4, d.model.force, d.transient_force), (36, d.model.torque, d.transient_torque)):
+                r[o:o + 3], r[o + 3], r[o + 4], r[o + 5:o + 8] = ch.zeta, ch.eps, ch.kappa, ch.Xi0
+                r[o + 8:o + 11], r[o + 11:o + 20] = ch.eta_bar0, np.ravel(ch._resolvent)
+                r[o + 20:o + 29], r[o + 29:o + 32] = np.ravel(ch._sqrtP_inv), e0
+        else:
+            raise NotCompiledError(f"kernels: disturbance {type(d).__name__} is not compiled; expected None, "
+                                   "ConstantWrench, ConstantWorldForce, StepWrench, SinusoidWrench, TetherDrag, "
+                                   "InternalModelDisturbance or a SumOfWrenches of them")
+    rows[0][0] = len(parts)
+    if type(current) is DepthProfileCurrent:
+        rows[0][1:4] = 1.0, first_extra + len(extra), len(current.depths)
+        for i, z in enumerate(current.depths):
+            e = np.zeros(DIST_WIDTH)
+            e[0], e[1:4] = z, current.velocities_n[i]
+            if i < len(current.depths) - 1:
+                e[4:7] = current._slope[i]
+            extra.append(e)
+    return np.ascontiguousarray(np.stack(rows + extra))
+
+
 def pack_environment(current=None, disturbance=None, compensator=None):
-    """``(E, gm_vel, gm_slope)`` for the full loop: the current (None, a NED vector,
-    ConstantCurrent or GaussMarkovCurrent: its pre-drawn path), the disturbance wrench
-    (None, ConstantWrench, ConstantWorldForce) and the compensator (None or
-    ObserverCompensation). Raises NotCompiledError for anything else."""
+    """``(E, gm_vel, gm_slope, D)`` for the full loop: the current (None, a NED vector,
+    ConstantCurrent, GaussMarkovCurrent: its pre-drawn path, or DepthProfileCurrent: in
+    ``D``), the disturbance wrench (:func:`pack_disturbance`) and the compensator (None,
+    ObserverCompensation or PaperRejection, eq. (25)-(30), with either estimates). Raises
+    NotCompiledError for anything else."""
     from ..control.observer import ObserverCompensation
-    from ..disturbances.currents import ConstantCurrent, GaussMarkovCurrent
-    from ..disturbances.wrenches import ConstantWorldForce, ConstantWrench
+    from ..control.rejection import PaperRejection
+    from ..disturbances.currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent
 
     E = np.zeros(ENV_SIZE)
     gm_vel = np.zeros((1, 3))
@@ -301,43 +472,51 @@ def pack_environment(current=None, disturbance=None, compensator=None):
         E[4] = float(current.step)
         gm_vel = np.ascontiguousarray(current.velocity_path, dtype=float)
         gm_slope = np.ascontiguousarray(current._slope, dtype=float)
+    elif type(current) is DepthProfileCurrent:
+        E[0] = 3.0
     elif current is not None:
         if not (current.__class__ is ConstantCurrent or not callable(current)):
             raise NotCompiledError(f"kernels: current {type(current).__name__} is not compiled; expected None, a "
-                                      "NED 3-vector, ConstantCurrent or GaussMarkovCurrent")
+                                      "NED 3-vector, ConstantCurrent, GaussMarkovCurrent or DepthProfileCurrent")
         has, v = pack_current(current)
         E[0] = 1.0
         E[1:4] = v
-    if disturbance is not None:
-        if type(disturbance) is ConstantWrench:
-            E[5] = 1.0
-            E[6:9] = disturbance.force_b
-        elif type(disturbance) is ConstantWorldForce:
-            E[5] = 2.0
-            E[6:9] = disturbance.force_n
-        else:
-            raise NotCompiledError(f"kernels: disturbance {type(disturbance).__name__} is not compiled; expected "
-                                      "None, ConstantWrench or ConstantWorldForce")
-        E[9:12] = disturbance.torque_b
+    D = pack_disturbance(disturbance, current)
+    E[5] = 1.0 if D[0, 0] > 0 else 0.0
     if compensator is not None:
-        if type(compensator) is not ObserverCompensation:
+        if type(compensator) is ObserverCompensation:
+            E[12] = 1.0
+        elif type(compensator) is PaperRejection:
+            E[12] = 2.0 if compensator.observer is None else 3.0
+            for o, ch in ((16, compensator.model.force), (45, compensator.model.torque)):
+                E[o:o + 9], E[o + 9:o + 18] = np.ravel(ch.sqrtP), np.ravel(ch._sqrtP_inv)
+                E[o + 18], E[o + 19], E[o + 20:o + 23] = ch.eps, ch.kappa, ch.zeta
+                E[o + 23:o + 26], E[o + 26:o + 29] = ch.eta_bar0, ch.Xi0
+        else:
             raise NotCompiledError(f"kernels: compensator {type(compensator).__name__} is not compiled; expected "
-                                      "None or ObserverCompensation")
-        E[12] = 1.0
-        E[13] = float(compensator.observer.k_F)
-        E[14] = float(compensator.observer.k_T)
-    return E, gm_vel, gm_slope
+                                      "None, ObserverCompensation or PaperRejection")
+        if compensator.observer is not None:
+            E[13] = float(compensator.observer.k_F)
+            E[14] = float(compensator.observer.k_T)
+    return E, gm_vel, gm_slope, D
 
 
 def pack_noise(noise, n_samples: int) -> NDArray[np.float64]:
     """The scaled normals ``(n_samples, 12)`` a fresh ``noise.sampler()`` would draw, one
     row per control instant (``n_p, n_theta, n_nu, n_omega``); ``(0, 12)`` without noise."""
+    return noise_stream(noise)(n_samples)
+
+
+def noise_stream(noise):
+    """``draw(m) -> (m, 12)``: the next ``m`` rows of scaled normals of one fresh
+    ``noise.sampler()`` (consecutive draws continue the same stream, so a run drawn piece
+    by piece sees the numbers of one draw); ``(0, 12)`` without noise."""
     if noise is None:
-        return np.zeros((0, 12))
+        return lambda m: np.zeros((0, 12))
     from ..disturbances.noise import MeasurementNoise
 
     if type(noise) is not MeasurementNoise:
         raise NotCompiledError(f"kernels: noise {type(noise).__name__} is not compiled; expected "
                                   "MeasurementNoise")
     s = noise.sampler()
-    return np.ascontiguousarray(s._rng.standard_normal((int(n_samples), 12)) * s._std)
+    return lambda m: np.ascontiguousarray(s._rng.standard_normal((int(m), 12)) * s._std)
