@@ -200,19 +200,18 @@ def _run_pieces(sc, engine: str, progress):
     :func:`stream_run`: the compiled kernel where it applies (``auto``), or as asked
     (:func:`auvtrack.sim.compare.run_with_engine`).
 
-    Today every engine gives one piece, the whole result. TODO(kcov): stream the compiled
-    engines by replacing the one line marked below with
-    ``return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")``
-    (its pieces concatenate to ``run_scenario_compiled``'s result bit for bit; measured with
-    kcov's branch: a 3600 s run peaks at 254-256 MiB instead of 996 MiB, docs/performance.md,
-    "Memory of long runs"). The reference engine (``simulate``) stays one piece: see there."""
+    The compiled engines stream: pieces of :data:`CHUNK_RECORDS` samples
+    (:func:`auvtrack.kernels.run_scenario_compiled_chunks`; they concatenate to
+    ``run_scenario_compiled``'s result bit for bit), so a 3600 s run's memory does not grow
+    with its length (docs/performance.md, "Memory of long runs"). The reference engine
+    (``simulate``), and ``auto`` on a scenario the kernel does not run, give one piece."""
     from . import kernels
     from .sim.compare import run_with_engine
 
     try:
         if engine == "reference" or not kernels.available():  # the reference loop, or numba missing
             return iter((run_with_engine(sc, progress, engine=engine),))
-        return iter((run_with_engine(sc, progress, engine=engine),))  # TODO(kcov): this line
+        return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")
     except NotCompiledError as exc:  # --engine compiled and a part (or numba) not compiled
         raise ConfigError(f"--engine compiled: {str(exc).removeprefix('kernels: ')}") from None
 
