@@ -394,6 +394,17 @@ def result_errors(got, ref):
     return errs
 
 
+def assert_batch_rows_equal(rec, single, d, keys):
+    """The batch's records ``rec`` of one vehicle (every ``d``-th sample) equal the single
+    run ``single`` bit for bit in the variables ``keys`` and the thrusts."""
+    cols = kernels.FULL_COLUMNS
+    for k in keys:
+        s, w = cols[k]
+        np.testing.assert_array_equal(rec[:, s:s + w].reshape(getattr(single, k)[::d].shape),
+                                      getattr(single, k)[::d], err_msg=k)
+    np.testing.assert_array_equal(rec[:, kernels.FULL_FIXED:], single.thrust[::d])
+
+
 class _OneUlp:
     """The reference's own sensitivity: the same thrusters, the demanded force one ulp up."""
 
@@ -988,11 +999,8 @@ def test_full_batch_equals_single(rng):
         st = VS(X0[i, 0:3], X0[i, 3:12].reshape(3, 3), X0[i, 12:15], X0[i, 15:18])
         single = kernels.simulate_compiled(run.plant, run.controller, run.trajectory, st, 10.0, **kw)
         rec = batch.records[i]
-        for k in ("p_n", "nu_b", "omega_b", "force_demand_b", "torque_demand_b", "phi_comp", "dissipated"):
-            s, w = cols[k]
-            np.testing.assert_array_equal(rec[:, s:s + w].reshape(getattr(single, k)[::d].shape),
-                                          getattr(single, k)[::d], err_msg=k)
-        np.testing.assert_array_equal(rec[:, kernels.FULL_FIXED:], single.thrust[::d])
+        assert_batch_rows_equal(rec, single, d, ("p_n", "nu_b", "omega_b", "force_demand_b", "torque_demand_b",
+                                                 "phi_comp", "dissipated"))
         np.testing.assert_array_equal(rec[:, cols["saturated"][0]], single.saturated[::d])
 
 

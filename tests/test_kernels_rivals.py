@@ -18,7 +18,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-from test_kernels import LOOP_RTOL, T, close, ref_tuple, result_errors  # noqa: E402  (tests/test_kernels.py)
+from test_kernels import LOOP_RTOL, T, assert_batch_rows_equal, close, ref_tuple, result_errors  # noqa: E402  (tests/test_kernels.py)
 
 from auvtrack import GeometricController, GeometricGains, LogShaping, kernels, simulate  # noqa: E402
 from auvtrack.control.baselines import CONTROLLERS, body_feedforward, reference_wrench  # noqa: E402
@@ -311,15 +311,11 @@ def test_rival_batch_equals_single(rng, ctype):
     kw = dict(actuators=run.actuators, current=run.current)
     d = 4
     batch = kernels.run_compiled_batch(run.plant, run.controller, run.trajectory, X0, 10.0, decimate=d, **kw)
-    cols = kernels.FULL_COLUMNS
     for i, st in enumerate(states):
         single = kernels.simulate_compiled(run.plant, run.controller, run.trajectory, st, 10.0, **kw)
         rec = batch.records[i]
-        for k in ("p_n", "R_nb", "nu_b", "omega_b", "force_demand_b", "torque_demand_b", "dissipated"):
-            s, w = cols[k]
-            np.testing.assert_array_equal(rec[:, s:s + w].reshape(getattr(single, k)[::d].shape),
-                                          getattr(single, k)[::d], err_msg=k)
-        np.testing.assert_array_equal(rec[:, kernels.FULL_FIXED:], single.thrust[::d])
+        assert_batch_rows_equal(rec, single, d, ("p_n", "R_nb", "nu_b", "omega_b", "force_demand_b",
+                                                 "torque_demand_b", "dissipated"))
         assert np.isnan(batch.summaries[i, kernels.SUMMARY_FIELDS.index("V_final")])
     assert np.isfinite(batch.final_position_error).all()
 

@@ -529,18 +529,9 @@ def _field(tt, R, p, nu, om, xF, xT, cur, obs, D, Pp, f, tq):
 def _lag_stage(TH, srow, ks):
     """The wrench ``B T`` of the stage's thrusts ``TH[srow]`` and their rates
     ``T' = (u - T)/tau`` into ``TH[ks]`` (ThrusterActuators.derivative)."""
-    n = TH.shape[1]
-    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-    for j in range(n):
-        u = TH[srow, j]
-        a0 += TH[0, j] * u
-        a1 += TH[1, j] * u
-        a2 += TH[2, j] * u
-        a3 += TH[3, j] * u
-        a4 += TH[4, j] * u
-        a5 += TH[5, j] * u
-        TH[ks, j] = (TH[TH_CMD, j] - u) / TH[TH_TAU, j]
-    return (a0, a1, a2), (a3, a4, a5)
+    for j in range(TH.shape[1]):
+        TH[ks, j] = (TH[TH_CMD, j] - TH[srow, j]) / TH[TH_TAU, j]
+    return _th_wrench(TH, srow)
 
 
 @njit(inline="always", **_JIT)
