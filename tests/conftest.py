@@ -27,6 +27,19 @@ def rov():
     return load_vehicle("bluerov2_heavy")
 
 
+@pytest.fixture
+def compiled_kernels():
+    """``auvtrack.kernels`` with numba usable. Skips only where numba is not installed
+    (a plain install; the ``test`` extra installs it); an installed numba that
+    ``kernels.available()`` refuses fails the test instead of skipping it."""
+    pytest.importorskip("numba")
+    from auvtrack import kernels
+
+    ok = kernels.available()
+    assert ok, ok.reason
+    return kernels
+
+
 MINIMAL_SCENARIO = """
 [scenario]
 name = "t"

@@ -92,15 +92,13 @@ def test_rotation_stays_on_so3_over_many_steps():
     assert np.abs(Y.T @ Y - np.eye(3)).max() > 1e-8
 
 
-def test_compiled_rkmk4_keeps_R_on_so3_over_a_million_steps():
+def test_compiled_rkmk4_keeps_R_on_so3_over_a_million_steps(compiled_kernels):
     """The compiled RKMK4 (auvtrack.kernels, the same stages as rkmk4_step) on the
     anisotropic body moving freely under its own drag and restoring wrench: no projection.
     Over 3e4 steps its orthogonality error equals the numpy reference's (the same
     rounding, to 10 %); over 10^6 steps it stays below 1e-9 (measured 1.3e-10: a drift of
     ~1e-16 per step), while RK4 on the nine entries drifts by 1e-8 in 2e4 steps above."""
-    kernels = pytest.importorskip("auvtrack.kernels")
-    if not kernels.available():
-        pytest.skip(kernels.available().reason)
+    kernels = compiled_kernels
     from auvtrack.models import load_vehicle
     from auvtrack.models.plant import body_accelerations
     from auvtrack.sim import VehicleState

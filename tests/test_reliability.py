@@ -259,6 +259,14 @@ def test_read_only_folder_fails_before_simulating(tmp_path, capsys):
     assert "not writable" in capsys.readouterr().err
 
 
+@pytest.mark.skipif(not Path("/sys").is_dir(), reason="needs /sys (read-only even for root)")
+def test_unwritable_folder_fails_before_simulating_even_as_root(capsys):
+    """The same check where chmod cannot stop root (CI runs as root): sysfs refuses new files."""
+    assert main(["run", "station_keeping", "-q", "-o", "/sys"]) == EXIT_IO
+    cap = capsys.readouterr()
+    assert "not writable" in cap.err and "scenario   t" not in cap.out
+
+
 def test_figure_write_error_names_the_figure(tmp_path, result):
     from auvtrack.plotting import save_figure, tracking_figure
 

@@ -301,12 +301,9 @@ def test_run_says_which_loop_ran_and_records_its_wall_time(tmp_path, capsys, eng
     assert 0 < float(res.metadata["run_wall_time_s"]) <= float(res.metadata["wall_time_s"]) + 1e-9
 
 
-def test_engine_compiled_refuses_an_unsupported_scenario(tmp_path, capsys):
+def test_engine_compiled_refuses_an_unsupported_scenario(tmp_path, capsys, compiled_kernels):
     from auvtrack.cli import main
-    from auvtrack.kernels import available
 
-    if not available():
-        pytest.skip(available().reason)
     # every bundled scenario runs compiled; continuous control does not
     from auvtrack.sim.scenario import bundled_scenario_path
 
