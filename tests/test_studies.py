@@ -463,3 +463,10 @@ def test_sigterm_stops_cleanly_and_keeps_finished_chunks(tmp_path):
     assert not list(tmp_path.glob(".small.zarr.*"))  # no temporaries left behind
     ds = open_results(tmp_path / "small.zarr")
     assert int(ds["done"].values.sum()) == 4 * n_done
+
+
+def test_base_scenario_file_that_is_not_toml_names_the_file(tmp_path):
+    (tmp_path / "broken.toml").write_text("[scenario\nname = 1\n")
+    text = '[study]\nname = "b"\nruns = 2\nseed = 1\n[base]\nscenario = "broken.toml"\n'
+    with pytest.raises(ConfigError, match=r"base\.scenario .*broken\.toml.*not valid TOML"):
+        parse_study(text, folder=tmp_path)

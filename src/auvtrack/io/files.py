@@ -130,3 +130,17 @@ def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, s
     os.close(fd)
     os.unlink(probe)
     return p
+
+
+def parse_toml(text: str, origin: str) -> dict:
+    """The tables of TOML ``text``; a :class:`~auvtrack.errors.ConfigError` naming
+    ``origin`` (the file or key it came from) for text that is not valid TOML or is nested
+    too deeply for the parser."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{origin}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{origin}: not valid TOML: arrays or tables nested too deeply") from None

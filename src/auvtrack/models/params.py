@@ -24,7 +24,6 @@ eq. (2)).
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -456,7 +455,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
     A file that is missing, not a regular file, larger than 1 MiB or not UTF-8 raises
     :class:`~auvtrack.errors.InputFileError`; derived quantities (weight, buoyancy, the
     inverse inertias) must be finite (:class:`~auvtrack.errors.ParameterError`)."""
-    from ..io.files import MAX_VEHICLE_BYTES, read_text
+    from ..io.files import MAX_VEHICLE_BYTES, parse_toml, read_text
 
     if isinstance(name_or_path, bool) or not isinstance(name_or_path, (str, Path)) or str(name_or_path) == "":
         raise ConfigError(
@@ -474,12 +473,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
             )
         text = (resources.files("auvtrack.models") / "vehicles" / f"{key}.toml").read_text()
         origin = f"{key}.toml"
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{origin}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{origin}: not valid TOML: arrays or tables nested too deeply") from None
+    data = parse_toml(text, origin)
     try:
         veh = vehicle_from_dict(data, origin)
     except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:

@@ -11,7 +11,6 @@ See ``docs/scenarios.md`` for the full key reference.
 from __future__ import annotations
 
 import math
-import tomllib
 import warnings
 from os import PathLike
 from pathlib import Path
@@ -874,19 +873,14 @@ def _depth(value, limit: int, level: int = 0) -> int:
 
 def parse_scenario(text: str, origin: str = "<scenario>", folder: str | Path = ".") -> Scenario:
     """Validate scenario TOML text; raises :class:`ConfigError` naming every bad key."""
-    from ..io.files import MAX_SCENARIO_BYTES
+    from ..io.files import MAX_SCENARIO_BYTES, parse_toml
 
     if not isinstance(text, str):
         raise ConfigError(f"{origin}: expected the scenario as TOML text (str), got {type(text).__name__}")
     if len(text) > MAX_SCENARIO_BYTES:
         raise ConfigError(f"{origin}: {len(text)} characters, more than the limit of {MAX_SCENARIO_BYTES} "
                           f"(docs/failures.md)")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{origin}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{origin}: not valid TOML: arrays or tables nested too deeply") from None
+    data = parse_toml(text, origin)
     return scenario_from_dict(data, origin, folder, text)
 
 

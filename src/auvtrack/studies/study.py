@@ -14,7 +14,6 @@ import copy
 import hashlib
 import json
 import math
-import tomllib
 from os import PathLike
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -247,9 +246,9 @@ def resolve_base(base: dict, folder: str, origin: str) -> dict:
             if not p.is_file():
                 raise InputFileError(f"{origin}: base.scenario {ref!r}: no such file and no bundled scenario of that "
                                      f"name (bundled: {bundled_scenarios()})")
-        from ..io.files import MAX_SCENARIO_BYTES, read_text
+        from ..io.files import MAX_SCENARIO_BYTES, parse_toml, read_text
 
-        loaded = tomllib.loads(read_text(p, "base.scenario", MAX_SCENARIO_BYTES))
+        loaded = parse_toml(read_text(p, "base.scenario", MAX_SCENARIO_BYTES), f"{origin}: base.scenario {str(p)!r}")
         for k, v in base.items():
             if isinstance(v, dict) and isinstance(loaded.get(k), dict):
                 loaded[k] = {**loaded[k], **v}
@@ -290,13 +289,9 @@ def parse_study(text: str, origin: str = "<study>", folder: str | Path = ".") ->
         raise ConfigError(f"{origin}: expected the study as TOML text (str), got {type(text).__name__}")
     if len(text) > MAX_STUDY_BYTES:
         raise ConfigError(f"{origin}: {len(text)} characters, more than the limit of {MAX_STUDY_BYTES}")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{origin}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{origin}: not valid TOML: nested too deeply") from None
-    return study_from_dict(data, origin, folder, text)
+    from ..io.files import parse_toml
+
+    return study_from_dict(parse_toml(text, origin), origin, folder, text)
 
 
 def bundled_studies() -> list[str]:
