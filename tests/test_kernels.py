@@ -199,6 +199,29 @@ def test_plant_accelerations(rng, vehicle):
             close(g, w)
 
 
+@pytest.mark.parametrize("vehicle", ["bluerov2_heavy", "anisotropic_test_body", "odin_sphere", "nondiagonal"])
+def test_diagonal_model_path_is_the_dense_product(rng, vehicle):
+    """pack_params flags a model whose M, J, M^-1, J^-1, M_A are all diagonal; the kernels
+    then skip the zero products, which gives the dense product's numbers exactly."""
+    from auvtrack.kernels.packing import P_DIAGONAL
+
+    veh = nondiagonal_vehicle() if vehicle == "nondiagonal" else load_vehicle(vehicle)
+    P = kernels.pack_params(veh)
+    diagonal = all(np.count_nonzero(A - np.diag(np.diag(A))) == 0
+                   for A in (veh.M, veh.J, veh.M_inv, veh.J_inv, veh.added_mass))
+    assert P[P_DIAGONAL] == (1.0 if diagonal else 0.0)
+    assert diagonal == (vehicle != "nondiagonal")
+    dense = P.copy()
+    dense[P_DIAGONAL] = 0.0
+    for _ in range(50):
+        p, R, nu, om = random_state(rng)
+        f, tq, vc = rng.normal(size=3) * 50, rng.normal(size=3) * 5, rng.normal(size=3) * 0.5
+        for cur in (False, True):
+            a = kernels.body_accelerations(T(R), T(nu), T(om), T(f), T(tq), P, cur, T(vc))
+            b = kernels.body_accelerations(T(R), T(nu), T(om), T(f), T(tq), dense, cur, T(vc))
+            np.testing.assert_array_equal(np.array(a), np.array(b))
+
+
 @pytest.mark.parametrize("shaping", [None, LogShaping(0.7)])
 def test_errors_law_lyapunov(rng, shaping):
     veh = nondiagonal_vehicle() if shaping is None else load_vehicle("anisotropic_test_body")

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .packing import REF_ROW
+from .packing import P_DIAGONAL, REF_ROW
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
@@ -81,6 +81,17 @@ def mv(M, v):
     return (M[0] * v[0] + M[1] * v[1] + M[2] * v[2],
             M[3] * v[0] + M[4] * v[1] + M[5] * v[2],
             M[6] * v[0] + M[7] * v[1] + M[8] * v[2])
+
+
+@njit(**_JIT)
+def pmv(P, i, v):
+    """``A @ v`` for the model matrix ``A = P[i:i+9]`` (M 0, J 9, M^-1 18, J^-1 27, M_A 36)
+    of a packed model ``P``: three products when the model's matrices are diagonal
+    (``P[P_DIAGONAL]``), else :func:`mv`. The same numbers up to the sign of a zero: the
+    dense product only adds the exact zeros ``0 * v_j``."""
+    if P[P_DIAGONAL] != 0.0:
+        return (P[i] * v[0], P[i + 4] * v[1], P[i + 8] * v[2])
+    return mv((P[i], P[i + 1], P[i + 2], P[i + 3], P[i + 4], P[i + 5], P[i + 6], P[i + 7], P[i + 8]), v)
 
 
 @njit(**_JIT)
@@ -330,21 +341,19 @@ def body_accelerations(R, nu, om, f_b, t_b, P, has_current, vc):
     WmB = P[46] - P[47]
     f_rest = scl(WmB, g_b)
     t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    M, J = mat(P, 0), mat(P, 9)
     if not has_current:
-        Mnu = mv(M, nu)
+        Mnu = pmv(P, 0, nu)
         f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-        t = add(add(add(cross(mv(J, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
-        return mv(mat(P, 18), add(f, f_b)), mv(mat(P, 27), add(t, t_b))
-    MA = mat(P, 36)
+        t = add(add(add(cross(pmv(P, 9, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
+        return pmv(P, 18, add(f, f_b)), pmv(P, 27, add(t, t_b))
     nu_c = mtv(R, vc)
     nu_rel = sub(nu, nu_c)
     dnu_c = neg(cross(om, nu_c))
-    MAnu_rel = mv(MA, nu_rel)
+    MAnu_rel = pmv(P, 36, nu_rel)
     f = add(add(add(add(cross(add(scl(P[45], nu), MAnu_rel), om), drag_force(nu_rel, P)), f_rest), f_b),
-            mv(MA, dnu_c))
-    t = add(add(add(add(cross(mv(J, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
-    return mv(mat(P, 18), f), mv(mat(P, 27), t)
+            pmv(P, 36, dnu_c))
+    t = add(add(add(add(cross(pmv(P, 9, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
+    return pmv(P, 18, f), pmv(P, 27, t)
 
 
 @njit(inline="always", **_JIT)
@@ -353,9 +362,9 @@ def nominal_wrench(R, nu, om, P):
     g_b = (R[6], R[7], R[8])
     f_rest = scl(P[46] - P[47], g_b)
     t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    Mnu = mv(mat(P, 0), nu)
+    Mnu = pmv(P, 0, nu)
     f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-    t = add(add(add(cross(mv(mat(P, 9), om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
+    t = add(add(add(cross(pmv(P, 9, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
     return f, t
 
 
@@ -395,19 +404,18 @@ def morse_gradient(Q, G):
 def geometric_control(x, Q, v, w, nu_r, dnu_r, R, nu, om, ref, P, G):
     """``(phi_c, tau_c)`` of eq. (8)-(9) (errata) with the controller's model ``P``."""
     om_r, dom_r = ref[3], ref[5]
-    M, J = mat(P, 0), mat(P, 9)
     g_b = (R[6], R[7], R[8])
     a = mtv(Q, om_r)
     b = mtv(Q, nu_r)
-    phi = add(neg(mv(mat(G, 3), v)), mv(M, mtv(Q, dnu_r)))
-    phi = add(phi, cross(a, mv(M, nu)))
+    phi = add(neg(mv(mat(G, 3), v)), pmv(P, 0, mtv(Q, dnu_r)))
+    phi = add(phi, cross(a, pmv(P, 0, nu)))
     phi = sub(phi, drag_force(nu, P))
     phi = sub(phi, scl(P[46] - P[47], g_b))
     phi = sub(phi, mtv(Q, potential_gradient(x, G)))  # (8): Q^T N x, or Q^T grad U(x)
     s = attitude_potential_argument(Q, G)
-    tau = add(neg(mv(mat(G, 12), w)), mv(J, mtv(Q, dom_r)))
-    tau = add(tau, cross(a, mv(J, a)))
-    tau = add(tau, cross(b, mv(M, b)))
+    tau = add(neg(mv(mat(G, 12), w)), pmv(P, 9, mtv(Q, dom_r)))
+    tau = add(tau, cross(a, pmv(P, 9, a)))
+    tau = add(tau, cross(b, pmv(P, 0, b)))
     tau = sub(tau, drag_moment(om, P))
     tau = add(tau, scl(P[47], cross(vec(P, 49), g_b)))
     tau = add(tau, scl(shaping_dphi(s, G), morse_gradient(Q, G)))  # (9)

@@ -41,7 +41,7 @@ from numba import njit, prange
 from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
-from ._core import nominal_wrench  # plant.nominal_wrench; in _core since _rivals uses it too
+from ._core import nominal_wrench, pmv  # plant.nominal_wrench; in _core since _rivals uses it too
 from ._core import _table_ref, reference_table
 from ._rivals import advance_controller_state, controller_demand, controller_initial_state, controller_kind, \
     controller_state_ok, uncertified
@@ -74,11 +74,23 @@ def _matvec(A, x, out):
         out[i] = s
 
 
-@njit(**_JIT)
-def allocate_saturating(w, act, u, gz, z, s, grad, d, zn):
+@njit(inline="always", _nrt=False, **_JIT)
+def _gemv(act, square, a, x, y):
+    """``y = A x`` by BLAS ``dgemv`` (``act[13:17]``, :mod:`auvtrack.kernels.blas`) for the
+    C-order matrix ``A`` (n, 6), or (n, n) when ``square``: in column order it is the
+    transpose, so ``dgemv('T', k, n, 1, A, k, x, 1, 0, y, 1)`` with ``k`` = 6 or n, the call
+    numba's ``np.dot`` makes. ``a``, ``x``, ``y`` are the arrays (their first elements)."""
+    f, dims, consts, tr = act[13], act[14], act[15], act[16]
+    k = dims[1:].ctypes.data if square else dims.ctypes.data
+    f(tr.ctypes.data, k, dims[1:].ctypes.data, consts.ctypes.data, a.ctypes.data, k, x.ctypes.data,
+      dims[2:].ctypes.data, consts[1:].ctypes.data, y.ctypes.data, dims[2:].ctypes.data)
+
+
+@njit(_nrt=False, **_JIT)
+def allocate_saturating(w, act, u, work):
     """:meth:`SaturatingAllocator.solve` compiled: thrusts ``u`` (n,) for the demanded
     wrench ``w`` (6,); returns the number of active-set iterations (0: the pseudo-inverse
-    solution was inside the limits). ``gz, z, s, grad, d, zn`` are work arrays of length n.
+    solution was inside the limits). ``work`` is a (6, n) work array.
 
     Same steps, same tests, same tie-breaking (first index on ties) as the numpy method:
     fast path ``B^+ w`` when inside the box; else, in ``z = (u - c)/r``, start from the
@@ -87,16 +99,18 @@ def allocate_saturating(w, act, u, gz, z, s, grad, d, zn):
     subproblem minimum the most violating fixed variable is freed; at most ``max_iter``
     iterations.
 
-    The matrix-vector products are ``np.dot`` (numba calls the same BLAS ``dgemv`` as
-    numpy's ``@``), so for the same demand the thrusts are bit for bit those of numpy:
-    the saturated problem is ill-conditioned along the null space of B (the Tikhonov
-    weight is 1e-10), where a one-ulp difference in a product moves the thrusts by ~1e-7
-    relative."""
-    ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv, table = act
+    The matrix-vector products are BLAS ``dgemv`` (:func:`_gemv`: the routine numpy's ``@``
+    and numba's ``np.dot`` call), so for the same demand the thrusts are bit for bit those
+    of numpy: the saturated problem is ill-conditioned along the null space of B (the
+    Tikhonov weight is 1e-10), where a one-ulp difference in a product moves the thrusts
+    by ~1e-7 relative. Compiled without reference counting (``_nrt=False``; it allocates
+    nothing): with it, unpacking ``act`` cost more than the products."""
+    ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv, table = act[:13]
+    gz, z, s, grad, d, zn = work[0], work[1], work[2], work[3], work[4], work[5]
     n = ai[1]
     max_iter = ai[3]
     exact_box = ai[4]
-    np.dot(pinv, w, u)
+    _gemv(act, False, pinv, w, u)
     worst = -math.inf
     for i in range(n):
         a = lo[i] - u[i]
@@ -106,7 +120,7 @@ def allocate_saturating(w, act, u, gz, z, s, grad, d, zn):
             worst = m
     if worst <= 0.0:
         return 0
-    np.dot(Gz, w, gz)
+    _gemv(act, False, Gz, w, gz)
     gmax = 0.0
     for i in range(n):
         gz[i] -= hz[i]
@@ -124,13 +138,12 @@ def allocate_saturating(w, act, u, gz, z, s, grad, d, zn):
             s[i] = si
             z[i] = si
     tol = 1e-12 * (1.0 + gmax)
-    np.dot(Hz, z, grad)
+    _gemv(act, True, Hz, z, grad)
     for i in range(n):
         grad[i] -= gz[i]
     it = max_iter
     for itr in range(1, max_iter + 1):
-        P = table[free]
-        np.dot(P, grad, d)
+        _gemv(act, True, table[free], grad, d)
         amax = 0.0
         for i in range(n):
             zn[i] = z[i] - d[i]
@@ -152,13 +165,13 @@ def allocate_saturating(w, act, u, gz, z, s, grad, d, zn):
             z[k] = sk
             s[k] = sk
             free &= ~(1 << k)
-            np.dot(Hz, z, grad)
+            _gemv(act, True, Hz, z, grad)
             for i in range(n):
                 grad[i] -= gz[i]
             continue
         for i in range(n):
             z[i] = zn[i]
-        np.dot(Hz, z, grad)
+        _gemv(act, True, Hz, z, grad)
         for i in range(n):
             grad[i] -= gz[i]
         vmax = -math.inf
@@ -190,11 +203,11 @@ def thruster_command(f_d, t_d, act, u, w6, work):
         w6[i] = f_d[i]
         w6[3 + i] = t_d[i]
     if ai[0] == 1:
-        np.dot(pinv, w6, u)
+        _gemv(act, False, pinv, w6, u)
         for i in range(n):
             u[i] = min(max(u[i], lo[i]), hi[i])
         return 0
-    return allocate_saturating(w6, act, u, work[0], work[1], work[2], work[3], work[4], work[5])
+    return allocate_saturating(w6, act, u, work)
 
 
 @njit(inline="always", **_JIT)
@@ -235,26 +248,24 @@ def body_accelerations_current(R, nu, om, f_b, t_b, P, mode, vc, ac):
     g_b = (R[6], R[7], R[8])
     f_rest = scl(P[46] - P[47], g_b)
     t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    M, J = mat(P, 0), mat(P, 9)
     if mode == 0:
-        Mnu = mv(M, nu)
+        Mnu = pmv(P, 0, nu)
         f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-        t = add(add(add(cross(mv(J, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
-        return mv(mat(P, 18), add(f, f_b)), mv(mat(P, 27), add(t, t_b))
-    MA = mat(P, 36)
+        t = add(add(add(cross(pmv(P, 9, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
+        return pmv(P, 18, add(f, f_b)), pmv(P, 27, add(t, t_b))
     nu_c = mtv(R, vc)
     nu_rel = sub(nu, nu_c)
     if mode == 1:
         dnu_c = neg(cross(om, nu_c))
     else:
         dnu_c = sub(mtv(R, ac), cross(om, nu_c))
-    MAnu_rel = mv(MA, nu_rel)
+    MAnu_rel = pmv(P, 36, nu_rel)
     f = add(add(add(add(cross(add(scl(P[45], nu), MAnu_rel), om), drag_force(nu_rel, P)), f_rest), f_b),
-            mv(MA, dnu_c))
+            pmv(P, 36, dnu_c))
     if mode == 2:
         f = add(f, scl(P[48], mtv(R, ac)))  # Froude-Krylov
-    t = add(add(add(add(cross(mv(J, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
-    return mv(mat(P, 18), f), mv(mat(P, 27), t)
+    t = add(add(add(add(cross(pmv(P, 9, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
+    return pmv(P, 18, f), pmv(P, 27, t)
 
 
 @njit(inline="always", **_JIT)
@@ -416,8 +427,8 @@ def disturbance_at(t, p, R, nu, om, D):
 @njit(inline="always", **_JIT)
 def observer_estimates(xF, xT, R, nu, om, P, kF, kT):
     """``MomentumObserver.estimates``: ``(F_hat_n, tau_hat_b)``."""
-    F = add(xF, scl(kF, mv(R, mv(mat(P, 0), nu))))
-    T = add(xT, scl(kT, mv(mat(P, 9), om)))
+    F = add(xF, scl(kF, mv(R, pmv(P, 0, nu))))
+    T = add(xT, scl(kT, pmv(P, 9, om)))
     return F, T
 
 
@@ -426,7 +437,7 @@ def observer_derivative(xF, xT, R, nu, om, f_c, t_c, P, kF, kT):
     """``MomentumObserver.derivative`` for the applied control ``(f_c, t_c)``."""
     F, T = observer_estimates(xF, xT, R, nu, om, P, kF, kT)
     f_nom, t_nom = nominal_wrench(R, nu, om, P)
-    f_known = sub(f_nom, cross(mv(mat(P, 0), nu), om))
+    f_known = sub(f_nom, cross(pmv(P, 0, nu), om))
     dzF = sub(scl(-kF, F), scl(kF, mv(R, add(f_known, f_c))))
     dzT = sub(scl(-kT, T), scl(kT, add(t_nom, t_c)))
     return dzF, dzT
@@ -460,7 +471,7 @@ def lyapunov_rate(x, Q, v, w, R, nu, om, dp, dnu, dom, ref, Pc, G):
         dU = dot(x, mv(mat(G, 21), dx))
     else:
         dU = dot(potential_gradient(x, G), dx)
-    return dot(v, mv(mat(Pc, 0), dv)) + dU + dot(w, mv(mat(Pc, 9), dw)) + shaping_dphi(s, G) * ds
+    return dot(v, pmv(Pc, 0, dv)) + dU + dot(w, pmv(Pc, 9, dw)) + shaping_dphi(s, G) * ds
 
 
 @njit(**_JIT)
@@ -479,8 +490,8 @@ def recorded_derivatives(t, p, R, nu, om, x, Q, v, w, ref, fa, ta, Pp, Pc, G, E,
     dnu, dom = body_accelerations_current(R, nu, om, f, tq, Pp, mode, vc, ac)
     Vd = lyapunov_rate(x, Q, v, w, R, nu, om, mv(R, nu), dnu, dom, ref, Pc, G)
     f_nom, t_nom = nominal_wrench(R, nu, om, Pc)
-    phi_u = sub(sub(mv(mat(Pc, 0), dnu), f_nom), fa)
-    tau_u = sub(sub(mv(mat(Pc, 9), dom), t_nom), ta)
+    phi_u = sub(sub(pmv(Pc, 0, dnu), f_nom), fa)
+    tau_u = sub(sub(pmv(Pc, 9, dom), t_nom), ta)
     return Vd, phi_u, tau_u
 
 
@@ -662,36 +673,35 @@ def _th_wrench(TH, row):
 
 
 @njit(inline="always", **_JIT)
-def _lag_mode(TH, lag):
-    """:data:`LAG_EQUAL` when every thruster has the same time constant, else LAG_EACH
-    (LAG_NONE without lag); and that time constant."""
+def _lag_mode(TH, lag, dt):
+    """``(mode, lc)``: :data:`LAG_EQUAL` when every thruster has the same time constant
+    tau, else LAG_EACH (LAG_NONE without lag); with LAG_EQUAL ``lc`` the RK4 stage factors
+    of the lag for the step ``dt`` (:func:`rkmk4_step_full`), else zeros. Once per run."""
+    zero = (0.0, 0.0, 0.0, 0.0)
     if not lag:
-        return LAG_NONE, 1.0
+        return LAG_NONE, zero
     tau = TH[TH_TAU, 0]
     for i in range(1, TH.shape[1]):
         if TH[TH_TAU, i] != tau:
-            return LAG_EACH, tau
-    return LAG_EQUAL, tau
+            return LAG_EACH, zero
+    z = -dt / tau
+    s2 = 1.0 + 0.5 * z
+    s3 = 1.0 + 0.5 * z * s2
+    s4 = 1.0 + z * s3
+    return LAG_EQUAL, (s2, s3, s4, 1.0 + z / 6.0 * (1.0 + 2.0 * s2 + 2.0 * s3 + s4))
 
 
 @njit(_nrt=False, **_JIT)
-def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D, Pp, TH, lag, f_fix,
+def _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D, Pp, TH, mode, lc, f_fix,
              t_fix):
     """The ``n_sub`` RKMK4 steps of one control period. ``gm``: the current is the
-    Gauss-Markov path (evaluated at each stage time), else the constant ``cur``; ``lag``:
-    the thrusts ``TH[12]`` lag the held commands ``TH[7]``, else the held wrench
-    ``(f_fix, t_fix)`` is applied. Compiled without reference counting (``_nrt=False``:
-    it allocates nothing; every array is the caller's), which removes the atomic
-    increments of the arrays bound in the inlined stages."""
-    mode, tau = _lag_mode(TH, lag)
-    lc = (0.0, 0.0, 0.0, 0.0)
-    if mode == LAG_EQUAL:  # the wrench of the held command and the RK4 stage factors of the lag
+    Gauss-Markov path (evaluated at each stage time), else the constant ``cur``; ``mode``
+    and ``lc`` as :func:`_lag_mode` (the thrusts ``TH[12]`` lag the held commands ``TH[7]``,
+    else the held wrench ``(f_fix, t_fix)`` is applied). Compiled without reference
+    counting (``_nrt=False``: it allocates nothing; every array is the caller's), which
+    removes the atomic increments of the arrays bound in the inlined stages."""
+    if mode == LAG_EQUAL:  # the wrench of the held command
         f_fix, t_fix = _th_wrench(TH, TH_CMD)
-        z = -dt / tau
-        s2 = 1.0 + 0.5 * z
-        s3 = 1.0 + 0.5 * z * s2
-        s4 = 1.0 + z * s3
-        lc = (s2, s3, s4, 1.0 + z / 6.0 * (1.0 + 2.0 * s2 + 2.0 * s3 + s4))
     for j in range(n_sub):
         tj = t + j * dt
         if gm:
@@ -808,8 +818,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
         TH[TH_TAU, i] = tau[i]
     if carry[C_STARTED] == 0.0:  # a new run
         if has_obs:  # zero initial estimates (MomentumObserver.initial_state)
-            xF = scl(-kF, mv(R, mv(mat(Pc, 0), nu)))
-            xT = scl(-kTq, mv(mat(Pc, 9), om))
+            xF = scl(-kF, mv(R, pmv(Pc, 0, nu)))
+            xT = scl(-kTq, pmv(Pc, 9, om))
         else:
             xF, xT = z3, z3
         # the paper's generator from its initial estimates (PaperRejection.initial_state)
@@ -846,6 +856,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
         V_last = carry[C_V_LAST]
         t_last = carry[C_T_LAST]
         k0 = int(carry[C_K])
+    lag_mode, lag_c = _lag_mode(TH, lag, dt)
     cmd = np.zeros(n)
     w6 = np.zeros(6)
     work = np.zeros((6, n))
@@ -858,6 +869,9 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     done = carry[C_DONE] != 0.0 or diverged != 0.0
     k_stop = min(k_end, n_periods)
     k = k0
+    have_V = have_check = False  # V and the attitude error of the segment's last instant / check
+    Vx, VQ, Vv, Vw = z3, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), z3, z3
+    Q_check = VQ
     while not done and k <= k_stop:
         t = k * period
         ref = _table_ref(ref_table, k - k_base) if use_table else reference(t, Ref)
@@ -878,10 +892,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                 phi_c = coning_signal(mat(E, 25), mv(mat(E, 16), mtv(mR, Fh)), Xi_f)
                 tau_c = coning_signal(mat(E, 54), mv(mat(E, 45), Th), Xi_t)
             # the observer's terms that do not change over the period (measurement held)
-            c1 = scl(kF, mv(mR, mv(mat(Pc, 0), mnu)))
-            c2 = scl(kTq, mv(mat(Pc, 9), mom))
+            c1 = scl(kF, mv(mR, pmv(Pc, 0, mnu)))
+            c2 = scl(kTq, pmv(Pc, 9, mom))
             f_nom, t_nom = nominal_wrench(mR, mnu, mom, Pc)
-            f_known = sub(f_nom, cross(mv(mat(Pc, 0), mnu), mom))
+            f_known = sub(f_nom, cross(pmv(Pc, 0, mnu), mom))
             obs = (1.0, kF, kTq, c1, c2, f_known, t_nom, mR)
         else:
             if paper:  # (27)-(28): P^1/2 phi_u^c = (I + hat(Xi_bar)) eta_bar
@@ -900,10 +914,15 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             x, Q, v, w, nu_r, dnu_r = tracking_errors(p, R, nu, om, ref)
         else:
             x, Q, v, w = mx, mQ, mv_, mw
-        V = lyapunov_function(x, Q, v, w, Pc, G)
-        diss = dissipation_rate(v, w, G)
-        if no_cert:  # no certificate: V, V', dissipation recorded NaN, nothing dissipated (Recorder)
-            V, diss = math.nan, 0.0
+        # V (12) where it is used: the first instant, a stored row; the last instant's from
+        # its errors after the loop (the same numbers as computing it every period)
+        row_now = store and k % store_every == 0 and k % check_every == 0 and n_rows < out.shape[0]
+        V = math.nan
+        if not no_cert and (k == 0 or row_now):
+            V = lyapunov_function(x, Q, v, w, Pc, G)
+        Vx, VQ, Vv, Vw = x, Q, v, w
+        have_V = True
+        diss = 0.0 if no_cert else dissipation_rate(v, w, G)  # no certificate: nothing dissipated (Recorder)
         # actuators: commands held over the period
         if mode_act == 0:
             f_fix, t_fix = f_d, t_d
@@ -921,8 +940,8 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                 for i in range(n):
                     if not (lo[i] - cmd[i] <= 0.0 and cmd[i] - hi[i] <= 0.0):
                         inside = False
-                if not inside:
-                    thruster_command(f_d, t_d, act, cmd, w6, work)
+                if not inside:  # w6 holds the demand
+                    allocate_saturating(w6, act, cmd, work)
             if lag:
                 f_fix, t_fix = z3, z3
                 for i in range(n):
@@ -934,19 +953,21 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
         else:
             V0 = V
         diss_prev = diss
-        V_last = V
         t_last = t
         if k % check_every == 0:
             pe = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-            att = rotation_angle(Q)
+            # the attitude error only where it decides (pe within tolerance) or is stored; the
+            # last check's from its Q after the loop
+            att = rotation_angle(Q) if (pe <= pos_tol or row_now) else math.inf
             if not (pe <= pos_tol and att <= att_tol):
                 last_out = n_check
             if pe > peak_pe:
                 peak_pe = pe
             final_pe = pe
-            final_att = att
+            Q_check = Q
+            have_check = True
             n_check += 1
-            if store and k % store_every == 0 and n_rows < out.shape[0] and compact:
+            if row_now and compact:
                 # the compact row (packing.RECORD_COLUMNS): the state, errors, applied wrench, V
                 row = out[n_rows]
                 if mode_act == 0:
@@ -956,7 +977,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
                 _compact_row(row, t, p, R, nu, om, x, v, w, fa, ta, V, math.nan if no_cert else diss, dissipated,
                              att, pe)
                 n_rows += 1
-            elif store and k % store_every == 0 and n_rows < out.shape[0]:
+            elif row_now:
                 row = out[n_rows]
                 row[0] = t
                 _put3(row, 1, p)
@@ -1006,7 +1027,7 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             done = True
             break
         R, p, nu, om, xF, xT = _advance(t, R, p, nu, om, xF, xT, dt, n_sub, gm, E, gm_vel, gm_slope, cur, obs, D,
-                                        Pp, TH, lag, f_fix, t_fix)
+                                        Pp, TH, lag_mode, lag_c, f_fix, t_fix)
         if ck != 0.0:  # the controller's state, the measurement and reference held (simulate's field)
             advance_controller_state(G, xc, dt, n_sub, mp, mR, mnu, mom, ref)
         finite = controller_state_ok(xc)
@@ -1020,6 +1041,10 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
             diverged = 1.0
             t_last = t + period  # simulate's message: "after t = {t + period}"
             done = True
+    if have_V:
+        V_last = math.nan if no_cert else lyapunov_function(Vx, VQ, Vv, Vw, Pc, G)
+    if have_check:
+        final_att = rotation_angle(Q_check)
     # hand the run over to the next segment
     for i in range(3):
         carry[i] = p[i]

@@ -32,7 +32,7 @@ from numba import njit
 from ._core import (add, cross, dexp_inv_so3, geometric_control, mat, mtm, mtv, mv, neg, nominal_wrench, scl,
                     sub, vec)
 from .rival_packing import (BLOCK, FIRST_UNCERTIFIED, KIND_EULER_PID, KIND_PRINTED,
-                            KIND_QUATERNION, KIND_SLIDING_MODE, PRINTED_GAINS, PRINTED_MODEL, STATE_SLOTS)
+                            KIND_QUATERNION, KIND_SLIDING_MODE, PARAMS_SIZE, PRINTED_GAINS, PRINTED_MODEL, STATE_SLOTS)
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _DIVERGENCE_LIMIT = 1e6  # as sim.simulate: |state| beyond this ends the run
@@ -284,7 +284,7 @@ def controller_demand(G, xc, x, Q, v, w, nu_r, dnu_r, p, R, nu, om, ref, P):
     if kind == KIND_PRINTED:  # GeometricController(printed=...): (8)-(9) with the printed terms
         dn = ref[4] if G[BLOCK + 4] != 0.0 else dnu_r  # printed (8): nu_r0' instead of the full nu_r'
         return geometric_control(x, Q, v, w, nu_r, dn, R, nu, om, ref,
-                                 G[BLOCK + PRINTED_MODEL:BLOCK + PRINTED_MODEL + 64],
+                                 G[BLOCK + PRINTED_MODEL:BLOCK + PRINTED_MODEL + PARAMS_SIZE],
                                  G[BLOCK + PRINTED_GAINS:BLOCK + PRINTED_MODEL])
     if kind == KIND_EULER_PID:
         return pid_demand(G, xc, p, R, nu, om, ref, P)

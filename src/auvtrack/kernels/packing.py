@@ -10,6 +10,7 @@ Plant / controller model (:func:`pack_params`, length :data:`PARAMS_SIZE`)::
     [0:9]   M (row-major)         [9:18]  J         [18:27] M^-1      [27:36] J^-1
     [36:45] added mass M_A        [45]    mass m    [46]    W = m g   [47]    B = rho g Vol
     [48]    rho Vol               [49:52] r_B       [52:58] linear damping  [58:64] quadratic damping
+    [64]    1 when M, J, M^-1, J^-1 and M_A are all diagonal (the kernels then skip the zeros), else 0
 
 Gains (:func:`pack_gains`, length :data:`GAINS_SIZE`)::
 
@@ -46,7 +47,9 @@ __all__ = [
     "REF_ROW", "sample_reference_table", "reference_is_analytic",
 ]
 
-PARAMS_SIZE = 64
+PARAMS_SIZE = 65
+#: index of the flag "M, J, M^-1, J^-1 and M_A are all diagonal" in a packed model
+P_DIAGONAL = 64
 GAINS_SIZE = 34
 REF_SIZE = 32
 STATE_SIZE = 18
@@ -85,7 +88,7 @@ def pack_params(params) -> NDArray[np.float64]:
     >>> from auvtrack.models import load_vehicle
     >>> P = pack_params(load_vehicle("anisotropic_test_body"))
     >>> P.shape, P[[0, 4, 8]].tolist()
-    ((64,), [40.0, 80.0, 120.0])
+    ((65,), [40.0, 80.0, 120.0])
     """
     P = np.zeros(PARAMS_SIZE)
     P[0:9] = np.asarray(params.M, float).ravel()
@@ -100,6 +103,8 @@ def pack_params(params) -> NDArray[np.float64]:
     P[49:52] = np.asarray(params.r_B, float)
     P[52:58] = np.asarray(params.linear_damping, float)
     P[58:64] = np.asarray(params.quadratic_damping, float)
+    blocks = P[0:45].reshape(5, 3, 3)
+    P[P_DIAGONAL] = 1.0 if not np.any(blocks[:, ~np.eye(3, dtype=bool)]) else 0.0
     return P
 
 
@@ -327,18 +332,20 @@ def new_carry(initial, n_thrusters: int) -> NDArray[np.float64]:
 
 
 def pack_actuators(actuators) -> tuple:
-    """The thruster tuple ``(ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv, table)`` of
-    the full loop from ``None``/:class:`~auvtrack.actuators.IdealActuation` (``ai[0] = 0``)
-    or a :class:`~auvtrack.actuators.ThrusterActuators` with the clipped pseudo-inverse
-    (``ai[0] = 1``) or the saturating allocation (``ai[0] = 2``, <= 10 thrusters: its
-    precomputed table of ``2^n`` subproblem inverses is used as is).
-    ``ai = [mode, n, has_lag, max_iter, exact_box]`` (int64)."""
+    """The thruster tuple ``(ai, B, pinv, lo, hi, tau, Hz, Gz, hz, c, r, rinv, table, dgemv,
+    dims, consts, trans)`` of the full loop from ``None``/:class:`~auvtrack.actuators.IdealActuation`
+    (``ai[0] = 0``) or a :class:`~auvtrack.actuators.ThrusterActuators` with the clipped
+    pseudo-inverse (``ai[0] = 1``) or the saturating allocation (``ai[0] = 2``, <= 10
+    thrusters: its precomputed table of ``2^n`` subproblem inverses is used as is).
+    ``ai = [mode, n, has_lag, max_iter, exact_box]`` (int64); the last four, BLAS ``dgemv``
+    and its arguments (:func:`auvtrack.kernels.blas.gemv_args`)."""
     from ..actuators import IdealActuation, PseudoInverseAllocator, SaturatingAllocator, ThrusterActuators
+    from .blas import gemv_args
 
     z1, z2 = np.zeros(0), np.zeros((0, 0))
     if actuators is None or type(actuators) is IdealActuation:
         return (np.array([0, 0, 0, 0, 1], dtype=np.int64), np.zeros((6, 0)), np.zeros((0, 6)), z1, z1, z1, z2,
-                np.zeros((0, 6)), z1, z1, z1, z1, np.zeros((1, 0, 0)))
+                np.zeros((0, 6)), z1, z1, z1, z1, np.zeros((1, 0, 0))) + gemv_args(0)
     if type(actuators) is not ThrusterActuators:
         raise NotCompiledError(f"kernels: actuators {type(actuators).__name__} are not compiled; expected "
                                   "IdealActuation or ThrusterActuators")
@@ -355,7 +362,7 @@ def pack_actuators(actuators) -> tuple:
             raise NotCompiledError("kernels: an unclipped pseudo-inverse allocation is not compiled")
         return (np.array([1, n, lag, 0, 1], dtype=np.int64), B, np.array(al.pinv, dtype=float), lo, hi, tau,
                 np.zeros((n, n)), np.zeros((n, 6)), np.zeros(n), np.zeros(n), np.ones(n), np.ones(n),
-                np.zeros((1, n, n)))
+                np.zeros((1, n, n))) + gemv_args(n)
     if type(al) is not SaturatingAllocator:
         raise NotCompiledError(f"kernels: allocator {type(al).__name__} is not compiled")
     if al._table is None:
@@ -364,7 +371,7 @@ def pack_actuators(actuators) -> tuple:
     ai = np.array([2, n, lag, int(al.max_iter), 1 if al._exact_box else 0], dtype=np.int64)
     f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
     return (ai, B, f(al.pinv), lo, hi, tau, f(al._Hz), f(al._Gz), f(al._hz), f(al._c), f(al._r), f(al._rinv),
-            f(al._table))
+            f(al._table)) + gemv_args(n)
 
 
 #: Width of a row of the disturbance array ``D`` (:func:`pack_disturbance`).

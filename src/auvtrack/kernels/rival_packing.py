@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NotCompiledError
-from .packing import GAINS_SIZE, pack_gains, pack_params
+from .packing import GAINS_SIZE, PARAMS_SIZE, pack_gains, pack_params
 
 __all__ = ["BLOCK", "STATE_SLOTS", "KIND_GEOMETRIC", "KIND_PRINTED", "KIND_EULER_PID", "KIND_QUATERNION",
            "KIND_SLIDING_MODE", "KIND_OPEN_LOOP", "FIRST_UNCERTIFIED", "PRINTED_GAINS", "PRINTED_MODEL",
@@ -51,7 +51,7 @@ FIRST_UNCERTIFIED = KIND_EULER_PID
 
 # offsets inside the printed block
 PRINTED_GAINS, PRINTED_MODEL = 8, 42
-_BLOCK_SIZE = {KIND_PRINTED: PRINTED_MODEL + 64, KIND_EULER_PID: 63, KIND_QUATERNION: 40, KIND_SLIDING_MODE: 33,
+_BLOCK_SIZE = {KIND_PRINTED: PRINTED_MODEL + PARAMS_SIZE, KIND_EULER_PID: 63, KIND_QUATERNION: 40, KIND_SLIDING_MODE: 33,
                KIND_OPEN_LOOP: 2}
 
 #: the gains block of a rival law: only read for V, which is then replaced by NaN (scales 1, no 0/0)
@@ -115,7 +115,7 @@ def pack_controller(controller) -> NDArray[np.float64]:
         if "buoyancy" in c.printed:  # (8) printed: -B R^T e3; the kernel forms W - B = 2B - B = B exactly
             law_model[46] = 2.0 * law_model[47]
         b[PRINTED_GAINS:PRINTED_GAINS + GAINS_SIZE] = law_gains
-        b[PRINTED_MODEL:PRINTED_MODEL + 64] = law_model
+        b[PRINTED_MODEL:PRINTED_MODEL + PARAMS_SIZE] = law_model
         return np.concatenate([gains, b])
     if kind == KIND_EULER_PID:
         for i, name in enumerate(("kp_pos", "kd_pos", "ki_pos", "kp_att", "kd_att", "ki_att")):
