@@ -275,17 +275,20 @@ def reference(t, A):
     th, dth, ddth = _sinusoid(A, 15, t)
     if A[20] != 0.0:
         psi, dpsi, ddpsi = _sinusoid(A, 21, t)
-    else:  # tangent yaw
-        dx, dy = dp[0], dp[1]
+        sp, cp = math.sin(psi), math.cos(psi)
+    else:  # tangent yaw psi = atan2(y', x') + yaw_offset, its sine and cosine without atan2:
+        dx, dy = dp[0], dp[1]  # (dx, dy)/h and the offset's (A[27], A[28]) by the angle sum
         h2 = dx * dx + dy * dy
         cc = dx * ddp[1] - dy * ddp[0]
         dc = dx * dddp[1] - dy * dddp[0]
         dh2 = 2.0 * (dx * ddp[0] + dy * ddp[1])
-        psi = math.atan2(dy, dx) + A[26]
+        h = math.sqrt(h2)
+        ca, sa = (dx / h, dy / h) if h > 0.0 else (1.0, 0.0)  # atan2(0, 0) = 0
+        sp, cp = sa * A[27] + ca * A[28], ca * A[27] - sa * A[28]
         dpsi = cc / h2
         ddpsi = (dc * h2 - cc * dh2) / (h2 * h2)
     sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(th), math.cos(th)
-    R = _euler_zyx_sc(sf, cf, st, ct, math.sin(psi), math.cos(psi))
+    R = _euler_zyx_sc(sf, cf, st, ct, sp, cp)
     E = (1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
     dE = (0.0, 0.0, -ct * dth,
           0.0, -sf * dphi, cf * ct * dphi - sf * st * dth,

@@ -134,7 +134,7 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
-    out = np.full((n_periods // rec_every + 1, RECORD_SIZE), np.nan)  # the loop's compact rows
+    out = np.empty((n_periods // rec_every + 1, RECORD_SIZE))  # the loop's compact rows (the first n written)
     summary = np.zeros(SUMMARY_SIZE)
     n = run_full_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, new_carry(initial, 0),
                         0, period, dt, n_sub, n_periods, n_periods, rec_every, out, float(position_tolerance),

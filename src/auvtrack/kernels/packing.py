@@ -25,7 +25,8 @@ Reference (:func:`pack_reference`, length :data:`REF_SIZE`), ``[0]`` = kind::
         helix  [2] radius [3] angular_rate [4] climb_rate [5:7] center [7] z0 [8] phase
         fig-8  [2] A [3] B (amplitude_y) [4] angular_rate [5:8] center [8] depth_amplitude
         [10:15] roll sinusoid (amplitude, frequency, phase, offset, rate), [15:20] pitch,
-        [20] yaw mode (0 tangent, 1 prescribed), [21:26] yaw sinusoid, [26] yaw_offset
+        [20] yaw mode (0 tangent, 1 prescribed), [21:26] yaw sinusoid, [26] yaw_offset,
+        [27] cos(yaw_offset), [28] sin(yaw_offset)
 
 Initial state (:func:`pack_state`): ``[p_n (3), R_nb (9, row-major), nu_b (3), omega_b (3)]``.
 
@@ -35,6 +36,8 @@ Sampled reference (:func:`sample_reference_table`, for any other
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -197,6 +200,7 @@ def pack_reference(trajectory) -> NDArray[np.float64]:
             out[20] = 1.0
             _pack_sinusoid(out, 21, trajectory.yaw)
         out[26] = trajectory.yaw_offset
+        out[27], out[28] = math.cos(trajectory.yaw_offset), math.sin(trajectory.yaw_offset)
     else:
         raise NotCompiledError(
             f"kernels: trajectory {type(trajectory).__name__} is not compiled; expected StationKeeping, "
