@@ -93,6 +93,44 @@ def test_package_does_not_import_numba_elsewhere():
     assert out.stdout.strip() == "False"
 
 
+def test_numba_loads_without_the_scipy_linalg_package():
+    """kernels.available() imports numba's numpy support with scipy.linalg.cython_blas
+    loaded alone (blas.prepare_numba): the scipy.linalg package is not imported, and a later
+    import of it still works and holds the same extension module the kernels call."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from auvtrack import kernels; assert kernels.available(); "
+            "print('scipy.linalg' in sys.modules, 'numba.np.arraymath' in sys.modules); "
+            "from auvtrack.kernels.blas import _cython_blas, dgemv_function; m = _cython_blas(); dgemv_function(); "
+            "import scipy.linalg, numpy as np; "
+            "print(scipy.linalg.cython_blas is m, float(scipy.linalg.solve(np.eye(2) * 2.0, np.ones(2))[0]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "True", "0.5"], out.stdout + out.stderr
+
+
+def test_blas_dgemv_is_numpys_product(rng):
+    """The ctypes dgemv the allocation calls gives numpy's ``A @ x`` bit for bit for the
+    allocation's shapes ((n, 6) and (n, n), 8 thrusters)."""
+    from numba import njit
+
+    from auvtrack.kernels._loop import _gemv
+    from auvtrack.kernels.blas import gemv_args
+
+    @njit
+    def product(act, square, A, x, y):
+        _gemv(act, square, A, x, y)
+
+    n = 8
+    act = (None,) * 13 + gemv_args(n)
+    for _ in range(200):
+        for square, k in ((False, 6), (True, n)):
+            A = rng.normal(size=(n, k)) * 10.0 ** rng.uniform(-3, 3)
+            x, y = rng.normal(size=k), np.zeros(n)
+            product(act, square, A, x, y)
+            np.testing.assert_array_equal(y, A @ x)
+
+
 def test_missing_numba_reports_a_reason(monkeypatch):
     import builtins
     import importlib

@@ -94,7 +94,8 @@ _AVAILABLE: Availability | None = None
 def available() -> Availability:
     """Whether numba (>= 0.59) imports here; falsy with a ``reason`` otherwise.
 
-    Importing numba is the only side effect (nothing is compiled).
+    Importing numba (and its numpy support, :func:`auvtrack.kernels.blas.prepare_numba`) is
+    the only side effect (nothing is compiled).
     """
     global _AVAILABLE
     if _AVAILABLE is None:
@@ -111,6 +112,9 @@ def available() -> Availability:
             if ver < MIN_NUMBA:
                 _AVAILABLE = Availability(False, f"numba {numba.__version__} is too old; expected >= 0.59")
             else:
+                from .blas import prepare_numba
+
+                prepare_numba()  # numba's BLAS check without importing all of scipy.linalg
                 _AVAILABLE = Availability(True, f"numba {numba.__version__}")
     return _AVAILABLE
 

@@ -30,9 +30,7 @@ def dgemv_function():
     ctypes function of :data:`DGEMV_PROTO`; looked up once per process."""
     global _DGEMV
     if _DGEMV is None:
-        from scipy.linalg import cython_blas
-
-        capsule = cython_blas.__pyx_capi__["dgemv"]
+        capsule = _cython_blas().__pyx_capi__["dgemv"]
         api = ctypes.pythonapi
         api.PyCapsule_GetName.restype = ctypes.c_char_p
         api.PyCapsule_GetName.argtypes = [ctypes.py_object]
@@ -43,10 +41,85 @@ def dgemv_function():
     return _DGEMV
 
 
+_NAME = "scipy.linalg.cython_blas"
+
+
+def _standalone_cython_blas():
+    """The extension module ``scipy.linalg.cython_blas`` loaded by itself, without the
+    ``scipy.linalg`` package (whose import takes 0.15-0.3 s here), or None where this
+    layout is not found. The extension is one object per process: a later ``import
+    scipy.linalg`` gets this same module."""
+    import importlib.machinery
+    import importlib.util
+    import os
+    import sys
+
+    try:
+        import scipy
+
+        folder = os.path.join(os.path.dirname(scipy.__file__), "linalg")
+        path = next((p for p in (os.path.join(folder, "cython_blas" + s) for s in importlib.machinery.EXTENSION_SUFFIXES)
+                     if os.path.exists(p)), None)
+        if path is None:
+            return None
+        loader = importlib.machinery.ExtensionFileLoader(_NAME, path)
+        module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(_NAME, path, loader=loader))
+        loader.exec_module(module)
+        return module if "dgemv" in getattr(module, "__pyx_capi__", {}) else None
+    except Exception:  # noqa: BLE001 - any layout this does not know: the package import instead
+        return None
+    finally:
+        sys.modules.pop(_NAME, None)  # so that a later package import sets the module up as usual
+
+
+def _cython_blas():
+    """``scipy.linalg.cython_blas``: the one already imported, else loaded alone
+    (:func:`_standalone_cython_blas`), else by the ordinary import."""
+    import sys
+
+    if _NAME not in sys.modules and "scipy.linalg" not in sys.modules:
+        module = _standalone_cython_blas()
+        if module is not None:
+            return module
+    from scipy.linalg import cython_blas
+
+    return cython_blas
+
+
+def prepare_numba():
+    """Import numba's numpy support with ``scipy.linalg.cython_blas`` loaded alone: numba
+    checks at that import that BLAS is there (``import scipy.linalg.cython_blas``), which
+    otherwise imports the whole ``scipy.linalg`` package (0.15-0.3 s of ``auvtrack run``;
+    the kernels call BLAS only through :func:`dgemv_function`). Nothing changes for a later
+    ``import scipy.linalg`` (the module leaves ``sys.modules`` again)."""
+    import sys
+
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    module = _cython_blas()
+    sys.modules[_NAME] = module
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if "scipy.linalg" not in sys.modules:
+            sys.modules.pop(_NAME, None)
+
+
+def _fortran_int():
+    """The BLAS integer: int64 where scipy was built for ILP64 BLAS (scipy.__config__, as numba checks), else int32."""
+    try:
+        from scipy.__config__ import CONFIG
+
+        return np.int64 if CONFIG["Build Dependencies"]["blas"]["cython blas ilp64"] else np.int32
+    except (ImportError, KeyError, TypeError):
+        return np.int32
+
+
 def gemv_args(n: int) -> tuple:
     """``(dgemv, dims, consts, trans)`` for products with the ``(n, 6)`` and ``(n, n)``
     matrices of ``n`` thrusters (C order, so BLAS sees their transposes): ``dims`` int32
     ``[6, n, 1]`` (the rows of the transposed matrix for the two shapes, the increment),
-    ``consts`` ``[1.0, 0.0]`` (alpha, beta), ``trans`` the byte ``'T'``."""
-    return (dgemv_function(), np.array([6, n, 1], dtype=np.int32), np.array([1.0, 0.0]),
+    ``consts`` ``[1.0, 0.0]`` (alpha, beta), ``trans`` the byte ``'T'`` (``dims`` int64 for
+    an ILP64 BLAS)."""
+    return (dgemv_function(), np.array([6, n, 1], dtype=_fortran_int()), np.array([1.0, 0.0]),
             np.array([ord("T")], dtype=np.uint8))
