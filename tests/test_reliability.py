@@ -92,6 +92,92 @@ def test_sigterm_outside_the_write_exits_143(tmp_path):
     assert not list(tmp_path.glob("*.nc")) and not _temp_files(tmp_path)
 
 
+# -- the figure process of auvtrack run (plotting/worker.py) ---------------------------------
+
+def test_figure_process_draws_in_a_child_and_hands_back_its_error(tmp_path):
+    from auvtrack.plotting.worker import FigureProcess
+
+    def draw(results, figure, title):
+        if title == "fail":
+            raise ResultFileError(f"figure {str(figure)!r}: cannot be written (test)")
+        figure.write_text(f"{os.getpid()} {results.name} {title}")
+        return [figure]
+
+    fp = FigureProcess.start(draw)
+    assert fp is not None  # one thread, os.fork: used
+    pid = fp._pid
+    try:
+        assert fp.draw(tmp_path / "r.nc", tmp_path / "f.txt", "t") == [tmp_path / "f.txt"]
+    finally:
+        fp.close()
+    child, name, title = (tmp_path / "f.txt").read_text().split()
+    assert int(child) == pid != os.getpid() and (name, title) == ("r.nc", "t")
+    with pytest.raises(ChildProcessError):  # reaped
+        os.waitpid(pid, os.WNOHANG)
+    fp = FigureProcess.start(draw)
+    try:
+        with pytest.raises(ResultFileError, match="cannot be written"):  # the same exception: the same exit code
+            fp.draw(tmp_path / "r.nc", tmp_path / "g.txt", "fail")
+    finally:
+        fp.close()
+    fp = FigureProcess.start(draw)  # never asked (the run failed): closing ends the idle child
+    pid = fp._pid
+    fp.close()
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+
+
+def test_figure_process_is_off_with_the_variable(monkeypatch):
+    from auvtrack.plotting.worker import FigureProcess
+
+    monkeypatch.setenv("AUVTRACK_FIGURE_PROCESS", "0")
+    assert FigureProcess.start(lambda *a: []) is None
+
+
+def test_figure_from_the_figure_process_is_the_in_process_figure(tmp_path):
+    sc = tmp_path / "t.toml"
+    sc.write_text(BASE)
+    figures = {}
+    for flag in ("1", "0"):
+        out = tmp_path / flag
+        out.mkdir()
+        r = subprocess.run([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "-o", str(out)],
+                           env=_env(AUVTRACK_FIGURE_PROCESS=flag), capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert f"figure     {out / 't.png'}" in r.stdout
+        figures[flag] = (out / "t.png").read_bytes()
+        assert not _temp_files(out)
+    assert figures["1"] == figures["0"]
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_while_the_figure_process_writes_leaves_no_figure_and_no_temporary(tmp_path, sig, code):
+    sc = tmp_path / "t.toml"
+    sc.write_text(BASE)
+    out = tmp_path / "out"
+    out.mkdir()
+    # the hook sleeps inside each atomic write: the results file (parent), then the figure (child)
+    proc = subprocess.Popen([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "-o", str(out)],
+                            env=_env(AUVTRACK_TEST_WRITE_DELAY="2", AUVTRACK_FIGURE_PROCESS="1"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".t.png.*.part")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the figure write never started"
+        time.sleep(0.02)
+    time.sleep(0.2)  # inside the child's write
+    proc.send_signal(sig)  # to the parent only, as kill(1) does
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail("the process hung after the signal")
+    assert proc.returncode == code, err
+    assert "Traceback" not in err
+    assert (out / "t.nc").exists() and not (out / "t.png").exists()  # the results were done; no figure
+    assert not _temp_files(out)
+
+
 def test_stale_temp_files_of_the_same_target_are_swept(tmp_path, result):
     stale = [tmp_path / ".r.nc.abcd1234.part", tmp_path / ".fig.png.abcd1234.part", tmp_path / ".fig.abcd1234.png"]
     fresh = tmp_path / ".r.nc.zzzz9999.part"  # maybe another writer's: kept

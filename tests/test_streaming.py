@@ -405,6 +405,7 @@ def test_auvtrack_run_streams_and_its_figure_reads_the_file(tmp_path, capsys, mo
 
     monkeypatch.setattr(cli, "_run_pieces", in_pieces)
     loaded = []
+    monkeypatch.setenv("AUVTRACK_FIGURE_PROCESS", "0")  # the figure's read is watched in this process
     real_load = SimulationResult.load.__func__
     monkeypatch.setattr(SimulationResult, "load", classmethod(lambda cls, p, **k: loaded.append(k) or
                                                               real_load(cls, p, **k)))

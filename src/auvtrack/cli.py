@@ -110,7 +110,21 @@ def _cmd_run(args) -> int:
     results = args.results or out / (sc.output.results or f"{name}.nc")
     figure = None if args.no_figure or sc.output.figure == "" else (args.figure or out / (sc.output.figure or f"{name}.png"))
     _check_outputs(results, figure)
+    # the figure is drawn in a forked process that imports matplotlib meanwhile (plotting/worker.py)
+    from .plotting.worker import FigureProcess
 
+    worker = FigureProcess.start(_draw_file) if figure is not None else None
+    try:
+        return _run_and_report(args, sc, results, figure, worker)
+    finally:
+        if worker is not None:
+            worker.close()
+
+
+def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int:
+    """``auvtrack run`` after its checks: the run, its summary, the figure (by ``worker``,
+    a :class:`~auvtrack.plotting.worker.FigureProcess`, when there is one)."""
+    name = sc.scenario.name
     bar = None
     progress = None
     if not args.quiet:
@@ -155,7 +169,8 @@ def _cmd_run(args) -> int:
         _warn(f"the run ended at rest at the saddle Q = {summary.critical_point} of Lemma 1, not at Q = I")
     print(f"results    {results}")
     if figure is not None:
-        for path in _draw_file(results, figure, f"{name}: {sc.scenario.description}"):
+        title = f"{name}: {sc.scenario.description}"
+        for path in (worker.draw(results, figure, title) if worker is not None else _draw_file(results, figure, title)):
             print(f"figure     {path}")
     if run.status != "completed":
         _err(f"simulation {run.status}: {run.message}")
@@ -276,8 +291,8 @@ def _check_outputs(results: Path | None, figure: Path | None) -> None:
     if results is not None:
         check_output_path(results, "results file")
     if figure is not None:
-        check_output_path(figure, "figure", figure_formats())
-        check_output_path(_disturbance_path(figure), "disturbance figure", figure_formats())
+        check_output_path(figure, "figure", figure_formats(figure.suffix))
+        check_output_path(_disturbance_path(figure), "disturbance figure", figure_formats(figure.suffix))
         if results is not None and (_same_path(figure, results) or _same_path(_disturbance_path(figure), results)):
             raise ConfigError(f"figure {str(figure)!r}: is the same file as the results file {str(results)!r}; "
                               f"give a different --figure or [output].figure")

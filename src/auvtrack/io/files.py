@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import stat
+import sys
 import tempfile
 from os import PathLike
 from pathlib import Path
@@ -22,7 +23,7 @@ from pathlib import Path
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
 
 __all__ = ["MAX_SCENARIO_BYTES", "MAX_VEHICLE_BYTES", "MAX_CSV_BYTES", "MAX_CSV_ROWS", "check_input_file",
-           "read_text", "check_output_path", "figure_formats"]
+           "read_text", "check_output_path", "figure_formats", "COMMON_FIGURE_FORMATS"]
 
 MAX_SCENARIO_BYTES = 1 << 20
 """Largest scenario file read (1 MiB); the text is stored in every results file."""
@@ -84,12 +85,26 @@ def read_text(path: str | PathLike[str], what: str, max_bytes: int | None = None
         ) from None
 
 
-def figure_formats() -> dict[str, str]:
-    """File suffixes (without the dot) matplotlib can write, with their descriptions."""
-    try:
-        from matplotlib.backend_bases import FigureCanvasBase
-    except ImportError:  # pragma: no cover - depends on the installation
-        raise ConfigError("figures need matplotlib: pip install 'auvtrack[plot]', or run with --no-figure") from None
+#: Suffixes every supported matplotlib (>= 3.8, with its Pillow dependency) writes: a figure
+#: path ending in one of them is checked without importing matplotlib (~0.3-0.4 s, which
+#: ``auvtrack run`` spends in its figure process instead: plotting/worker.py)
+COMMON_FIGURE_FORMATS = frozenset({"eps", "jpeg", "jpg", "pdf", "png", "ps", "raw", "rgba", "svg", "svgz", "tif",
+                                   "tiff", "webp"})
+
+
+def figure_formats(suffix: str | None = None) -> dict[str, str]:
+    """File suffixes (without the dot) matplotlib can write, with their descriptions.
+
+    With ``suffix`` (``".png"`` or ``"png"``) in :data:`COMMON_FIGURE_FORMATS`: that one
+    only, and matplotlib is found but not imported."""
+    import importlib.util
+
+    if "matplotlib" not in sys.modules and importlib.util.find_spec("matplotlib") is None:
+        raise ConfigError("figures need matplotlib: pip install 'auvtrack[plot]', or run with --no-figure")
+    key = None if suffix is None else suffix.lower().lstrip(".")
+    if key in COMMON_FIGURE_FORMATS:
+        return {key: "figure"}
+    from matplotlib.backend_bases import FigureCanvasBase
 
     return dict(FigureCanvasBase.get_supported_filetypes())
 
