@@ -82,6 +82,15 @@ def test_not_toml_and_missing_sections():
         parse_scenario(BASE.replace("[controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n", ""))
 
 
+def test_thrust_schedule_segment_after_the_run_names_the_scenario_keys():
+    from auvtrack.sim.scenario import bundled_scenario_path
+
+    text = bundled_scenario_path("thrust_schedule").read_text().replace("duration = 40.0", "duration = 20.0")
+    with pytest.raises(ConfigError, match=r"^trajectory\.segments\[2\]\.t: expected a switch time below "
+                                          r"simulation\.duration = 20 s, got 25\.0"):
+        build_run(parse_scenario(text, "t.toml"))
+
+
 def test_scenario_run_stores_the_scenario_text():
     res = run_scenario(parse_scenario(BASE, "t.toml"))
     assert res.metadata["scenario_toml"] == BASE

@@ -202,6 +202,11 @@ class ThrustScheduleSpec(_Attitude):
     segments: list[ThrustSegment] = Field(min_length=1)
 
     def build(self, ctx):
+        duration = float(ctx["duration"])  # the schedule covers the run: [0, simulation.duration]
+        for i, seg in enumerate(self.segments):
+            if seg.t >= duration:
+                raise ConfigError(f"trajectory.segments[{i}].t: expected a switch time below simulation.duration = "
+                                  f"{duration:g} s, got {seg.t!r} (the segment would start after the run ends)")
         params = ctx["vehicle"] if self.vehicle is None else _load_vehicle(self.vehicle, ctx["folder"],
                                                                              "trajectory.vehicle")
         return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
