@@ -228,6 +228,21 @@ def test_cli_plot_3d_and_overlay(results_files, tmp_path, capsys):
     assert "a3d.png" in out and "ov.png" in out
 
 
+def test_cli_views_read_only_what_they_draw_decimated(results_files, tmp_path, monkeypatch):
+    from auvtrack.plotting.figures import MAX_POINTS
+    from auvtrack.plotting.views import VIEW_VARIABLES
+    from auvtrack.sim.result import SimulationResult
+
+    a, b = results_files
+    loaded = []
+    real_load = SimulationResult.load.__func__
+    monkeypatch.setattr(SimulationResult, "load", classmethod(lambda cls, p, **k: loaded.append(k) or
+                                                              real_load(cls, p, **k)))
+    assert main(["plot", str(a), str(b), "--overlay", "-o", str(tmp_path / "ov.png")]) == 0
+    assert main(["plot", str(a), "--3d", "-o", str(tmp_path / "a3d.png")]) == 0
+    assert loaded == [{"variables": VIEW_VARIABLES, "max_points": MAX_POINTS}] * 3
+
+
 def test_cli_plot_3d_default_name_keeps_the_tracking_figure(results_files, tmp_path):
     a, _ = results_files
     local = tmp_path / "a.nc"

@@ -542,12 +542,13 @@ def _cmd_plot_views(args) -> int:
             raise ConfigError(f"figure {str(fig_path)!r}: is a results file being read; give another path with -o")
     check_output_path(fig_path, "figure", figure_formats())
     from .plotting import save_figure
-    from .plotting.views import overlay_figure, path_3d_figure
+    from .plotting.figures import MAX_POINTS
+    from .plotting.views import VIEW_VARIABLES, overlay_figure, path_3d_figure
 
     results = {}
-    for p in inputs:
+    for p in inputs:  # only what the views draw, decimated: a long run is not loaded whole
         label = p.stem if p.stem not in results else str(p)
-        results[label] = SimulationResult.load(p)
+        results[label] = SimulationResult.load(p, variables=VIEW_VARIABLES, max_points=MAX_POINTS)
     if args.overlay:
         fig = overlay_figure(results, title=f"{len(results)} runs: " + ", ".join(results))
     else:

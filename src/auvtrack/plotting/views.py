@@ -23,13 +23,20 @@ import numpy as np
 from ..errors import ConfigError, ResultFileError
 from .figures import _finite, _pyplot
 
-__all__ = ["path_3d_figure", "overlay_figure", "animate", "animation_formats", "default_animation_suffix",
+__all__ = ["path_3d_figure", "overlay_figure", "VIEW_VARIABLES", "animate", "animation_formats", "default_animation_suffix",
            "FRAME_COLOURS"]
 
 #: colours of the body axes x (forward), y (right), z (down)
 FRAME_COLOURS = ("tab:red", "tab:green", "tab:blue")
 
 _NED_TO_PLOT = (1, 0, 2)  # plot axes (x, y, z) = (East, North, Down)
+
+
+
+#: the result variables :func:`path_3d_figure` and :func:`overlay_figure` draw: ``auvtrack
+#: plot --3d / --overlay`` read only these from a results file, decimated to
+#: :data:`~auvtrack.plotting.figures.MAX_POINTS` samples, so a long run's view does not load the run
+VIEW_VARIABLES = ("p_n", "R_nb", "ref_p_n", "attitude_error", "x")  # x: the position error |x|
 
 
 def _plot_xyz(p_n):
