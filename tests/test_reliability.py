@@ -47,32 +47,42 @@ def result():
 
 # -- 1, 2: signals during the write -------------------------------------------------
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_signal_during_the_write_is_deferred_and_leaves_the_old_file(tmp_path, sig, code):
+def _signal_during_a_write(tmp_path, sig, pattern: str, options: list[str], **env) -> tuple[Path, int, str]:
+    """``auvtrack run`` of BASE into ``tmp_path/out`` with ``options``, the signal ``sig``
+    sent to it 0.2 s after a temporary file matching ``pattern`` appears (the hook
+    ``AUVTRACK_TEST_WRITE_DELAY`` in ``env`` holds each atomic write open); returns the
+    output folder, the exit code and stderr, failing on a hang."""
     sc = tmp_path / "t.toml"
     sc.write_text(BASE)
     out = tmp_path / "out"
-    out.mkdir()
-    old = out / "t.nc"
-    old.write_bytes(b"old result")
-    # the hook sleeps after the temporary file is written and before the rename (docs/failures.md)
-    proc = subprocess.Popen([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "--no-figure", "-o", str(out)],
-                            env=_env(AUVTRACK_TEST_WRITE_DELAY="3"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    deadline = time.monotonic() + 60
-    while not list(out.glob(".t.nc.*.part")):
+    out.mkdir(exist_ok=True)
+    proc = subprocess.Popen([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "-o", str(out), *options],
+                            env=_env(**env), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob(pattern)):
         assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "the write never started"
+        assert time.monotonic() < deadline, f"the write of {pattern} never started"
         time.sleep(0.02)
     time.sleep(0.2)  # inside the write
-    proc.send_signal(sig)
+    proc.send_signal(sig)  # to the process only, as kill(1) does
     try:
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:  # the hang of the issue
         proc.kill()
         pytest.fail("the process hung after the signal")
-    assert proc.returncode == code, err
     assert "Traceback" not in err
+    return out, proc.returncode, err
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_during_the_write_is_deferred_and_leaves_the_old_file(tmp_path, sig, code):
+    (tmp_path / "out").mkdir()
+    old = tmp_path / "out" / "t.nc"
+    old.write_bytes(b"old result")
+    # the hook sleeps after the temporary file is written and before the rename (docs/failures.md)
+    out, rc, err = _signal_during_a_write(tmp_path, sig, ".t.nc.*.part", ["--no-figure"],
+                                          AUVTRACK_TEST_WRITE_DELAY="3")
+    assert rc == code, err
     assert old.read_bytes() == b"old result"  # the old result is intact
     assert not _temp_files(out)
 
@@ -152,28 +162,10 @@ def test_figure_from_the_figure_process_is_the_in_process_figure(tmp_path):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_while_the_figure_process_writes_leaves_no_figure_and_no_temporary(tmp_path, sig, code):
-    sc = tmp_path / "t.toml"
-    sc.write_text(BASE)
-    out = tmp_path / "out"
-    out.mkdir()
     # the hook sleeps inside each atomic write: the results file (parent), then the figure (child)
-    proc = subprocess.Popen([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "-o", str(out)],
-                            env=_env(AUVTRACK_TEST_WRITE_DELAY="2", AUVTRACK_FIGURE_PROCESS="1"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not list(out.glob(".t.png.*.part")):
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "the figure write never started"
-        time.sleep(0.02)
-    time.sleep(0.2)  # inside the child's write
-    proc.send_signal(sig)  # to the parent only, as kill(1) does
-    try:
-        _, err = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        pytest.fail("the process hung after the signal")
-    assert proc.returncode == code, err
-    assert "Traceback" not in err
+    out, rc, err = _signal_during_a_write(tmp_path, sig, ".t.png.*.part", [], AUVTRACK_TEST_WRITE_DELAY="2",
+                                          AUVTRACK_FIGURE_PROCESS="1")
+    assert rc == code, err
     assert (out / "t.nc").exists() and not (out / "t.png").exists()  # the results were done; no figure
     assert not _temp_files(out)
 
