@@ -113,8 +113,8 @@ def test_figure_process_draws_in_a_child_and_hands_back_its_error(tmp_path):
         figure.write_text(f"{os.getpid()} {results.name} {title}")
         return [figure]
 
-    fp = FigureProcess.start(draw)
-    assert fp is not None  # one thread, os.fork: used
+    fp = FigureProcess.start(draw, allow_threads=True)  # (dask tests in this worker may leave threads)
+    assert fp is not None
     pid = fp._pid
     try:
         assert fp.draw(tmp_path / "r.nc", tmp_path / "f.txt", "t") == [tmp_path / "f.txt"]
@@ -124,17 +124,25 @@ def test_figure_process_draws_in_a_child_and_hands_back_its_error(tmp_path):
     assert int(child) == pid != os.getpid() and (name, title) == ("r.nc", "t")
     with pytest.raises(ChildProcessError):  # reaped
         os.waitpid(pid, os.WNOHANG)
-    fp = FigureProcess.start(draw)
+    fp = FigureProcess.start(draw, allow_threads=True)
     try:
         with pytest.raises(ResultFileError, match="cannot be written"):  # the same exception: the same exit code
             fp.draw(tmp_path / "r.nc", tmp_path / "g.txt", "fail")
     finally:
         fp.close()
-    fp = FigureProcess.start(draw)  # never asked (the run failed): closing ends the idle child
+    fp = FigureProcess.start(draw, allow_threads=True)  # never asked (the run failed): closing ends the child
     pid = fp._pid
     fp.close()
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)
+    fp = FigureProcess.start(draw, allow_threads=True)  # a child killed (OOM, kill -9): no answer, None
+    os.kill(fp._pid, signal.SIGKILL)
+    time.sleep(0.2)
+    try:
+        assert fp.draw(tmp_path / "r.nc", tmp_path / "h.txt", "t") is None  # auvtrack run then draws itself
+    finally:
+        fp.close()
+    assert not (tmp_path / "h.txt").exists()
 
 
 def test_figure_process_is_off_with_the_variable(monkeypatch):

@@ -170,7 +170,8 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
     print(f"results    {results}")
     if figure is not None:
         title = f"{name}: {sc.scenario.description}"
-        for path in (worker.draw(results, figure, title) if worker is not None else _draw_file(results, figure, title)):
+        paths = worker.draw(results, figure, title) if worker is not None else None
+        for path in (paths if paths is not None else _draw_file(results, figure, title)):  # (a child gone: here)
             print(f"figure     {path}")
     if run.status != "completed":
         _err(f"simulation {run.status}: {run.message}")

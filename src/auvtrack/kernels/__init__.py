@@ -114,8 +114,13 @@ def available() -> Availability:
             else:
                 from .blas import prepare_numba
 
-                prepare_numba()  # numba's BLAS check without importing all of scipy.linalg
-                _AVAILABLE = Availability(True, f"numba {numba.__version__}")
+                try:
+                    prepare_numba()  # numba's numpy support, its BLAS check without all of scipy.linalg
+                except Exception as exc:  # e.g. numba's BLAS integer-width check refusing this scipy
+                    _AVAILABLE = Availability(False, f"numba's numpy support cannot be imported "
+                                                     f"({type(exc).__name__}: {exc})")
+                else:
+                    _AVAILABLE = Availability(True, f"numba {numba.__version__}")
     return _AVAILABLE
 
 

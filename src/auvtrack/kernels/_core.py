@@ -87,8 +87,9 @@ def mv(M, v):
 def pmv(P, i, v):
     """``A @ v`` for the model matrix ``A = P[i:i+9]`` (M 0, J 9, M^-1 18, J^-1 27, M_A 36)
     of a packed model ``P``: three products when the model's matrices are diagonal
-    (``P[P_DIAGONAL]``), else :func:`mv`. The same numbers up to the sign of a zero: the
-    dense product only adds the exact zeros ``0 * v_j``."""
+    (``P[P_DIAGONAL]``), else :func:`mv`. For finite ``v`` the same numbers up to the sign
+    of a zero: the dense product only adds the exact zeros ``0 * v_j`` (an infinite
+    component gives NaN there, not here; the loop stops at such a state either way)."""
     if P[P_DIAGONAL] != 0.0:
         return (P[i] * v[0], P[i + 4] * v[1], P[i + 8] * v[2])
     return mv((P[i], P[i + 1], P[i + 2], P[i + 3], P[i + 4], P[i + 5], P[i + 6], P[i + 7], P[i + 8]), v)

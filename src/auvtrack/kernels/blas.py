@@ -30,15 +30,21 @@ def dgemv_function():
     ctypes function of :data:`DGEMV_PROTO`; looked up once per process."""
     global _DGEMV
     if _DGEMV is None:
-        capsule = _cython_blas().__pyx_capi__["dgemv"]
-        api = ctypes.pythonapi
-        api.PyCapsule_GetName.restype = ctypes.c_char_p
-        api.PyCapsule_GetName.argtypes = [ctypes.py_object]
-        api.PyCapsule_GetPointer.restype = ctypes.c_void_p
-        api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
-        address = api.PyCapsule_GetPointer(capsule, api.PyCapsule_GetName(capsule))
+        address = _capsule_pointer(_cython_blas().__pyx_capi__["dgemv"])
         _DGEMV = DGEMV_PROTO(address)
     return _DGEMV
+
+
+def _capsule_name(capsule) -> bytes:
+    get_name = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(("PyCapsule_GetName", ctypes.pythonapi))
+    return get_name(capsule) or b""
+
+
+def _capsule_pointer(capsule) -> int:
+    """The pointer in a PyCapsule (own prototypes: ``ctypes.pythonapi``'s shared ones stay as they are)."""
+    get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+        ("PyCapsule_GetPointer", ctypes.pythonapi))
+    return get_pointer(capsule, _capsule_name(capsule))
 
 
 _NAME = "scipy.linalg.cython_blas"
@@ -106,13 +112,16 @@ def prepare_numba():
 
 
 def _fortran_int():
-    """The BLAS integer: int64 where scipy was built for ILP64 BLAS (scipy.__config__, as numba checks), else int32."""
-    try:
-        from scipy.__config__ import CONFIG
-
-        return np.int64 if CONFIG["Build Dependencies"]["blas"]["cython blas ilp64"] else np.int32
-    except (ImportError, KeyError, TypeError):
+    """The BLAS integer of this ``dgemv``, read from its capsule's name (its C signature,
+    e.g. ``void (char *, int *, int *, ...)``): int32, or int64 for an ILP64 build."""
+    name = _capsule_name(_cython_blas().__pyx_capi__["dgemv"]).decode("ascii", "replace")
+    args = name[name.find("(") + 1:].split(",")
+    m = args[1].strip() if len(args) > 1 else "int *"
+    if m in ("int *", "int*"):
         return np.int32
+    if "64" in m or "long" in m:
+        return np.int64
+    raise RuntimeError(f"kernels: BLAS dgemv with an unknown integer type ({name!r})")
 
 
 def gemv_args(n: int) -> tuple:
@@ -120,6 +129,6 @@ def gemv_args(n: int) -> tuple:
     matrices of ``n`` thrusters (C order, so BLAS sees their transposes): ``dims`` int32
     ``[6, n, 1]`` (the rows of the transposed matrix for the two shapes, the increment),
     ``consts`` ``[1.0, 0.0]`` (alpha, beta), ``trans`` the byte ``'T'`` (``dims`` int64 for
-    an ILP64 BLAS)."""
+    an ILP64 BLAS, from the routine's signature)."""
     return (dgemv_function(), np.array([6, n, 1], dtype=_fortran_int()), np.array([1.0, 0.0]),
             np.array([ord("T")], dtype=np.uint8))

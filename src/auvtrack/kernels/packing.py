@@ -364,7 +364,7 @@ def pack_actuators(actuators) -> tuple:
     if type(al) is PseudoInverseAllocator:
         if not al.clip:
             raise NotCompiledError("kernels: an unclipped pseudo-inverse allocation is not compiled")
-        return (np.array([1, n, lag, 0, 1], dtype=np.int64), B, np.array(al.pinv, dtype=float), lo, hi, tau,
+        return (np.array([1, n, lag, 0, 1], dtype=np.int64), B, np.ascontiguousarray(al.pinv, dtype=float), lo, hi, tau,
                 np.zeros((n, n)), np.zeros((n, 6)), np.zeros(n), np.zeros(n), np.ones(n), np.ones(n),
                 np.zeros((1, n, n))) + gemv_args(n)
     if type(al) is not SaturatingAllocator:

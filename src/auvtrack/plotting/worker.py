@@ -15,9 +15,11 @@ written is removed as in one process (:class:`~auvtrack.io.atomic.AtomicFile`).
 child: an idle child sees its request pipe close and exits; a drawing one gets SIGTERM.
 The child never returns into the caller's code: it leaves through ``os._exit``.
 
-Used only where ``os.fork`` exists, no other Python thread runs (a forked multi-threaded
-interpreter can deadlock) and ``AUVTRACK_FIGURE_PROCESS`` is not ``0``; else the figure
-is drawn in the process as before.
+Used only on Linux, where no other Python thread runs (a forked multi-threaded interpreter
+can deadlock; numpy's BLAS threads are there, as with multiprocessing's fork) and
+``AUVTRACK_FIGURE_PROCESS`` is not ``0``; else the figure is drawn in the process as
+before. A child that dies or hangs without an answer (:data:`DRAW_TIMEOUT`) is stopped
+and the parent draws the figure itself.
 """
 
 from __future__ import annotations
@@ -34,9 +36,11 @@ __all__ = ["FigureProcess"]
 
 #: seconds the parent waits for a child told to stop before it kills it
 STOP_TIMEOUT = 10.0
+#: seconds the parent waits for the figure before it draws it itself (a stuck child)
+DRAW_TIMEOUT = 300.0
 
 
-def _read_all(fd: int) -> bytes:
+def _read_all(fd: int) -> bytes:  # the child's request (a few hundred bytes)
     chunks = []
     while True:
         b = os.read(fd, 1 << 16)
@@ -59,18 +63,20 @@ class FigureProcess:
         self._drawing = False
 
     @classmethod
-    def start(cls, draw: Callable[[Path, Path, str | None], list[Path]]) -> FigureProcess | None:
-        """Fork the child (None where it is not used: no ``os.fork``, other threads
-        running, or ``AUVTRACK_FIGURE_PROCESS=0``). ``draw(results, figure, title)`` is what
-        the child calls; it returns the paths written."""
-        if not hasattr(os, "fork") or os.environ.get("AUVTRACK_FIGURE_PROCESS", "1") == "0":
-            return None
-        if threading.active_count() > 1:
+    def start(cls, draw: Callable[[Path, Path, str | None], list[Path]], *,
+              allow_threads: bool = False) -> FigureProcess | None:
+        """Fork the child (None where it is not used: not Linux, other Python threads
+        running, unless ``allow_threads``, or ``AUVTRACK_FIGURE_PROCESS=0``).
+        ``draw(results, figure, title)`` is what the child calls; it returns the paths
+        written."""
+        import sys
+
+        if not sys.platform.startswith("linux") or os.environ.get("AUVTRACK_FIGURE_PROCESS", "1") == "0":
+            return None  # (macOS: fork is unsafe with its system libraries)
+        if threading.active_count() > 1 and not allow_threads:
             return None
         req_r, req_w = os.pipe()
         rep_r, rep_w = os.pipe()
-        import sys
-
         for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
             try:
                 stream.flush()
@@ -93,35 +99,55 @@ class FigureProcess:
         os.close(rep_w)
         return cls(pid, req_w, rep_r)
 
-    def draw(self, results: Path, figure: Path, title: str | None) -> list[Path]:
-        """Have the child draw ``figure`` from ``results``; its paths, or its exception."""
-        from ..errors import AuvtrackError
+    def draw(self, results: Path, figure: Path, title: str | None) -> list[Path] | None:
+        """Have the child draw ``figure`` from ``results``: the paths written, or the
+        drawing's exception raised here; None when the child is gone or stuck without an
+        answer (killed, crashed; no answer in :data:`DRAW_TIMEOUT` s): the caller then
+        draws in its own process."""
+        import select
 
         self._drawing = True
-        _write_all(self._request, pickle.dumps((Path(results), Path(figure), title)))
-        os.close(self._request)
-        self._request = -1
-        data = _read_all(self._reply)
+        try:
+            _write_all(self._request, pickle.dumps((Path(results), Path(figure), title)))
+        except OSError:  # the child is gone (BrokenPipeError)
+            return None
+        finally:
+            os.close(self._request)
+            self._request = -1
+        chunks = []
+        while True:
+            ready, _, _ = select.select([self._reply], [], [], DRAW_TIMEOUT)
+            if not ready:  # stuck: close() stops it
+                return None
+            b = os.read(self._reply, 1 << 16)
+            if not b:
+                break
+            chunks.append(b)
         self._drawing = False
         self._reap(timeout=STOP_TIMEOUT)
-        if not data:
-            raise AuvtrackError(f"figure {str(figure)!r}: the figure process ended without drawing it")
-        status, value = pickle.loads(data)
+        try:
+            status, value = pickle.loads(b"".join(chunks))
+        except Exception:  # noqa: BLE001 - no (or a cut) answer: the child died while drawing
+            return None
         if status == "ok":
             return [Path(p) for p in value]
         raise value
 
     def close(self) -> None:
-        """End the child (idle: close its request pipe; drawing: SIGTERM) and reap it."""
-        if self._request >= 0:
-            os.close(self._request)
-            self._request = -1
-        if self._pid and self._drawing:
-            try:
-                os.kill(self._pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        self._reap(timeout=STOP_TIMEOUT)
+        """End the child (close its request pipe and send SIGTERM: it may be importing,
+        waiting or drawing) and reap it; signals are held meanwhile."""
+        from ..io.atomic import deferred_signals
+
+        with deferred_signals():
+            if self._request >= 0:
+                os.close(self._request)
+                self._request = -1
+            if self._pid:
+                try:
+                    os.kill(self._pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+            self._reap(timeout=STOP_TIMEOUT)
         if self._reply >= 0:
             os.close(self._reply)
             self._reply = -1
@@ -164,14 +190,19 @@ def _child(req_r: int, rep_w: int, draw) -> None:
     if not data:  # the parent closed the pipe: no figure (the run failed or was stopped)
         return
     results, figure, title = pickle.loads(data)
+    from ..errors import AuvtrackError, ResultFileError
+
     try:
         reply = ("ok", [str(p) for p in draw(results, figure, title)])
+    except ImportError as exc:  # a matplotlib that is found but does not import
+        reply = ("error", AuvtrackError(f"figures need a working matplotlib ({exc}): pip install 'auvtrack[plot]', "
+                                        "or run with --no-figure"))
     except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
         reply = ("error", exc)
     try:
         payload = pickle.dumps(reply)
-    except Exception:  # noqa: BLE001 - an exception that does not pickle
-        from ..errors import AuvtrackError
-
-        payload = pickle.dumps(("error", AuvtrackError(str(reply[1]))))
+        pickle.loads(payload)  # an exception that does not come back as itself is sent as one that does
+    except Exception:  # noqa: BLE001
+        exc = reply[1]
+        payload = pickle.dumps(("error", (ResultFileError if isinstance(exc, OSError) else AuvtrackError)(str(exc))))
     _write_all(rep_w, payload)
