@@ -89,6 +89,8 @@ def main() -> None:
               + (f"; client + workers {_rss_mib() + sum(worker_rss):.0f} MiB" if worker_rss else ""))
         print(f"load average after the study: {os.getloadavg()}")
         print(analysis.report(summary))
+        if a.baseline_runs <= 0:  # no baseline asked (the study's numbers above stand alone)
+            return
         # numpy reference per-run cost on the same study
         t1 = time.perf_counter()
         ref = run_chunk(study, 0, a.baseline_runs, engine="reference")
