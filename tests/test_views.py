@@ -241,6 +241,14 @@ def test_cli_views_read_only_what_they_draw_decimated(results_files, tmp_path, m
     assert main(["plot", str(a), str(b), "--overlay", "-o", str(tmp_path / "ov.png")]) == 0
     assert main(["plot", str(a), "--3d", "-o", str(tmp_path / "a3d.png")]) == 0
     assert loaded == [{"variables": VIEW_VARIABLES, "max_points": MAX_POINTS}] * 3
+    loaded.clear()
+    assert main(["animate", str(a), "-o", str(tmp_path / "a.gif"), "-q", "--every", "20"]) == 0
+    assert loaded == [{"variables": VIEW_VARIABLES}]  # every sample: --every counts the file's samples
+    full = real_load(SimulationResult, a)
+    part = real_load(SimulationResult, a, variables=VIEW_VARIABLES)
+    np.testing.assert_array_equal(part.p_n, full.p_n)
+    assert np.isnan(part.force_b).all() and part.force_b.strides == (0, 0)  # not read: NaN, no memory
+    assert not part.force_b.flags.writeable
 
 
 def test_cli_plot_3d_default_name_keeps_the_tracking_figure(results_files, tmp_path):

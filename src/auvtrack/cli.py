@@ -592,7 +592,9 @@ def _cmd_animate(args) -> int:
         raise ConfigError(f"animation {str(out)!r}: MP4 needs ffmpeg, which was not found on the PATH; "
                           f"install ffmpeg or give a .gif path with -o")
     check_output_path(out, "animation", {"gif": "GIF", "mp4": "MP4"})
-    res = SimulationResult.load(args.result)
+    from .plotting.views import VIEW_VARIABLES
+
+    res = SimulationResult.load(args.result, variables=VIEW_VARIABLES)  # all samples (--every counts them)
     print(f"animation  {animate(res, out, fps=args.fps, every=args.every, progress=not args.quiet)}")
     return EXIT_OK
 

@@ -33,9 +33,10 @@ _NED_TO_PLOT = (1, 0, 2)  # plot axes (x, y, z) = (East, North, Down)
 
 
 
-#: the result variables :func:`path_3d_figure` and :func:`overlay_figure` draw: ``auvtrack
-#: plot --3d / --overlay`` read only these from a results file, decimated to
-#: :data:`~auvtrack.plotting.figures.MAX_POINTS` samples, so a long run's view does not load the run
+#: the result variables :func:`path_3d_figure`, :func:`overlay_figure` and :func:`animate`
+#: draw: ``auvtrack plot --3d / --overlay`` read only these from a results file, decimated to
+#: :data:`~auvtrack.plotting.figures.MAX_POINTS` samples, and ``auvtrack animate`` only these
+#: (every sample), so a long run's view does not load the run
 VIEW_VARIABLES = ("p_n", "R_nb", "ref_p_n", "attitude_error", "x")  # x: the position error |x|
 
 

@@ -342,7 +342,8 @@ class SimulationResult:
                 if val is None and arrays.get("Q") is not None and n:
                     val = rotation_angle(np.asarray(arrays["Q"], dtype=float))
             shape = (n,) + sample_shape(var, len(names))
-            out[name] = ro(np.full(shape, np.nan) if val is None else np.reshape(val, shape))
+            # a variable not given (a partial load) is NaN without memory: a read-only broadcast view
+            out[name] = np.broadcast_to(np.float64(np.nan), shape) if val is None else ro(np.reshape(val, shape))
         th_out = {"names": names}
         for name in RUN_VARIABLES:
             th_out[name] = ro(th.get(name, np.zeros(len(names))))
