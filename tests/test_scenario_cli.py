@@ -120,6 +120,25 @@ def test_cli_default_run_end_to_end(tmp_path, capsys):
     assert (tmp_path / "again.png").stat().st_size > 10_000
 
 
+def test_cli_announces_a_cold_kernel_cache(tmp_path, capsys, monkeypatch, compiled_kernels):
+    """With the compiled loop not in numba's cache, auvtrack run says first that it compiles
+    (once, 1-2 minutes); with -q, with the reference engine, or with a warm cache it says nothing."""
+    from auvtrack import kernels
+
+    assert kernels.cache_is_warm() in (True, False)
+    sc = tmp_path / "t.toml"
+    sc.write_text(BASE)
+    monkeypatch.setattr(kernels, "cache_is_warm", lambda: False)
+    assert main(["run", str(sc), "--no-figure", "-o", str(tmp_path)]) == EXIT_OK
+    assert "compiling the closed-loop kernels" in capsys.readouterr().err
+    for extra in (["-q"], ["--engine", "reference"]):
+        assert main(["run", str(sc), "--no-figure", "-o", str(tmp_path), *extra]) == EXIT_OK
+        assert "compiling" not in capsys.readouterr().err
+    monkeypatch.setattr(kernels, "cache_is_warm", lambda: True)
+    assert main(["run", str(sc), "--no-figure", "-o", str(tmp_path)]) == EXIT_OK
+    assert "compiling" not in capsys.readouterr().err
+
+
 def test_cli_listing_commands(capsys):
     assert main(["vehicles"]) == EXIT_OK
     out = capsys.readouterr().out

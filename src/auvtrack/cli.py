@@ -139,6 +139,8 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
             if pct > bar.n:
                 bar.update(pct - bar.n)
 
+    if not args.quiet and args.engine != "reference":
+        _announce_compilation()
     try:
         run = stream_run(_run_pieces(sc, args.engine, progress), results, compress=args.compress)
     finally:
@@ -177,6 +179,16 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
         _err(f"simulation {run.status}: {run.message}")
         return EXIT_DIVERGED
     return EXIT_OK
+
+
+def _announce_compilation() -> None:
+    """One line on stderr when the compiled loop is not in numba's cache yet (its first use
+    on this machine compiles it for about 1.5 minutes)."""
+    from . import kernels
+
+    if kernels.available() and not kernels.cache_is_warm():
+        print("auvtrack: compiling the closed-loop kernels for this machine (once per install, about 1-2 "
+              "minutes; the next runs load them from the cache)", file=sys.stderr, flush=True)
 
 
 class StreamedRun(NamedTuple):

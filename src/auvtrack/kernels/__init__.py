@@ -58,6 +58,7 @@ _LAZY = {
     "run_compiled_batch": "api", "run_scenario_compiled_chunks": "api",
     "run_full_kernel": "_loop", "run_full_batch_kernel": "_loop",
     "allocate_saturating": "_loop", "thruster_command": "_loop", "KernelRun": "api", "KernelBatch": "api", "loop_timing": "api",
+    "cache_is_warm": "api",
     "integrate_zoh_steps": "_core", "reference_table": "_core", "simulate_compiled_chunks": "api",
     "exp_so3": "_core", "dexp_inv_so3": "_core", "tracking_errors": "_core", "body_accelerations": "_core",
     "geometric_control": "_core", "lyapunov_function": "_core", "dissipation_rate": "_core",

@@ -183,3 +183,18 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
                           n_periods, rec_every, d, out, float(position_tolerance), math.radians(attitude_tolerance_deg),
                           summaries)
     return KernelBatch(summaries, out if decimate is not None else None)
+
+
+def cache_is_warm() -> bool:
+    """Whether the compiled loop (``_loop.run_full_kernel``) has an entry in numba's on-disk
+    cache. Without one, its first call compiles it: about 1.5 minutes here (cold 88 s,
+    docs/performance.md), once per install and machine; ``auvtrack run`` says so first.
+    True where numba's cache layout is not the one this reads (nothing is announced)."""
+    import os
+
+    from ._loop import run_full_kernel
+
+    try:
+        return os.path.exists(run_full_kernel._cache._cache_file._index_path)
+    except AttributeError:  # another numba's internals
+        return True
