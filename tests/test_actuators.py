@@ -337,3 +337,22 @@ def test_layout_from_vehicle_errors():
         ThrusterLayout.from_vehicle(params.replace(thrusters=tuple(ths)))
     with pytest.raises(ParameterError, match="bluerov2_heavy: thrusters: expected at least 6"):
         ThrusterLayout.from_vehicle(params.replace(thrusters=()))
+
+
+def test_thrust_use_over_time_peaks_at_the_summary_peak():
+    """SimulationResult.thrust_use_over_time (the report's and the comparison figure's curve)
+    is |thrust| over the limit on its side at every sample; its maximum is the summary's peak
+    use; None with ideal actuation."""
+    from auvtrack.sim.scenario import bundled_scenario_path, parse_scenario, run_scenario
+
+    text = bundled_scenario_path("helix_default").read_text().replace("duration = 60.0", "duration = 3.0")
+    res = run_scenario(parse_scenario(text, "t.toml"))
+    use = res.thrust_use_over_time()
+    assert use.shape == res.t.shape and np.all(use >= 0)
+    assert use.max() == res.thruster_use().peak_use
+    hi, lo = res.thrusters["thrust_max"], res.thrusters["thrust_min"]
+    for i in (0, len(use) // 3, len(use) - 1):  # by hand: each thruster against the limit on its side
+        assert use[i] == max(u / h if u >= 0 else u / l for u, h, l in zip(res.thrust[i], hi, lo))
+    assert use.max() > 0.5  # the large initial error drives the thrusters hard
+    ideal = run_scenario(parse_scenario(text + '\n[actuators]\ntype = "ideal"\n', "t.toml"))
+    assert ideal.thrust_use_over_time() is None

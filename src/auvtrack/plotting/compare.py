@@ -19,10 +19,8 @@ def comparison_figure(results: dict, title: str | None = None):
         t = res.t
         axes[0, 0].semilogy(t, np.maximum(res.position_error, 1e-9), color=col, label=name)
         axes[0, 1].plot(t, np.degrees(res.attitude_error), color=col, label=name)
-        names = res.thrusters["names"]
-        if names:
-            hi, lo = res.thrusters["thrust_max"], res.thrusters["thrust_min"]
-            use = np.maximum(np.maximum(res.thrust, 0) / hi, np.minimum(res.thrust, 0) / lo).max(axis=1)
+        use = res.thrust_use_over_time()
+        if use is not None:
             axes[1, 0].plot(t, 100 * use, color=col, label=name)
         else:
             axes[1, 0].plot(t, np.linalg.norm(res.force_b, axis=1), color=col, label=name)

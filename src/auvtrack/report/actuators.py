@@ -13,14 +13,7 @@ from ..plotting import tracking_figure
 from .document import Numbers, Section, Table, save_figure_files
 from .theorem1 import identity_metrics
 
-__all__ = ["thruster_use_over_time", "build"]
-
-
-def thruster_use_over_time(res) -> np.ndarray:
-    """Largest ``|thrust| / limit`` over the thrusters at each sample (1 = at a limit); shape (n,)."""
-    hi, lo = np.asarray(res.thrusters["thrust_max"]), np.asarray(res.thrusters["thrust_min"])
-    u = np.asarray(res.thrust)
-    return np.maximum(np.maximum(u, 0) / hi, np.minimum(u, 0) / lo).max(axis=1)
+__all__ = ["build"]
 
 
 def build(ctx) -> Section:
@@ -89,7 +82,7 @@ def _figure(ctx, runs):
     for k, (label, (sc, res)) in enumerate(runs.items()):
         col = f"C{k}"
         if res.thrusters["names"]:
-            axes[0].plot(res.t, 100 * thruster_use_over_time(res), color=col, lw=1, label=label)
+            axes[0].plot(res.t, 100 * res.thrust_use_over_time(), color=col, lw=1, label=label)
         axes[1].plot(res.t, np.linalg.norm(res.force_demand_b, axis=1), color=col, lw=1, label=f"{label}: demanded")
         axes[2].semilogy(res.t, np.maximum(np.asarray(res.position_error), 1e-9), color=col, lw=1, label=label)
     axes[0].axhline(100.0, color="k", ls="--", lw=1, label="thrust limit")

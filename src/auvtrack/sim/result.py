@@ -478,6 +478,20 @@ class SimulationResult:
         """Peak thrust against each limit and the fraction of time saturated (None: ideal)."""
         return SummaryAccumulator().add(self).thruster_use()
 
+    def thrust_use_over_time(self) -> NDArray[np.float64] | None:
+        """At each sample the largest ``thrust / limit`` over the thrusters, against the
+        upper limit for forward and the lower for reverse thrust (1 = at a limit), shape
+        (n,); None for ideal actuation. A limit of zero on a side counts as no use there
+        (as :meth:`thruster_use`'s peak)."""
+        if not self.thrusters["names"]:
+            return None
+        hi, lo = np.asarray(self.thrusters["thrust_max"]), np.asarray(self.thrusters["thrust_min"])
+        u = np.asarray(self.thrust)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fwd = np.where(hi > 0, np.maximum(u, 0) / hi, 0.0)
+            rev = np.where(lo < 0, np.minimum(u, 0) / lo, 0.0)
+        return np.maximum(fwd, rev).max(axis=1)
+
     def critical_point(self, tol: float = 1e-3) -> str | None:
         """The saddle of Lemma 1 (``diag(1,-1,-1)``, ...) at which the run ended at rest, if any."""
         if len(self.t) == 0:
