@@ -183,12 +183,12 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
 
 def _announce_compilation() -> None:
     """One line on stderr when the compiled loop is not in numba's cache yet (its first use
-    on this machine compiles it for about 1.5 minutes)."""
+    on this machine compiles it, ~45 s here)."""
     from . import kernels
 
     if kernels.available() and not kernels.cache_is_warm():
-        print("auvtrack: compiling the closed-loop kernels for this machine (once per install, about 1-2 "
-              "minutes; the next runs load them from the cache)", file=sys.stderr, flush=True)
+        print("auvtrack: compiling the closed-loop kernels for this machine (once per install, about a "
+              "minute; the next runs load them from the cache)", file=sys.stderr, flush=True)
 
 
 class StreamedRun(NamedTuple):

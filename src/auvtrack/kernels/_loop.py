@@ -1091,13 +1091,16 @@ def _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, car
     return n_rows
 
 
-@njit(**_JIT)
 def run_full_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
                     n_periods, k_end, record_every, out, pos_tol, att_tol, summary):
     """One segment of a single run of the full loop (:func:`_run_full`): control instants
     ``carry[C_K] .. k_end``, rows every ``record_every`` periods into ``out``; the reference
     from ``ref_table`` (one row per control instant from ``k_base`` on) when it has rows,
-    else evaluated from ``Ref``. A whole run is one segment with ``k_end = n_periods``."""
+    else evaluated from ``Ref``. A whole run is one segment with ``k_end = n_periods``.
+
+    A Python function, not a compiled one: a compiled wrapper had numba optimise the whole
+    loop a second time when it linked :func:`_run_full` in (two ~1 MB objects; a cold
+    compile of 88 s). The call costs a microsecond more per segment."""
     return _run_full(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, carry, k_base, period, dt, n_sub,
                      n_periods, k_end, record_every, record_every, out, pos_tol, att_tol, summary)
 

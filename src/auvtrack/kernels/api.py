@@ -186,15 +186,15 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
 
 
 def cache_is_warm() -> bool:
-    """Whether the compiled loop (``_loop.run_full_kernel``) has an entry in numba's on-disk
-    cache. Without one, its first call compiles it: about 1.5 minutes here (cold 88 s,
+    """Whether the compiled loop (``_loop._run_full``) has an entry in numba's on-disk
+    cache. Without one, its first call compiles it: about a minute here (cold 43 s,
     docs/performance.md), once per install and machine; ``auvtrack run`` says so first.
     True where numba's cache layout is not the one this reads (nothing is announced)."""
     import os
 
-    from ._loop import run_full_kernel
+    from ._loop import _run_full
 
     try:
-        return os.path.exists(run_full_kernel._cache._cache_file._index_path)
+        return os.path.exists(_run_full._cache._cache_file._index_path)
     except AttributeError:  # another numba's internals
         return True
