@@ -336,28 +336,39 @@ def drag_moment(om, P):
             -(P[57] + P[63] * abs(om[2])) * om[2])
 
 
-@njit(**_JIT)
-def body_accelerations(R, nu, om, f_b, t_b, P, has_current, vc):
+@njit(inline="always", **_JIT)
+def body_accelerations_current(R, nu, om, f_b, t_b, P, mode, vc, ac):
     """``(nu', Omega')`` of eq. (2) (errata) for the applied body wrench, as
-    ``plant.body_accelerations``; ``has_current`` adds a steady uniform current ``vc``
-    (NED, ``a_c = 0``): hydrodynamic terms on ``nu_rel = nu - R^T v_c``."""
-    g_b = (R[6], R[7], R[8])  # R^T e3
-    WmB = P[46] - P[47]
-    f_rest = scl(WmB, g_b)
+    ``plant.body_accelerations``: ``mode`` 0 still water, 1 steady current ``vc`` (NED,
+    ``a_c = 0``; hydrodynamic terms on ``nu_rel = nu - R^T v_c``), 2 current ``vc`` with
+    rate ``ac`` (added-mass reaction and Froude-Krylov)."""
+    g_b = (R[6], R[7], R[8])
+    f_rest = scl(P[46] - P[47], g_b)
     t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    if not has_current:
+    if mode == 0:
         Mnu = pmv(P, 0, nu)
         f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
         t = add(add(add(cross(pmv(P, 9, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
         return pmv(P, 18, add(f, f_b)), pmv(P, 27, add(t, t_b))
     nu_c = mtv(R, vc)
     nu_rel = sub(nu, nu_c)
-    dnu_c = neg(cross(om, nu_c))
+    if mode == 1:
+        dnu_c = neg(cross(om, nu_c))
+    else:
+        dnu_c = sub(mtv(R, ac), cross(om, nu_c))
     MAnu_rel = pmv(P, 36, nu_rel)
     f = add(add(add(add(cross(add(scl(P[45], nu), MAnu_rel), om), drag_force(nu_rel, P)), f_rest), f_b),
             pmv(P, 36, dnu_c))
+    if mode == 2:
+        f = add(f, scl(P[48], mtv(R, ac)))  # Froude-Krylov
     t = add(add(add(add(cross(pmv(P, 9, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
     return pmv(P, 18, f), pmv(P, 27, t)
+
+
+@njit(**_JIT)
+def body_accelerations(R, nu, om, f_b, t_b, P, has_current, vc):
+    """:func:`body_accelerations_current` with no current or a steady one ``vc`` (``a_c = 0``)."""
+    return body_accelerations_current(R, nu, om, f_b, t_b, P, 1 if has_current else 0, vc, (0.0, 0.0, 0.0))
 
 
 @njit(inline="always", **_JIT)

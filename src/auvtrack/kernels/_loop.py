@@ -41,7 +41,7 @@ from numba import njit, prange
 from ._core import (_rk_comb, add, cross, dexp_inv_so3, dissipation_rate, dot, drag_force, drag_moment,
                     exp_so3, geometric_control, lyapunov_function, mat, mm, mtv, mv, neg, potential_gradient,
                     reference, rotation_angle, scl, shaping_dphi, sub, tracking_errors, vec)
-from ._core import nominal_wrench, pmv  # plant.nominal_wrench; in _core since _rivals uses it too
+from ._core import body_accelerations_current, nominal_wrench, pmv  # nominal_wrench: _rivals uses it too
 from ._core import _table_ref, reference_table
 from ._rivals import advance_controller_state, controller_demand, controller_initial_state, controller_kind, \
     controller_state_ok, uncertified
@@ -241,33 +241,6 @@ def saturated_flag(B, u, f_d, t_d):
 # ---------------------------------------------------------------------------------
 # plant with current (constant or with a_c), observer
 # ---------------------------------------------------------------------------------
-@njit(inline="always", **_JIT)
-def body_accelerations_current(R, nu, om, f_b, t_b, P, mode, vc, ac):
-    """``plant.body_accelerations``: ``mode`` 0 still water, 1 steady current ``vc``
-    (``a_c = 0``), 2 current ``vc`` with rate ``ac`` (added-mass reaction and Froude-Krylov)."""
-    g_b = (R[6], R[7], R[8])
-    f_rest = scl(P[46] - P[47], g_b)
-    t_rest = scl(-P[47], cross(vec(P, 49), g_b))
-    if mode == 0:
-        Mnu = pmv(P, 0, nu)
-        f = add(add(cross(Mnu, om), drag_force(nu, P)), f_rest)
-        t = add(add(add(cross(pmv(P, 9, om), om), cross(Mnu, nu)), drag_moment(om, P)), t_rest)
-        return pmv(P, 18, add(f, f_b)), pmv(P, 27, add(t, t_b))
-    nu_c = mtv(R, vc)
-    nu_rel = sub(nu, nu_c)
-    if mode == 1:
-        dnu_c = neg(cross(om, nu_c))
-    else:
-        dnu_c = sub(mtv(R, ac), cross(om, nu_c))
-    MAnu_rel = pmv(P, 36, nu_rel)
-    f = add(add(add(add(cross(add(scl(P[45], nu), MAnu_rel), om), drag_force(nu_rel, P)), f_rest), f_b),
-            pmv(P, 36, dnu_c))
-    if mode == 2:
-        f = add(f, scl(P[48], mtv(R, ac)))  # Froude-Krylov
-    t = add(add(add(add(cross(pmv(P, 9, om), om), cross(MAnu_rel, nu_rel)), drag_moment(om, P)), t_rest), t_b)
-    return pmv(P, 18, f), pmv(P, 27, t)
-
-
 @njit(inline="always", **_JIT)
 def current_at(t, E, gm_vel, gm_slope):
     """``(mode, v_c, a_c)`` at ``t`` of a current that depends on time only: ``E[0]`` 0 none,
