@@ -31,7 +31,7 @@ from .errors import AuvtrackError, ConfigError, InputFileError, NotCompiledError
 EXIT_OK, EXIT_INTERNAL, EXIT_CONFIG, EXIT_DIVERGED, EXIT_IO = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "console_main", "build_parser"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -239,7 +239,12 @@ def _run_pieces(sc, engine: str, progress):
     try:
         if engine == "reference" or not kernels.available():  # the reference loop, or numba missing
             return iter((run_with_engine(sc, progress, engine=engine),))
-        return kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress, fallback=engine == "auto")
+        from .kernels.residency import release_after_first
+
+        # LLVM's pages, resident since numba's import and the loop's loading, are released once
+        # the loop runs: ~70 MiB the run does not use (kernels/residency.py)
+        return release_after_first(kernels.run_scenario_compiled_chunks(sc, CHUNK_RECORDS, progress,
+                                                                       fallback=engine == "auto"))
     except NotCompiledError as exc:  # --engine compiled and a part (or numba) not compiled
         raise ConfigError(f"--engine compiled: {str(exc).removeprefix('kernels: ')}") from None
 
@@ -481,6 +486,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, old_term)
+
+
+def console_main(argv: Sequence[str] | None = None) -> None:
+    """The ``auvtrack`` program (its console script and ``python -m auvtrack``):
+    :func:`main`, then the process ends with its exit code, without the interpreter's
+    teardown where that is safe (:func:`exit_without_teardown`)."""
+    exit_without_teardown(main(argv))
+
+
+def exit_without_teardown(code: int) -> None:
+    """End the process with ``code`` once everything is written, skipping the interpreter's
+    teardown: with numba loaded it takes ~0.15 s (freeing every module's objects, LLVM's
+    static destructors), a tenth of a short ``auvtrack run``.
+
+    The ``atexit`` handlers still run (logging's flush, finalizers registered for exit) and
+    the standard streams are flushed; then ``os._exit``. Every file auvtrack writes is
+    closed and renamed into place before :func:`main` returns, so nothing is lost. The
+    ordinary ``sys.exit`` is used instead when a non-daemon thread is still running (an
+    ordinary exit waits for it), and when ``AUVTRACK_FAST_EXIT=0``.
+    """
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    if others or os.environ.get("AUVTRACK_FAST_EXIT", "1") == "0":
+        sys.exit(code)
+    import atexit
+
+    atexit._run_exitfuncs()  # CPython's (and PyPy's) own exit-time call of the handlers
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):  # a closed pipe or stream: as at an ordinary exit
+            pass
+    os._exit(code)
 
 
 def _add_sweep_parser(sub) -> None:

@@ -1,0 +1,70 @@
+"""The ``auvtrack`` program ends without the interpreter's teardown (cli.exit_without_teardown)
+and loses nothing by it: exit codes, piped output, atexit handlers, a running non-daemon
+thread, and the switch that turns it off."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import auvtrack
+
+SRC = str(Path(auvtrack.__file__).resolve().parents[1])
+
+_CHILD = r"""
+import atexit, sys, threading, time
+from pathlib import Path
+out = Path(sys.argv[1])
+atexit.register(lambda: (out / "atexit").write_text("ran"))
+if sys.argv[2] == "thread":
+    def late():
+        time.sleep(0.3)
+        (out / "thread").write_text("joined")
+    threading.Thread(target=late).start()  # not a daemon: an ordinary exit waits for it
+print("x" * 100, end="")  # stays in the pipe's block buffer until an exit flushes it
+from auvtrack.cli import console_main
+console_main(sys.argv[3:])
+"""
+
+
+def _child(tmp_path, mode, *argv, env=None):
+    env = dict(os.environ if env is None else env, PYTHONPATH=SRC)
+    env.pop("PYTHONUNBUFFERED", None)  # block-buffered output, as in a pipe by default
+    return subprocess.run([sys.executable, "-c", _CHILD, str(tmp_path), mode, *argv], capture_output=True,
+                          text=True, env=env, timeout=300)
+
+
+@pytest.mark.parametrize("argv, code", [(["vehicles"], 0), (["run", "no_such_file.toml"], 4),
+                                        (["run", "--no-such-option"], 2)])
+def test_exit_code_output_and_atexit_handlers_survive_the_fast_exit(tmp_path, argv, code):
+    r = _child(tmp_path, "plain", *argv)
+    assert r.returncode == code, r.stderr
+    assert r.stdout.startswith("x" * 100)  # flushed
+    if argv == ["vehicles"]:
+        assert "bluerov2_heavy" in r.stdout  # the command's own output, after ours
+    assert (tmp_path / "atexit").read_text() == "ran"
+
+
+def test_a_running_thread_gets_the_ordinary_exit(tmp_path):
+    r = _child(tmp_path, "thread", "vehicles")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "thread").read_text() == "joined"  # os._exit would have killed it
+    assert (tmp_path / "atexit").read_text() == "ran"
+
+
+def test_the_switch_and_python_m(tmp_path):
+    env = dict(os.environ, AUVTRACK_FAST_EXIT="0")
+    r = _child(tmp_path, "plain", "run", "no_such_file.toml", env=env)
+    assert r.returncode == 4 and "does not exist" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "auvtrack", "run", str(tmp_path / "missing.toml")],
+                       capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=SRC), timeout=300)
+    assert r.returncode == 4 and "missing.toml" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_console_script_points_at_console_main():
+    import tomllib
+
+    project = tomllib.loads((Path(SRC).parent / "pyproject.toml").read_text())
+    assert project["project"]["scripts"]["auvtrack"] == "auvtrack.cli:console_main"
