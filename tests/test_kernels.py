@@ -379,8 +379,8 @@ def test_run_zoh_is_the_full_loop_with_ideal_actuation(helix_run):
     """run_zoh is a view of the full loop (ideal actuation): its columns are
     simulate_compiled's variables sample for sample, bit for bit."""
     veh, ctrl, traj, init = helix_run
-    start = VehicleState.make(*init)  # the validated (re-projected) state simulate_compiled starts from
-    run = kernels.run_zoh(veh, ctrl, traj, start, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
+    # both validate and re-project the initial state as VehicleState.make does
+    run = kernels.run_zoh(veh, ctrl, traj, init, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
     res = kernels.simulate_compiled(veh, ctrl, traj, init, 10.0, dt=0.005, control_rate=100.0, record_dt=0.05)
     np.testing.assert_array_equal(run.t, res.t)
     for k in ("p_n", "R_nb", "nu_b", "omega_b", "x", "v", "w", "force_b", "torque_b", "V", "dissipation",
@@ -1049,6 +1049,10 @@ def test_full_batch_equals_single(rng):
     x0 = kernels.pack_state(run.initial)
     X0 = np.stack([x0] + [x0 + np.concatenate([rng.normal(size=3), np.zeros(9), 0.1 * rng.normal(size=6)])
                           for _ in range(4)])
+    # attitudes off the identity, 1e-9 off SO(3): both paths re-project them alike (pack_initials)
+    R = random_rotations(4, rng) + 1e-9 * rng.normal(size=(4, 3, 3))
+    X0[1:, 3:12] = R.reshape(4, 9)
+    given = X0.copy()
     kw = dict(actuators=run.actuators, current=run.current, compensator=run.compensator)
     d = 3
     batch = kernels.run_compiled_batch(run.plant, run.controller, run.trajectory, X0, 10.0, decimate=d, **kw)
@@ -1060,9 +1064,35 @@ def test_full_batch_equals_single(rng):
         st = VS(X0[i, 0:3], X0[i, 3:12].reshape(3, 3), X0[i, 12:15], X0[i, 15:18])
         single = kernels.simulate_compiled(run.plant, run.controller, run.trajectory, st, 10.0, **kw)
         rec = batch.records[i]
-        assert_batch_rows_equal(rec, single, d, ("p_n", "nu_b", "omega_b", "force_demand_b", "torque_demand_b",
-                                                 "phi_comp", "dissipated"))
+        assert_batch_rows_equal(rec, single, d, ("p_n", "R_nb", "nu_b", "omega_b", "force_demand_b",
+                                                 "torque_demand_b", "phi_comp", "dissipated"))
         np.testing.assert_array_equal(rec[:, cols["saturated"][0]], single.saturated[::d])
+    np.testing.assert_array_equal(X0, given)  # the caller's array is not changed
+
+
+def test_batch_initial_states_are_checked_like_single_ones():
+    from auvtrack.errors import DimensionError, ParameterError
+    from auvtrack.kernels.api import pack_initials
+
+    x = np.concatenate([np.zeros(3), np.eye(3).ravel(), np.zeros(6)])
+    with pytest.raises(DimensionError, match=r"initials: expected shape \(N, 18\).*got \(2, 17\)"):
+        pack_initials(np.zeros((2, 17)))
+    bad = np.stack([x, x])
+    bad[1, 13] = np.nan
+    with pytest.raises(ParameterError, match=r"initials\[1\]: expected finite numbers"):
+        pack_initials(bad)
+    bad = np.stack([x, x])
+    bad[1, 3:12] = np.diag([1.0, 1.0, -1.0]).ravel()  # orthogonal, det -1
+    with pytest.raises(ParameterError, match=r"initials\[1\]\.R_nb: expected a rotation matrix"):
+        pack_initials(bad)
+    bad[1, 3:12] = (1 + 1e-5) * np.eye(3).ravel()  # beyond VehicleState.make's 1e-6
+    with pytest.raises(ParameterError, match=r"initials\[1\]\.R_nb"):
+        pack_initials(bad)
+    near = np.stack([x, x])
+    near[1, 3:12] = (1 + 1e-8) * np.eye(3).ravel()
+    np.testing.assert_array_equal(pack_initials(near)[1, 3:12], VehicleState.make(R_nb=near[1, 3:12].reshape(3, 3))
+                                  .R_nb.ravel())
+    assert pack_initials([]).shape == (0, 18)
 
 
 def test_derived_variables_kernel_equal_recorder():

@@ -124,13 +124,16 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     :class:`~auvtrack.control.GeometricController` (its ``params`` may differ from the
     plant's); ``trajectory``: any Trajectory (StationKeeping, ConstantTwist, a
     Helix/FigureEight CurveTrajectory in the loop, others sampled at the control instants);
-    ``initial``: a :class:`~auvtrack.sim.VehicleState` (used as given); ``current``:
+    ``initial``: a :class:`~auvtrack.sim.VehicleState` (or 4-tuple), checked and re-projected
+    as :meth:`~auvtrack.sim.VehicleState.make` does (as ``simulate`` and a batch row are); ``current``:
     ``None``, a NED 3-vector or a current the full loop runs (ConstantCurrent,
     GaussMarkovCurrent, DepthProfileCurrent). No step-size check is done (call
     :func:`auvtrack.sim.simulate.check_step_sizes` first if in doubt).
     """
+    from ..sim.state import VehicleState
     from ._loop import run_full_kernel
 
+    initial = VehicleState.make(*initial)
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
@@ -143,14 +146,43 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     return KernelRun(out[:n], summary, status)
 
 
+def pack_initials(initials) -> NDArray[np.float64]:
+    """The batch's initial states as a new ``(N, 18)`` array (:func:`pack_state` layout),
+    checked and projected as :meth:`auvtrack.sim.VehicleState.make` does for a single run:
+    finite numbers, ``R_nb`` within 1e-6 of SO(3), then re-projected onto it (the same SVD,
+    row by row bit for bit), so that row ``i`` of a batch is the single run of
+    ``initials[i]`` exactly, whatever the input's rounding. ``initials``: an ``(N, 18)``
+    array or a sequence of VehicleState (or 4-tuples)."""
+    from ..errors import DimensionError, ParameterError
+    from ..geometry import project_so3
+
+    if isinstance(initials, np.ndarray):
+        X0 = np.array(initials, dtype=float)  # a copy: the caller's array is left alone
+    else:
+        X0 = np.stack([pack_state(s) for s in initials]) if len(initials) else np.zeros((0, 18))
+    if X0.ndim != 2 or X0.shape[1] != 18:
+        raise DimensionError(f"kernels: initials: expected shape (N, 18) (p_n, R_nb row-major, nu_b, omega_b), "
+                             f"got {X0.shape}")
+    bad = ~np.isfinite(X0).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ParameterError(f"kernels: initials[{i}]: expected finite numbers, got {X0[i].tolist()}")
+    R = X0[:, 3:12].reshape(-1, 3, 3)
+    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(1, 2)) if len(R) else np.zeros(0)
+    bad = (err > 1e-6) | (np.abs(np.linalg.det(R) - 1.0) > 1e-6 if len(R) else np.zeros(0, bool))
+    if bad.any():  # the tolerance of VehicleState.make
+        i = int(np.flatnonzero(bad)[0])
+        raise ParameterError(f"kernels: initials[{i}].R_nb: expected a rotation matrix (R^T R = I, det R = +1), "
+                             f"got {R[i].tolist()}")
+    if len(R):
+        X0[:, 3:12] = project_so3(R).reshape(-1, 9)
+    return np.ascontiguousarray(X0)
+
+
 def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None, width: int):
     """The packed initial states ``X0`` (N, 18), the record buffer ``(N, rows, width)`` (no
     rows when ``decimate`` is None), the decimation ``d`` and the summary buffer of a batch."""
-    X0 = np.asarray(initials, dtype=float) if isinstance(initials, np.ndarray) else np.stack(
-        [pack_state(s) for s in initials])
-    if X0.ndim != 2 or X0.shape[1] != 18:
-        raise ValueError(f"kernels: initials: expected shape (N, 18), got {X0.shape}")
-    X0 = np.ascontiguousarray(X0)
+    X0 = pack_initials(initials)
     N = X0.shape[0]
     if decimate is None:
         return X0, np.empty((N, 0, width)), 1, np.zeros((N, SUMMARY_SIZE))
