@@ -1070,6 +1070,31 @@ def test_full_batch_equals_single(rng):
     np.testing.assert_array_equal(X0, given)  # the caller's array is not changed
 
 
+def test_serial_batch_path_equals_the_parallel_kernel(rng):
+    """One vehicle (or one numba thread) runs on the calling thread (_loop.run_full_batch):
+    the same rows and summaries as the prange kernel, bit for bit."""
+    import numba
+
+    sc = load_scenario(bundled_scenario_path("current_observer"))
+    run = build_run(sc)
+    X0 = np.stack([kernels.pack_state(run.initial)] * 3)
+    X0[:, 3:12] = random_rotations(3, rng).reshape(3, 9)
+    kw = dict(actuators=run.actuators, current=run.current, compensator=run.compensator, decimate=5)
+    args = (run.plant, run.controller, run.trajectory)
+    threads = numba.get_num_threads()
+    par = kernels.run_compiled_batch(*args, X0, 4.0, **kw)
+    one = kernels.run_compiled_batch(*args, X0[1:2], 4.0, **kw)
+    numba.set_num_threads(1)
+    try:
+        ser = kernels.run_compiled_batch(*args, X0, 4.0, **kw)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(ser.summaries, par.summaries)
+    np.testing.assert_array_equal(ser.records, par.records)
+    np.testing.assert_array_equal(one.summaries[0], par.summaries[1])
+    np.testing.assert_array_equal(one.records[0], par.records[1])
+
+
 def test_batch_initial_states_are_checked_like_single_ones():
     from auvtrack.errors import DimensionError, ParameterError
     from auvtrack.kernels.api import pack_initials

@@ -1091,3 +1091,24 @@ def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noi
                   dt, n_sub, n_periods, n_periods, record_every, record_every * decimate, out[i], pos_tol, att_tol,
                   summaries[i])
     return N
+
+
+def run_full_batch(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt, n_sub,
+                   n_periods, record_every, decimate, out, pos_tol, att_tol, summaries):
+    """:func:`run_full_batch_kernel`, or, for a single vehicle (or one numba thread), the
+    same runs one after the other on the calling thread: a parallel launch for one vehicle
+    gains nothing and waits for a second core (1.3 -> 8.6 ms for a 10 s run when another
+    job holds that core). Both call :func:`_run_full` with the same arguments (a fresh
+    carry per vehicle, the reference tabulated once), so the rows are the same bit for bit."""
+    import numba
+
+    N = X0.shape[0]
+    if N > 1 and numba.get_num_threads() > 1:
+        return run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt,
+                                     n_sub, n_periods, record_every, decimate, out, pos_tol, att_tol, summaries)
+    table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
+    for i in range(N):
+        _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
+                  dt, n_sub, n_periods, n_periods, record_every, record_every * decimate, out[i], pos_tol, att_tol,
+                  summaries[i])
+    return N

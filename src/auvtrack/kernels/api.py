@@ -205,13 +205,13 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
     :func:`run_zoh`; with ``decimate = d`` the rows of every ``d``-th record are kept,
     ``records[i] == run_zoh(... initials[i] ...).records[::d]`` exactly.
     """
-    from ._loop import run_full_batch_kernel
+    from ._loop import run_full_batch
 
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, RECORD_SIZE)
-    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, X0, period, dt, n_sub,
+    run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, X0, period, dt, n_sub,
                           n_periods, rec_every, d, out, float(position_tolerance), math.radians(attitude_tolerance_deg),
                           summaries)
     return KernelBatch(summaries, out if decimate is not None else None)

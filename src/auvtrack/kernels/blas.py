@@ -16,6 +16,7 @@ thrusters (:func:`auvtrack.kernels.packing.pack_actuators`, entries 13-16).
 from __future__ import annotations
 
 import ctypes
+import functools
 
 import numpy as np
 
@@ -78,18 +79,24 @@ def _standalone_cython_blas():
         sys.modules.pop(_NAME, None)  # so that a later package import sets the module up as usual
 
 
+_MODULE = None
+
+
 def _cython_blas():
     """``scipy.linalg.cython_blas``: the one already imported, else loaded alone
-    (:func:`_standalone_cython_blas`), else by the ordinary import."""
-    import sys
+    (:func:`_standalone_cython_blas`), else by the ordinary import; found once per process
+    (loading the extension again on every batch call cost ~0.1 ms)."""
+    global _MODULE
+    if _MODULE is None:
+        import sys
 
-    if _NAME not in sys.modules and "scipy.linalg" not in sys.modules:
-        module = _standalone_cython_blas()
-        if module is not None:
-            return module
-    from scipy.linalg import cython_blas
-
-    return cython_blas
+        module = None
+        if _NAME not in sys.modules and "scipy.linalg" not in sys.modules:
+            module = _standalone_cython_blas()
+        if module is None:
+            from scipy.linalg import cython_blas as module
+        _MODULE = module
+    return _MODULE
 
 
 def prepare_numba():
@@ -111,6 +118,7 @@ def prepare_numba():
             sys.modules.pop(_NAME, None)
 
 
+@functools.cache
 def _fortran_int():
     """The BLAS integer of this ``dgemv``, read from its capsule's name (its C signature,
     e.g. ``void (char *, int *, int *, ...)``): int32, or int64 for an ILP64 build."""

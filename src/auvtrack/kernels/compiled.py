@@ -515,7 +515,7 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     the row of a single run (``N = 1``). Every vehicle sees the same current path and the
     same noise draws (a fresh sampler of ``noise``, as ``simulate`` per run). No step-size check.
     """
-    from ._loop import run_full_batch_kernel
+    from ._loop import run_full_batch
     from .api import KernelBatch, batch_buffers
     from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
     from .rival_packing import pack_controller
@@ -533,6 +533,6 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     E, gm_vel, gm_slope, D = pack_environment(current, disturbance, compensator)
     nz = pack_noise(noise, n_periods + 1)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
-    run_full_batch_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
+    run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
                           d, out, float(position_tolerance), math.radians(attitude_tolerance_deg), summaries)
     return KernelBatch(summaries, out if decimate is not None else None)
