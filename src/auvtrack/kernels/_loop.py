@@ -1106,6 +1106,8 @@ def run_full_batch(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act
     if N > 1 and numba.get_num_threads() > 1:
         return run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt,
                                      n_sub, n_periods, record_every, decimate, out, pos_tol, att_tol, summaries)
+    # the prange kernel's loop, on this thread (not shared through a compiled helper: numba
+    # would optimise the whole loop once more for it, ~40 s of a cold compile)
     table = ref_table if ref_table.shape[0] > 0 else reference_table(Ref, period, n_periods)
     for i in range(N):
         _run_full(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, noise, act, fresh_carry(X0[i], act[0][1]), 0, period,
