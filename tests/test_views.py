@@ -178,6 +178,34 @@ def test_animate_writes_a_gif_with_the_expected_frames(tmp_path):
     assert _gif_frames(out) <= 9  # stride ceil(41 / 8) = 6: 0, 6, ..., 36 and the last sample
 
 
+def test_gif_frames_kept_in_palette_mode_give_the_same_file(tmp_path, monkeypatch):
+    """The GIF writer keeps each frame as the encoder's palette image (a third of the memory
+    of RGB frames); the file is byte for byte matplotlib's PillowWriter's."""
+    from matplotlib import animation
+
+    res = _synthetic(n=21)
+    held = []
+    real = views._writer
+
+    def watching(fmt, fps):
+        w = real(fmt, fps)
+        held.append(w)
+        return w
+
+    monkeypatch.setattr(views, "_writer", watching)
+    ours = animate(res, tmp_path / "ours.gif", fps=10, every=4, progress=False)
+    assert {im.mode for im in held[0]._frames} == {"P"}
+
+    class Plain(animation.PillowWriter):  # matplotlib's own frames (RGB), the same finish
+        def finish(self):
+            self._frames[0].save(self.outfile, format="GIF", save_all=True, append_images=self._frames[1:],
+                                 duration=int(1000 / self.fps), loop=0)
+
+    monkeypatch.setattr(views, "_writer", lambda fmt, fps: Plain(fps=fps))
+    plain = animate(res, tmp_path / "plain.gif", fps=10, every=4, progress=False)
+    assert ours.read_bytes() == plain.read_bytes()
+
+
 @pytest.mark.parametrize("exc", [RuntimeError("disk on fire"), KeyboardInterrupt()])
 def test_animate_interrupted_leaves_no_temporary_file(tmp_path, exc):
     target = tmp_path / "run.gif"

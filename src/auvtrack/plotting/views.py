@@ -255,7 +255,17 @@ def _writer(fmt: str, fps: int):
         return animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p", "-f", "mp4"])
 
     class _GifWriter(animation.PillowWriter):
-        """PillowWriter that names the format (the temporary file ends in .part)."""
+        """PillowWriter that names the format (the temporary file ends in .part) and keeps
+        each opaque frame in palette mode, as the GIF encoder would convert it
+        (``convert("P", palette=ADAPTIVE)``): the same file, a third of the memory of the
+        RGB frames held until the end."""
+
+        def grab_frame(self, **savefig_kwargs):
+            from PIL import Image
+
+            super().grab_frame(**savefig_kwargs)
+            if self._frames[-1].mode == "RGB":
+                self._frames[-1] = self._frames[-1].convert("P", palette=Image.Palette.ADAPTIVE)
 
         def finish(self):
             self._frames[0].save(self.outfile, format="GIF", save_all=True, append_images=self._frames[1:],
