@@ -211,11 +211,17 @@ def stream_run(pieces, results: Path, *, compress: bool = False) -> StreamedRun:
     to the summary (:class:`~auvtrack.sim.result.SummaryAccumulator`); only the piece in
     hand is kept in memory. Status, message, metadata and info are the last piece's, with
     the wall times summed over the pieces (:func:`auvtrack.sim.result.run_metadata`)."""
+    from .io.atomic import check_interrupted
     from .io.writer import write_pieces
     from .sim.result import SummaryAccumulator
 
     acc = SummaryAccumulator()
-    write_pieces(pieces, results, compress=compress, observe=acc.add, metadata=acc.metadata)
+
+    def observe(piece) -> None:
+        check_interrupted()  # a signal whose exception was swallowed (a ctypes callback) stops here
+        acc.add(piece)
+
+    write_pieces(pieces, results, compress=compress, observe=observe, metadata=acc.metadata)
     return StreamedRun(Path(results), acc.summary(), acc.info, acc.status, acc.message, acc.metadata(), acc.n)
 
 
@@ -458,34 +464,42 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "compare": _cmd_compare, "sweep": _cmd_sweep}
     handlers["animate"] = _cmd_animate
     handlers["report"] = _cmd_report
-    from .io.atomic import Terminated, raise_terminated
+    from .io.atomic import SIGNALS, Terminated, check_interrupted, raise_for_signal
 
     main_thread = threading.current_thread() is threading.main_thread()
-    old_term = signal.signal(signal.SIGTERM, raise_terminated) if main_thread else None
+    SIGNALS.reset()
+    old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     try:
         with _quiet_numerics():
-            return handlers[args.command](args)
-    except (ResultFileError, InputFileError) as exc:  # InputFileError is also a ConfigError: first
-        _err(str(exc))
-        return EXIT_IO
-    except ConfigError as exc:
-        _err(str(exc))
-        return EXIT_CONFIG
-    except AuvtrackError as exc:
-        _err(str(exc))
-        return EXIT_CONFIG
-    except OSError as exc:
-        _err(f"file error: {exc}")
-        return EXIT_IO
-    except KeyboardInterrupt:
+            code = handlers[args.command](args)
+        check_interrupted()  # a signal whose exception a library swallowed: reported, not lost
+        return code
+    except BaseException as exc:
+        if SIGNALS.first is not None and not isinstance(exc, SystemExit):  # the first signal decides
+            return _interrupted(SIGNALS.first)
+        if isinstance(exc, (ResultFileError, InputFileError)):  # also ConfigError: first
+            _err(str(exc))
+            return EXIT_IO
+        if isinstance(exc, AuvtrackError):  # ConfigError and the others
+            _err(str(exc))
+            return EXIT_CONFIG
+        if isinstance(exc, OSError):
+            _err(f"file error: {exc}")
+            return EXIT_IO
+        if isinstance(exc, (KeyboardInterrupt, Terminated)):  # raised without a signal (tests, callers)
+            return _interrupted(signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
+        raise
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _interrupted(signum: int) -> int:
+    if signum == signal.SIGINT:
         _err("interrupted")
         return EXIT_SIGINT
-    except Terminated:
-        _err("terminated")
-        return EXIT_SIGTERM
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, old_term)
+    _err("terminated")
+    return EXIT_SIGTERM
 
 
 def console_main(argv: Sequence[str] | None = None) -> None:
@@ -500,7 +514,8 @@ def exit_without_teardown(code: int) -> None:
     teardown: with numba loaded it takes ~0.15 s (freeing every module's objects, LLVM's
     static destructors), a tenth of a short ``auvtrack run``.
 
-    The ``atexit`` handlers still run (logging's flush, finalizers registered for exit) and
+    SIGINT and SIGTERM are ignored from here on (the command has its exit code). The
+    ``atexit`` handlers still run (logging's flush, finalizers registered for exit) and
     the standard streams are flushed; then ``os._exit``. Every file auvtrack writes is
     closed and renamed into place before :func:`main` returns, so nothing is lost. The
     ordinary ``sys.exit`` is used instead when a non-daemon thread is still running (an
@@ -509,6 +524,9 @@ def exit_without_teardown(code: int) -> None:
     others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
     if others or os.environ.get("AUVTRACK_FAST_EXIT", "1") == "0":
         sys.exit(code)
+    if threading.current_thread() is threading.main_thread():  # the work is done: a late signal changes nothing
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
     import atexit
 
     atexit._run_exitfuncs()  # CPython's (and PyPy's) own exit-time call of the handlers

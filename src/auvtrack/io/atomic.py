@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 __all__ = ["Terminated", "deferred_signals", "atomic_write", "AtomicFile", "sweep_stale_temp_files",
-           "raise_terminated", "STALE_AFTER_S"]
+           "raise_terminated", "raise_for_signal", "check_interrupted", "SIGNALS", "STALE_AFTER_S"]
 
 STALE_AFTER_S = 600.0
 """A temporary file of the same target untouched for this long [s] is from a killed run."""
@@ -40,9 +40,54 @@ class Terminated(BaseException):
     """Raised on SIGTERM (like KeyboardInterrupt for SIGINT); the CLI exits 143."""
 
 
-def raise_terminated(signum, frame) -> None:
-    """A SIGTERM handler: raise :class:`Terminated`."""
+class _SignalLedger:
+    """The first SIGINT / SIGTERM the process received since :meth:`reset` (signals belong
+    to the process; the CLI resets this when a command starts).
+
+    A handler's exception can be lost: raised inside a ctypes callback (llvmlite's, while
+    numba loads), Python prints "Exception ignored" and goes on. The ledger keeps the
+    signal anyway, so that :func:`check_interrupted` can stop at the next safe point and
+    the exit code is the *first* signal's, whatever a later signal raised during cleanup."""
+
+    __slots__ = ("first",)
+
+    def __init__(self) -> None:
+        self.first: int | None = None
+
+    def note(self, signum: int) -> None:
+        if self.first is None:
+            self.first = int(signum)
+
+    def reset(self) -> None:
+        self.first = None
+
+
+#: the process's ledger of received signals (see :class:`_SignalLedger`)
+SIGNALS = _SignalLedger()
+
+
+def raise_for_signal(signum, frame) -> None:
+    """A SIGINT / SIGTERM handler: note the signal (:data:`SIGNALS`), then raise
+    ``KeyboardInterrupt`` (SIGINT) or :class:`Terminated` (SIGTERM)."""
+    SIGNALS.note(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Terminated(signum)
+
+
+def raise_terminated(signum, frame) -> None:
+    """A SIGTERM handler: note it and raise :class:`Terminated`."""
+    SIGNALS.note(signum)
+    raise Terminated(signum)
+
+
+def check_interrupted() -> None:
+    """Raise the exception of a signal received but not acted on (its handler's exception
+    was swallowed, see :class:`_SignalLedger`): a safe point of long work."""
+    if SIGNALS.first == signal.SIGINT:
+        raise KeyboardInterrupt
+    if SIGNALS.first == signal.SIGTERM:
+        raise Terminated(signal.SIGTERM)
 
 
 class _Pending:
@@ -50,6 +95,7 @@ class _Pending:
         self.signum: int | None = None
 
     def __call__(self, signum, frame) -> None:
+        SIGNALS.note(signum)
         if self.signum is None:
             self.signum = signum
 

@@ -268,6 +268,8 @@ def _writer(fmt: str, fps: int):
                 self._frames[-1] = self._frames[-1].convert("P", palette=Image.Palette.ADAPTIVE)
 
         def finish(self):
+            if not self._frames:  # stopped before the first frame (saving()'s finally): nothing to write
+                return
             self._frames[0].save(self.outfile, format="GIF", save_all=True, append_images=self._frames[1:],
                                  duration=int(1000 / self.fps), loop=0)
 

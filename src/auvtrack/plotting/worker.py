@@ -82,22 +82,35 @@ class FigureProcess:
                 stream.flush()
             except Exception:  # noqa: BLE001 - a closed stream
                 pass
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # 3.12+: fork with BLAS threads
-            pid = os.fork()
+        # SIGINT / SIGTERM blocked over the fork: the child sets its own handlers before it
+        # takes any (a Ctrl-C at that instant raised inside the child's after-fork hooks)
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)  # 3.12+: fork with BLAS threads
+                pid = os.fork()
+        except BaseException:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            raise
         if pid == 0:  # the child: never returns
             code = 0
             try:
                 os.close(req_w)
                 os.close(rep_r)
-                _child(req_r, rep_w, draw)
+                _child(req_r, rep_w, draw, held)
             except BaseException:  # noqa: BLE001 - the parent reports a missing reply
                 code = 1
             finally:
                 os._exit(code)
         os.close(req_r)
         os.close(rep_w)
-        return cls(pid, req_w, rep_r)
+        process = cls(pid, req_w, rep_r)
+        try:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)  # a signal held meanwhile arrives here
+        except BaseException:
+            process.close()
+            raise
+        return process
 
     def draw(self, results: Path, figure: Path, title: str | None) -> list[Path] | None:
         """Have the child draw ``figure`` from ``results``: the paths written, or the
@@ -173,11 +186,12 @@ class FigureProcess:
         self._pid = 0
 
 
-def _child(req_r: int, rep_w: int, draw) -> None:
+def _child(req_r: int, rep_w: int, draw, mask=frozenset()) -> None:
     from ..io.atomic import raise_terminated
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides on an interrupt
     signal.signal(signal.SIGTERM, raise_terminated)  # a figure being written is removed
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # (blocked over the fork)
     try:  # what the drawing needs, while the parent runs
         import matplotlib.backends.backend_agg  # noqa: F401
         import matplotlib.figure  # noqa: F401

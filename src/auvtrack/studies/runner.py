@@ -589,6 +589,24 @@ class StudyRun:
         return open_results(self.store, group)
 
 
+def _local_cluster(LocalCluster, n: int):
+    """A LocalCluster of ``n`` single-threaded worker processes that ignore SIGINT: they
+    are started with SIGINT ignored, which a new Python process keeps (so a Ctrl-C at the
+    terminal, sent to the whole process group, reaches this process only, which cancels
+    the work and closes the cluster, instead of printing a traceback from every worker)."""
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                            silence_logs=40)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+
+
 def _client(scheduler: str | None):
     """(client, cluster or None, label); ``scheduler``: None/'local' (LocalCluster, one
     single-threaded worker process per core, unless Dask's configuration names a
@@ -610,8 +628,7 @@ def _client(scheduler: str | None):
             scheduler = configured
     if scheduler in (None, "local"):
         n = os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=40)
+        cluster = _local_cluster(LocalCluster, n)
         return Client(cluster), cluster, f"local ({n} worker processes)"
     try:
         return Client(scheduler, timeout="20s"), None, scheduler

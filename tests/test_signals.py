@@ -1,0 +1,126 @@
+"""Signals the CLI must not lose or misreport (fuzz run of session 5): a handler's exception
+swallowed by a library (a ctypes callback), a second signal raised during cleanup, an
+error that an interrupt caused, the figure process's fork, and Dask's local workers."""
+
+import signal
+
+import pytest
+
+from auvtrack import cli
+from auvtrack.io.atomic import SIGNALS, check_interrupted
+
+
+def _swallowing(signum):
+    """A command that receives ``signum`` where the handler's exception is dropped (as
+    ctypes does with an exception raised in a callback), then finishes normally."""
+
+    def command(args):
+        try:
+            signal.raise_signal(signum)
+        except BaseException:  # noqa: BLE001 - what the ctypes callback does
+            pass
+        return cli.EXIT_OK
+
+    return command
+
+
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
+                                                (signal.SIGTERM, 143, "terminated")])
+def test_a_swallowed_signal_is_still_reported(monkeypatch, capsys, signum, code, word):
+    monkeypatch.setattr(cli, "_cmd_vehicles", _swallowing(signum))
+    assert cli.main(["vehicles"]) == code
+    assert word in capsys.readouterr().err
+    assert cli.main(["scenarios"]) == 0  # the next command starts with a clean ledger
+
+
+@pytest.mark.parametrize("first, second, code", [(signal.SIGINT, signal.SIGTERM, 130),
+                                                 (signal.SIGTERM, signal.SIGINT, 143)])
+def test_the_first_signal_decides_the_exit_code(monkeypatch, first, second, code):
+    def command(args):
+        try:
+            signal.raise_signal(first)
+        finally:  # cleanup hit by a second signal, whose exception replaces the first's
+            signal.raise_signal(second)
+
+    monkeypatch.setattr(cli, "_cmd_vehicles", command)
+    assert cli.main(["vehicles"]) == code
+
+
+def test_an_error_caused_by_an_interrupt_reports_the_interrupt(monkeypatch, capsys):
+    from auvtrack.errors import ResultFileError
+
+    def command(args):  # animate's writer turned the KeyboardInterrupt into a write error
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt:
+            raise ResultFileError("animation 'a.gif': could not be written: list index out of range") from None
+
+    monkeypatch.setattr(cli, "_cmd_vehicles", command)
+    assert cli.main(["vehicles"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "list index" not in err
+
+
+def test_check_interrupted_raises_the_noted_signal():
+    SIGNALS.reset()
+    check_interrupted()  # nothing noted: nothing happens
+    SIGNALS.note(signal.SIGTERM)
+    SIGNALS.note(signal.SIGINT)  # the first one stays
+    from auvtrack.io.atomic import Terminated
+
+    with pytest.raises(Terminated):
+        check_interrupted()
+    SIGNALS.reset()
+
+
+def test_the_handlers_are_restored_after_a_command(monkeypatch):
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert cli.main(["scenarios"]) == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_gif_writer_stopped_before_its_first_frame_writes_nothing(tmp_path):
+    """matplotlib's saving() calls finish() in its finally: with no frame it raised
+    IndexError, which replaced the KeyboardInterrupt in flight (exit 4, not 130)."""
+    import matplotlib.pyplot as plt
+
+    from auvtrack.plotting.views import _writer
+
+    fig = plt.figure()
+    w = _writer("gif", 10)
+    with pytest.raises(KeyboardInterrupt):
+        with w.saving(fig, str(tmp_path / "a.gif"), 50):
+            raise KeyboardInterrupt
+    plt.close(fig)
+    assert not (tmp_path / "a.gif").exists()
+
+
+def test_the_figure_process_fork_restores_the_signal_mask():
+    import sys
+
+    from auvtrack.plotting.worker import FigureProcess
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the figure process is Linux's")
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    proc = FigureProcess.start(lambda r, f, t: [], allow_threads=True)
+    try:
+        assert proc is not None
+        assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # nothing left blocked here
+    finally:
+        proc.close()
+
+
+def test_dask_local_workers_start_with_sigint_ignored():
+    from auvtrack.studies.runner import _local_cluster
+
+    seen = []
+
+    class FakeCluster:
+        def __init__(self, **kw):
+            seen.append((signal.getsignal(signal.SIGINT), kw["n_workers"]))
+
+    before = signal.getsignal(signal.SIGINT)
+    _local_cluster(FakeCluster, 2)
+    assert seen == [(signal.SIG_IGN, 2)]  # what the spawned worker processes inherit
+    assert signal.getsignal(signal.SIGINT) is before
