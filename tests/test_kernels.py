@@ -1134,3 +1134,24 @@ def test_derived_variables_kernel_equal_recorder():
     assert max(errs.values()) <= 1e-12, errs
     for k in ("p_n", "R_nb", "thrust", "force_demand_b", "phi_comp", "dissipated"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
+
+
+def test_an_observer_with_its_own_model_is_not_compiled(aniso, rov):
+    """The compiled observer uses the controller's model: an observer given another model
+    must not run there with the wrong numbers (it did, 0.12 m off); it falls back."""
+    from auvtrack.control import MomentumObserver, ObserverCompensation
+
+    ctrl = GeometricController(rov, GeometricGains(K=[1.0, 1.5, 2.0], L_nu=30.0, L_omega=1.5, N=15.0))
+    own = ObserverCompensation(MomentumObserver(rov, 2.0, 2.0))
+    other = ObserverCompensation(MomentumObserver(aniso, 2.0, 2.0))
+    base = dict(plant=rov, controller=ctrl, trajectory=StationKeeping([0.0, 0.0, 1.0]))
+    assert kernels.kernel_supports(dict(base, compensator=own)) == (True, "")
+    ok, why = kernels.kernel_supports(dict(base, compensator=other))
+    assert not ok and "observer" in why and "model" in why
+    init = VehicleState.make([0.5, 0.0, 1.0])
+    with pytest.raises(NotCompiledError, match="observer"):
+        kernels.simulate_compiled(rov, ctrl, base["trajectory"], init, 1.0, compensator=other)
+    with pytest.raises(TypeError, match="MomentumObserver: params"):
+        MomentumObserver(None, 2.0, 2.0)
+    with pytest.raises(TypeError, match="ObserverCompensation: observer"):
+        ObserverCompensation(None)

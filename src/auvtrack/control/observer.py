@@ -60,6 +60,9 @@ class MomentumObserver:
     size = 6
 
     def __post_init__(self) -> None:
+        if not isinstance(self.params, VehicleParams):
+            raise TypeError(f"MomentumObserver: params: expected the controller's VehicleParams, got "
+                            f"{type(self.params).__name__}")
         object.__setattr__(self, "k_F", as_float("rejection.k_F", self.k_F, positive=True))
         object.__setattr__(self, "k_T", as_float("rejection.k_T", self.k_T, positive=True))
 
@@ -103,6 +106,9 @@ class ObserverCompensation:
     kind = "observer"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.observer, MomentumObserver):
+            raise TypeError(f"ObserverCompensation: observer: expected a MomentumObserver, got "
+                            f"{type(self.observer).__name__}")
         for name in ("c_F", "c_T"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_float(f"rejection.{name}", getattr(self, name), positive=True))

@@ -40,6 +40,18 @@ def _get(run, name):
     return getattr(run, name, None)
 
 
+def _same_model(a, b) -> bool:
+    """Whether two VehicleParams pack to the same numbers (the kernel's view of a model)."""
+    from .packing import pack_params
+
+    if a is b:
+        return True
+    try:
+        return bool(np.array_equal(pack_params(a), pack_params(b)))
+    except (AttributeError, TypeError, ValueError):
+        return False
+
+
 def kernel_supports(run_components, *, control_rate: Any = "from-scenario", duration: float | None = None
                     ) -> tuple[bool, str]:
     """Whether the compiled loop can run these components; ``(True, "")`` or ``(False, reason)``.
@@ -94,6 +106,10 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
             fn()
         except NotCompiledError as exc:
             return False, str(exc).removeprefix("kernels: ")
+    observer = getattr(_get(run_components, "compensator"), "observer", None)
+    if observer is not None and not _same_model(observer.params, getattr(ctrl, "params", None)):
+        # the compiled observer (and the paper's rejection with its estimates) uses the controller's model
+        return False, "an observer whose vehicle model differs from the controller's is not compiled"
     cur = _get(run_components, "current")
     if cur is not None and type(cur).__name__ == "GaussMarkovCurrent" and duration is not None:
         if float(cur.times[-1]) < float(duration) * (1.0 - 1e-12):
