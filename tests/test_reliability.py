@@ -510,3 +510,25 @@ def test_csv_track_shorter_than_the_run_fails_before_it(tmp_path):
     sc = parse_scenario(text, "t.toml")
     with pytest.raises(ConfigError, match=r"trajectory\.file .*covers 0-40 s.*0-100 s \(simulation\.duration\)"):
         build_run(sc)
+
+
+def test_library_writes_never_replace_a_device_fifo_or_folder(tmp_path):
+    """save_result renamed its file over a character device (/dev/null became a plain
+    file in the fuzz run): the atomic writer refuses any target that is not a regular file."""
+    from auvtrack.errors import ResultFileError
+    from auvtrack.io import save_result
+    from auvtrack.io.atomic import atomic_write
+    from auvtrack.sim.scenario import parse_scenario, run_scenario
+
+    res = run_scenario(parse_scenario(station_keeping_text(0.2), "t.toml"))
+    fifo = tmp_path / "pipe.nc"
+    os.mkfifo(fifo)
+    folder = tmp_path / "folder.nc"
+    folder.mkdir()
+    for target in (fifo, folder):  # (a device takes the same branch; not tried on a real one)
+        with pytest.raises(ResultFileError, match="is (not a regular file|a directory)"):
+            save_result(res, target)
+        with pytest.raises(ResultFileError):
+            atomic_write(target, lambda tmp: Path(tmp).write_text("x"))
+    assert fifo.is_fifo() and folder.is_dir()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder.nc", "pipe.nc"]  # no temporary left

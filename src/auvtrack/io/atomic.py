@@ -186,6 +186,11 @@ class AtomicFile:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        if self.path.exists() and not self.path.is_file():  # the rename would replace a device or FIFO
+            from ..errors import ResultFileError, describe
+
+            kind = "a directory" if self.path.is_dir() else "not a regular file (a FIFO, socket or device)"
+            raise ResultFileError(f"{describe(str(self.path))}: is {kind}; it is not replaced by a result")
         folder = self.path.parent if str(self.path.parent) else Path(".")
         sweep_stale_temp_files(self.path)
         self._mode = _new_file_mode(self.path)
