@@ -468,7 +468,7 @@ def test_library_entry_points_check_types_and_finiteness(tmp_path):
     huge = tmp_path / "huge.toml"
     huge.write_text(re.sub(r"(?m)^mass = \{ value = [0-9.]+", "mass = { value = 1e308", text, count=1))
     assert "value = 1e308" in huge.read_text()
-    with pytest.raises(ParameterError, match=r"huge\.toml: W = mass g: expected a finite value"):
+    with pytest.raises(ParameterError, match=r"huge\.toml: (parameters: )?W = mass g: expected a finite value"):
         load_vehicle(huge)
 
 
@@ -532,3 +532,58 @@ def test_library_writes_never_replace_a_device_fifo_or_folder(tmp_path):
             atomic_write(target, lambda tmp: Path(tmp).write_text("x"))
     assert fifo.is_fifo() and folder.is_dir()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder.nc", "pipe.nc"]  # no temporary left
+
+
+# -- session 5's fuzz run of the library API -------------------------------------------------
+
+def _kernel_case():
+    from auvtrack import GeometricController, GeometricGains, VehicleState, load_vehicle
+    from auvtrack.trajectories import StationKeeping
+
+    v = load_vehicle("bluerov2_heavy")
+    c = GeometricController(v, GeometricGains(K=[1.0, 1.5, 2.0], L_nu=30.0, L_omega=1.5, N=15.0))
+    return v, c, StationKeeping([0.0, 0.0, 1.0]), VehicleState.make([0.5, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, "1"), r"simulation\.duration: expected a positive"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, True), r"simulation\.duration"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, dt=0.0), r"simulation\.dt: expected a positive"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, dt=float("nan")), r"simulation\.dt"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, dt=1e-300), r"simulation\.dt: .* expected at most 1e12"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1e6), r"needs 1e\+08 samples; expected at most 5e\+06"),
+    (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1e6), r"needs 1e\+08 samples"),
+    (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1.0, position_tolerance=float("nan")),
+     r"position_tolerance: expected a positive"),
+    (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, attitude_tolerance_deg=-1.0), r"attitude_tolerance_deg"),
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=2.5), r"decimate: expected a positive"),
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=True), r"decimate"),
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0] * 3, 1e5, decimate=1), r"3 vehicles x 10000001 rows"),
+    (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1.0, control_rate=np.array([1.0, 2.0])),
+     r"control_rate_hz: expected a positive"),
+])
+def test_compiled_front_ends_check_their_arguments_like_simulate(compiled_kernels, call, match):
+    from auvtrack.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=match):
+        call(compiled_kernels, *_kernel_case())
+
+
+def test_numbers_must_be_real_numbers_not_strings_booleans_or_complex():
+    from auvtrack import GeometricGains, VehicleState, load_vehicle
+    from auvtrack.errors import ConfigError
+
+    for bad in (["1", "2", "3"], [True, False, True], [1 + 1j, 0, 0], [[1, 2], [3]], "abc"):
+        with pytest.raises(ConfigError, match=r"initial\.p_n: expected 3 real numbers"):
+            VehicleState.make(p_n=bad)
+    with pytest.raises(ConfigError, match=r"GeometricGains\.K"):
+        GeometricGains(K=["1", "2", "3"], L_nu=1.0, L_omega=1.0, N=1.0)
+    with pytest.raises(ConfigError, match=r"GeometricGains\.L_nu"):
+        GeometricGains(K=[1.0, 2.0, 3.0], L_nu=np.eye(3) * (1 + 1j), L_omega=1.0, N=1.0)
+    veh = load_vehicle("bluerov2_heavy")
+    with pytest.raises(ConfigError, match=r"VehicleParams\.r_B"):
+        veh.replace(r_B=["0", "0", "0"])
+    for change in (dict(mass=1e308), dict(g=1e308), dict(volume=1e308)):
+        with pytest.raises(ConfigError, match=r"VehicleParams: (W|B) = .*: expected a finite value"):
+            veh.replace(**change)
+    assert VehicleState.make(p_n=np.array([1, 2, 3])).p_n.tolist() == [1.0, 2.0, 3.0]  # integers are numbers

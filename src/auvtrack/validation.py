@@ -17,7 +17,24 @@ from numpy.typing import NDArray
 from .errors import ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
 
-__all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field"]
+__all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
+           "real_array"]
+
+
+def real_array(value: Any) -> NDArray[np.float64]:
+    """``value`` as a new float array, only from real numbers: numpy would also turn
+    ``"1"``, ``True`` and ``1+0j`` into floats (silently dropping an imaginary part).
+    Raises TypeError (which the callers turn into their ConfigError naming the field)
+    for strings, bytes, booleans, complex numbers, objects and ragged nesting."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise TypeError(f"not a number: {type(value).__name__}")
+    try:
+        a = np.asarray(value)
+    except ValueError as exc:  # ragged nesting
+        raise TypeError(str(exc)) from None
+    if a.dtype.kind not in "iuf":
+        raise TypeError(f"not real numbers (dtype {a.dtype})")
+    return np.array(a, dtype=float)
 
 
 def set_field(obj: object, name: str, value: Any) -> None:
@@ -59,7 +76,7 @@ def as_vector(name: str, value: Any, size: int = 3, *, unit: bool = False) -> ND
     """A finite read-only vector of length ``size``; with ``unit=True`` it is normalised
     (a zero vector is rejected)."""
     try:
-        arr = np.array(value, dtype=float)
+        arr = real_array(value)
     except (TypeError, ValueError):
         raise ConfigError(f"{name}: expected {size} finite numbers, got {describe(value)}") from None
     if arr.shape != (size,):
@@ -78,7 +95,7 @@ def as_rotation(name: str, value: Any) -> NDArray[np.float64]:
     """A rotation matrix (orthogonal to 1e-6, det +1), re-projected onto SO(3) so that
     it is a rotation to rounding; read-only."""
     try:
-        R = np.array(value, dtype=float)
+        R = real_array(value)
     except (TypeError, ValueError):
         raise ConfigError(f"{name}: expected a 3x3 rotation matrix, got {describe(value)}") from None
     if R.shape != (3, 3):
@@ -110,9 +127,7 @@ def spd_matrix(name: str, value: Any, *, semi: bool = False, error: type = Param
     3 diagonal entries or a 3x3 nested list; raises ``error`` (a ParameterError subclass)
     or DimensionError naming ``name`` otherwise."""
     try:
-        if isinstance(value, (bool, np.bool_, str)):
-            raise TypeError
-        a = np.array(value, dtype=float)
+        a = real_array(value)
     except (TypeError, ValueError):
         raise error(f"{name}: expected a number, 3 numbers or a 3x3 matrix, got {describe(value)}") from None
     if a.shape == ():

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import DimensionError, GainError, describe
+from ..validation import real_array
 from ..validation import spd_matrix as _spd
 
 __all__ = ["AttitudeShaping", "LinearShaping", "LogShaping", "PositionPotential", "QuadraticPotential",
@@ -258,7 +259,7 @@ class GeometricGains:
 
     def __post_init__(self) -> None:
         try:
-            k = np.array(self.K, dtype=float)
+            k = real_array(self.K)
         except (TypeError, ValueError):
             raise GainError(f"GeometricGains.K: expected 3 distinct positive numbers, got {describe(self.K)}") from None
         if k.shape != (3,):

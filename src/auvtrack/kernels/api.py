@@ -75,26 +75,52 @@ class KernelBatch:
         raise AttributeError(name)
 
 
-def _timing(duration, dt, control_rate, record_dt):
+def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = None):
+    """``(period, dt, n_sub, n_periods, rec_every)`` of a compiled run, with ``simulate``'s
+    checks: finite positive numbers (not strings or booleans), whole counts, and at most
+    ``max_samples`` recorded samples (``simulate``'s cap) when given."""
+    from ..errors import ParameterError
+    from ..sim.simulate import _MAX_SAMPLES, _count
+    from ..validation import as_float
+
     if control_rate is None:
         raise NotCompiledError("kernels: only sampled (zero-order-hold) control is compiled; expected a "
                                   "control_rate")
-    duration, dt = float(duration), float(dt)
-    period = 1.0 / float(control_rate)
-    n_sub = round(period / dt)
+    duration = as_float("simulation.duration", duration, positive=True)
+    dt = as_float("simulation.dt", dt, positive=True)
+    period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
+    n_sub = _count("simulation.dt", period, dt, "step")
     if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
-        raise ValueError(f"kernels: dt = {dt:g} s must divide the control period {period:g} s")
-    if record_dt is None:
-        record_dt = period
-    rec_every = round(float(record_dt) / period)
+        raise ParameterError(f"kernels: dt = {dt:g} s must divide the control period {period:g} s")
+    record_dt = period if record_dt is None else as_float("simulation.record_dt", record_dt, positive=True)
+    rec_every = _count("simulation.record_dt", record_dt, period, "control period")
     if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ValueError(f"kernels: record_dt = {record_dt:g} s must be a multiple of the control period {period:g} s")
-    n_periods = int(round(duration / period))
+        raise ParameterError(f"kernels: record_dt = {record_dt:g} s must be a multiple of the control period "
+                             f"{period:g} s")
+    n_periods = _count("simulation.duration", duration, period, "control period")
     if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"kernels: duration = {duration:g} s must be a multiple of the control period {period:g} s")
+        raise ParameterError(f"kernels: duration = {duration:g} s must be a multiple of the control period "
+                             f"{period:g} s")
     if n_periods % rec_every:
-        raise ValueError(f"kernels: record_dt = {record_dt:g} s must divide the duration {duration:g} s")
+        raise ParameterError(f"kernels: record_dt = {record_dt:g} s must divide the duration {duration:g} s")
+    cap = _MAX_SAMPLES if max_samples is None else max_samples
+    if n_periods // rec_every + 1 > cap:
+        raise ParameterError(f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs "
+                             f"{n_periods // rec_every + 1:.3g} samples; expected at most {cap:.0e} (a shorter "
+                             "duration or a larger record_dt)")
     return period, dt, n_sub, n_periods, rec_every
+
+
+#: a batch keeps no samples unless asked (``decimate``): its rows are capped in :func:`batch_buffers`
+_BATCH_UNCAPPED = 10 ** 15
+
+
+def _tolerances(position_tolerance, attitude_tolerance_deg) -> tuple[float, float]:
+    """The settling tolerances [m], [rad] of a compiled run: finite positive numbers."""
+    from ..validation import as_float
+
+    return (as_float("position_tolerance", position_tolerance, positive=True),
+            math.radians(as_float("attitude_tolerance_deg", attitude_tolerance_deg, positive=True)))
 
 
 loop_timing = _timing
@@ -140,8 +166,8 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     out = np.empty((n_periods // rec_every + 1, RECORD_SIZE))  # the loop's compact rows (the first n written)
     summary = np.zeros(SUMMARY_SIZE)
     n = run_full_kernel(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, new_carry(initial, 0),
-                        0, period, dt, n_sub, n_periods, n_periods, rec_every, out, float(position_tolerance),
-                        math.radians(attitude_tolerance_deg), summary)
+                        0, period, dt, n_sub, n_periods, n_periods, rec_every, out,
+                        *_tolerances(position_tolerance, attitude_tolerance_deg), summary)
     status = "diverged" if summary[6] else "completed"
     return KernelRun(out[:n], summary, status)
 
@@ -186,10 +212,17 @@ def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None
     N = X0.shape[0]
     if decimate is None:
         return X0, np.empty((N, 0, width)), 1, np.zeros((N, SUMMARY_SIZE))
+    from ..errors import ParameterError
+    from ..sim.simulate import _MAX_SAMPLES
+
+    if isinstance(decimate, (bool, np.bool_)) or not isinstance(decimate, (int, np.integer)) or decimate < 1:
+        raise ParameterError(f"kernels: decimate: expected a positive integer, got {decimate!r}")
     d = int(decimate)
-    if d < 1:
-        raise ValueError(f"kernels: decimate: expected a positive integer, got {decimate!r}")
     n_rec = n_periods // rec_every + 1
+    if N * ((n_rec - 1) // d + 1) > _MAX_SAMPLES:
+        raise ParameterError(f"kernels: decimate = {d}: {N} vehicles x {(n_rec - 1) // d + 1} rows is more than "
+                             f"{_MAX_SAMPLES:.0e} samples; expected a larger decimate, fewer vehicles or "
+                             "summaries only (decimate=None)")
     return X0, np.full((N, (n_rec - 1) // d + 1, width), np.nan), d, np.zeros((N, SUMMARY_SIZE))
 
 
@@ -207,12 +240,12 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
     """
     from ._loop import run_full_batch
 
-    period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
+    period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt, max_samples=_BATCH_UNCAPPED)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, RECORD_SIZE)
     run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, X0, period, dt, n_sub,
-                          n_periods, rec_every, d, out, float(position_tolerance), math.radians(attitude_tolerance_deg),
+                          n_periods, rec_every, d, out, *_tolerances(position_tolerance, attitude_tolerance_deg),
                           summaries)
     return KernelBatch(summaries, out if decimate is not None else None)
 

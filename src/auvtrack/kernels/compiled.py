@@ -81,7 +81,7 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
     from . import available
 
     sc = _get(run_components, "scenario")
-    if control_rate == "from-scenario":
+    if isinstance(control_rate, str) and control_rate == "from-scenario":
         control_rate = 100.0
         if sc is not None:
             r = sc.simulation.control_rate_hz
@@ -185,6 +185,13 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
                    compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
                    derive)
+    from ..errors import ParameterError
+    from ..sim.simulate import _MAX_SAMPLES
+
+    if run.n_rec > _MAX_SAMPLES:  # simulate's cap on a whole result (the chunked run streams: no cap)
+        raise ParameterError(f"simulation.duration: {run.duration:g} s at a record interval of "
+                             f"{run.rec_every * run.period:g} s needs {run.n_rec:.3g} samples; expected at most "
+                             f"{_MAX_SAMPLES:.0e} (a shorter duration or a larger record_dt)")
     (res,) = _pieces(run, run.n_rec, None, final_only=True)
     if progress is not None:
         progress(1.0)
@@ -278,7 +285,9 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
     r.act = pack_actuators(actuators)
     r.E, r.gm_vel, r.gm_slope, r.D = pack_environment(current, disturbance, compensator)
     r.n_thr = int(r.act[0][1])
-    r.pos_tol, r.att_tol = float(position_tolerance), math.radians(attitude_tolerance_deg)
+    from .api import _tolerances
+
+    r.pos_tol, r.att_tol = _tolerances(position_tolerance, attitude_tolerance_deg)
     r.derive, r.metadata = derive, metadata
     return r
 
@@ -535,14 +544,15 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     from .api import KernelBatch, batch_buffers
     from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
     from .rival_packing import pack_controller
-    from .api import loop_timing
+    from .api import _BATCH_UNCAPPED, _tolerances, loop_timing
 
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
                                    current=current, disturbance=disturbance, compensator=compensator, noise=noise),
                               control_rate=control_rate, duration=duration)
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
-    period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt)
+    period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt,
+                                                         max_samples=_BATCH_UNCAPPED)
     Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_controller(controller)
     Ref, table = reference_arrays(trajectory, period, n_periods)
     act = pack_actuators(actuators)
@@ -550,5 +560,5 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     nz = pack_noise(noise, n_periods + 1)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
     run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
-                          d, out, float(position_tolerance), math.radians(attitude_tolerance_deg), summaries)
+                          d, out, *_tolerances(position_tolerance, attitude_tolerance_deg), summaries)
     return KernelBatch(summaries, out if decimate is not None else None)

@@ -178,6 +178,13 @@ class VehicleParams:
         set_(self, "_J", spd_matrix("VehicleParams.J (inertia + added inertia)", J))
         set_(self, "_M_inv", readonly(np.linalg.inv(M)))
         set_(self, "_J_inv", readonly(np.linalg.inv(J)))
+        with np.errstate(all="ignore"):  # each factor finite, a product not (mass = 1e308)
+            derived = {"W = mass g": self.W, "B = rho g volume": self.B, "W - B": self.W - self.B,
+                       "inverse of M": self._M_inv, "inverse of J": self._J_inv}
+        for label, value in derived.items():
+            if not np.all(np.isfinite(value)):
+                raise ParameterError(f"VehicleParams: {label}: expected a finite value, got "
+                                     f"{describe(np.asarray(value).tolist())} (a parameter is too large)")
 
     # -- derived quantities -------------------------------------------------------
     @property
@@ -478,12 +485,4 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
         veh = vehicle_from_dict(data, origin)
     except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:
         raise ParameterError(f"{origin}: a parameter is out of the representable range ({exc})") from None
-    with np.errstate(all="ignore"):
-        derived = {"W = mass g": veh.W, "B = rho g volume": veh.B, "W - B": veh.W - veh.B,
-                   "M (mass + added mass)": veh.M, "J (inertia + added inertia)": veh.J,
-                   "inverse of M": veh.M_inv, "inverse of J": veh.J_inv}
-    for label, value in derived.items():
-        if not np.all(np.isfinite(value)):
-            raise ParameterError(f"{origin}: {label}: expected a finite value, got {describe(np.asarray(value).tolist())} "
-                                 f"(a parameter is too large)")
-    return veh
+    return veh  # (derived quantities such as W = mass g are checked by VehicleParams itself)

@@ -7,8 +7,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DimensionError, ParameterError
+from ..errors import DimensionError, ParameterError, describe
 from ..geometry import is_rotation, project_so3
+from ..validation import real_array
 
 __all__ = ["VehicleState"]
 
@@ -29,13 +30,20 @@ class VehicleState(NamedTuple):
         matrix within 1e-6 of SO(3) is re-projected, anything further is an error."""
         out = []
         for field, val in (("p_n", p_n), ("nu_b", nu_b), ("omega_b", omega_b)):
-            a = np.array(val, dtype=float)
+            try:
+                a = real_array(val)
+            except TypeError:
+                raise ParameterError(f"{name}.{field}: expected 3 real numbers, got {describe(val)}") from None
             if a.shape != (3,):
                 raise DimensionError(f"{name}.{field}: expected 3 numbers, got shape {a.shape}")
             if not np.all(np.isfinite(a)):
                 raise ParameterError(f"{name}.{field}: expected finite numbers, got {a.tolist()}")
             out.append(a)
-        R = np.eye(3) if R_nb is None else np.array(R_nb, dtype=float)
+        try:
+            R = np.eye(3) if R_nb is None else real_array(R_nb)
+        except TypeError:
+            raise ParameterError(f"{name}.R_nb: expected a 3x3 rotation matrix of real numbers, got "
+                                 f"{describe(R_nb)}") from None
         if R.shape != (3, 3):
             raise DimensionError(f"{name}.R_nb: expected a 3x3 rotation matrix, got shape {R.shape}")
         if not is_rotation(R, atol=1e-6):
