@@ -3,6 +3,7 @@ modes, unreadable inputs, unwritable outputs, non-finite results, loose types, s
 
 import dataclasses
 import json
+import re
 import os
 import signal
 import stat
@@ -587,3 +588,73 @@ def test_numbers_must_be_real_numbers_not_strings_booleans_or_complex():
         with pytest.raises(ConfigError, match=r"VehicleParams: (W|B) = .*: expected a finite value"):
             veh.replace(**change)
     assert VehicleState.make(p_n=np.array([1, 2, 3])).p_n.tolist() == [1.0, 2.0, 3.0]  # integers are numbers
+
+
+# -- session 5's fuzz run of scenario files and the CLI --------------------------------------
+
+def test_outputs_may_not_be_the_runs_own_input_files(tmp_path, capsys):
+    sc = tmp_path / "s.toml"
+    text = station_keeping_text(0.2)
+    sc.write_text(text)
+    assert main(["run", str(sc), "-q", "--no-figure", "--results", str(sc)]) == EXIT_CONFIG
+    assert "is a file this run reads" in capsys.readouterr().err
+    assert sc.read_text() == text  # not destroyed
+    png = tmp_path / "s.png"  # a scenario file named like the figure
+    png.write_text(text)
+    assert main(["run", str(png), "-q", "-o", str(tmp_path), "--figure", str(png)]) == EXIT_CONFIG
+    assert png.read_text() == text and not (tmp_path / "t.nc").exists()
+
+
+@pytest.mark.parametrize("sim, match", [
+    ("duration = 60000.0", r"needs 6e\+06 samples; expected at most 5e\+06"),  # the compiled path too
+    ("duration = 10000000.0\nrecord_dt = 1000000.0", r"2e\+09 integration steps; expected at most 1e\+09"),
+])
+def test_run_size_limits_hold_on_every_engine_before_the_run(tmp_path, capsys, sim, match):
+    sc = tmp_path / "s.toml"
+    sc.write_text(station_keeping_text(1.0).replace("duration = 1.0", sim))
+    for engine in ("auto", "reference"):
+        t0 = time.perf_counter()
+        assert main(["run", str(sc), "-q", "--no-figure", "-o", str(tmp_path), "--engine", engine]) == EXIT_CONFIG
+        assert re.search(match, capsys.readouterr().err)
+        assert time.perf_counter() - t0 < 30 and not (tmp_path / "t.nc").exists()
+
+
+def test_a_bundled_vehicle_key_is_not_shadowed_by_a_local_file(tmp_path, monkeypatch):
+    from auvtrack import load_vehicle
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bluerov2_heavy").mkdir()
+    assert load_vehicle("bluerov2_heavy").key == "bluerov2_heavy"
+
+
+def test_empty_path_options_are_usage_errors(tmp_path, capsys):
+    sc = tmp_path / "s.toml"
+    sc.write_text(station_keeping_text(0.2))
+    for opt in ("--results", "--figure", "-o"):
+        assert main(["run", str(sc), "-q", opt, ""]) == EXIT_CONFIG
+        assert "empty string" in capsys.readouterr().err
+
+
+def test_figure_titles_are_cut_and_warnings_are_one_line(monkeypatch, capsys):
+    import warnings
+
+    from auvtrack import cli
+
+    assert cli._figure_title("a\nb " + "x" * 1000).startswith("a b xxx") and len(cli._figure_title("x" * 10**6)) == 160
+
+    def command(args):
+        warnings.warn("the track\n  is sparse", UserWarning)
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_vehicles", command)
+    assert main(["vehicles"]) == 0
+    err = capsys.readouterr().err
+    assert err == "auvtrack: WARNING: the track is sparse\n"
+
+
+def test_a_sweep_with_a_bad_scheduler_leaves_no_store(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    assert main(["sweep", "almost_global", "--runs", "4", "--out", str(tmp_path), "--scheduler",
+                 "tcp://127.0.0.1:1"]) == EXIT_CONFIG
+    assert "cannot connect" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -34,6 +34,13 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 __all__ = ["main", "console_main", "build_parser"]
 
 
+def _path_arg(text: str) -> Path:
+    """An argparse path: an empty string is a usage error (``Path("")`` would be ``.``)."""
+    if text == "":
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    return Path(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="auvtrack",
@@ -48,10 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", nargs="?", default=None,
                      help="scenario TOML file or bundled scenario name (see 'auvtrack scenarios'); "
                           "default: helix_default")
-    run.add_argument("-o", "--output-dir", type=Path, default=Path("."),
+    run.add_argument("-o", "--output-dir", type=_path_arg, default=Path("."),
                      help="folder for the results file and figure (default: current folder)")
-    run.add_argument("--results", type=Path, default=None, help="results file path (overrides [output].results)")
-    run.add_argument("--figure", type=Path, default=None, help="figure path (overrides [output].figure)")
+    run.add_argument("--results", type=_path_arg, default=None, help="results file path (overrides [output].results)")
+    run.add_argument("--figure", type=_path_arg, default=None, help="figure path (overrides [output].figure)")
     run.add_argument("--no-figure", action="store_true", help="do not draw the figure")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar, summary only")
     run.add_argument("--engine", choices=("auto", "compiled", "reference"), default="auto",
@@ -62,9 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot = sub.add_parser("plot", help="redraw the figure from a results file",
                           description="Draw the tracking figure from a results file written by 'auvtrack run'.")
-    plot.add_argument("result", type=Path, help="results file (.nc)")
-    plot.add_argument("more", type=Path, nargs="*", metavar="MORE", help="further results files (with --overlay)")
-    plot.add_argument("-o", "--output", type=Path, default=None,
+    plot.add_argument("result", type=_path_arg, help="results file (.nc)")
+    plot.add_argument("more", type=_path_arg, nargs="*", metavar="MORE", help="further results files (with --overlay)")
+    plot.add_argument("-o", "--output", type=_path_arg, default=None,
                       help="figure path (default: RESULT with .png; RESULT_3d.png with --3d, "
                            "RESULT_overlay.png with --overlay)")
     plot.add_argument("--3d", dest="three_d", action="store_true",
@@ -84,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("scenario", help="scenario TOML file or bundled name (e.g. compare_flip)")
     cmp_.add_argument("--controllers", default="geometric,euler_pid,quaternion,sliding_mode,open_loop",
                       help="comma-separated controller types (default: all five)")
-    cmp_.add_argument("-o", "--output-dir", type=Path, default=Path("."),
+    cmp_.add_argument("-o", "--output-dir", type=_path_arg, default=Path("."),
                       help="folder for the table (CSV) and the overlay figure (default: current folder)")
     cmp_.add_argument("--no-figure", action="store_true", help="do not draw the overlay figure")
     _add_sweep_parser(sub)
@@ -109,7 +116,7 @@ def _cmd_run(args) -> int:
     name = sc.scenario.name
     results = args.results or out / (sc.output.results or f"{name}.nc")
     figure = None if args.no_figure or sc.output.figure == "" else (args.figure or out / (sc.output.figure or f"{name}.png"))
-    _check_outputs(results, figure)
+    _check_outputs(results, figure, _input_files(sc, args.scenario))
     # the figure is drawn in a forked process that imports matplotlib meanwhile (plotting/worker.py)
     from .plotting.worker import FigureProcess
 
@@ -171,7 +178,7 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
         _warn(f"the run ended at rest at the saddle Q = {summary.critical_point} of Lemma 1, not at Q = I")
     print(f"results    {results}")
     if figure is not None:
-        title = f"{name}: {sc.scenario.description}"
+        title = _figure_title(f"{name}: {sc.scenario.description}")
         paths = worker.draw(results, figure, title) if worker is not None else None
         for path in (paths if paths is not None else _draw_file(results, figure, title)):  # (a child gone: here)
             print(f"figure     {path}")
@@ -179,6 +186,17 @@ def _run_and_report(args, sc, results: Path, figure: Path | None, worker) -> int
         _err(f"simulation {run.status}: {run.message}")
         return EXIT_DIVERGED
     return EXIT_OK
+
+
+#: characters of a figure title (a scenario's description can be up to its file's 1 MiB;
+#: matplotlib lays out every character: 200 KB of title took 30 s)
+TITLE_CHARS = 160
+
+
+def _figure_title(text: str) -> str:
+    """``text`` on one line, cut to :data:`TITLE_CHARS` characters (with an ellipsis)."""
+    text = " ".join(text.split())
+    return text if len(text) <= TITLE_CHARS else text[:TITLE_CHARS - 3] + "..."
 
 
 def _announce_compilation() -> None:
@@ -278,6 +296,12 @@ def _cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning during a command as one ``auvtrack: WARNING:`` line (not Python's source
+    path and code line)."""
+    _warn(" ".join(str(message).split()))
+
+
 class _quiet_numerics:
     """numpy RuntimeWarnings (overflow, invalid value) off while a command runs: a diverging
     run is reported by its status, and non-finite values are drawn as gaps."""
@@ -286,6 +310,7 @@ class _quiet_numerics:
         self._w = warnings.catch_warnings()
         self._w.__enter__()
         warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.showwarning = _one_line_warning  # restored with the filters on exit
         import numpy as np
 
         self._e = np.errstate(all="ignore")
@@ -307,9 +332,35 @@ def _disturbance_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}_disturbance{path.suffix or '.png'}")
 
 
-def _check_outputs(results: Path | None, figure: Path | None) -> None:
+def _input_files(sc, scenario_arg) -> list[Path]:
+    """The files a run reads: the scenario file, and every string of the scenario that names
+    an existing file beside it (a CSV track, a vehicle file, a depth profile)."""
+    found = []
+    if scenario_arg is not None and Path(scenario_arg).is_file():
+        found.append(Path(scenario_arg))
+
+    def walk(value) -> None:
+        if isinstance(value, dict):
+            for v in value.values():
+                walk(v)
+        elif isinstance(value, (list, tuple)):
+            for v in value:
+                walk(v)
+        elif isinstance(value, str) and value and len(value) < 4096:
+            try:
+                p = Path(sc.folder) / value
+                if p.is_file():
+                    found.append(p)
+            except (OSError, ValueError):  # not a path (a description): nothing to protect
+                pass
+
+    walk(sc.model_dump())
+    return found
+
+
+def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[Path] = ()) -> None:
     """Before any work: the results file and the figure can be written, in a format the
-    figure backend knows, and are not the same file."""
+    figure backend knows, are not the same file, and are none of the run's ``inputs``."""
     from .io.files import check_output_path, figure_formats
 
     if results is not None:
@@ -320,6 +371,13 @@ def _check_outputs(results: Path | None, figure: Path | None) -> None:
         if results is not None and (_same_path(figure, results) or _same_path(_disturbance_path(figure), results)):
             raise ConfigError(f"figure {str(figure)!r}: is the same file as the results file {str(results)!r}; "
                               f"give a different --figure or [output].figure")
+    outputs = [("results file", results), ("figure", figure),
+               ("disturbance figure", _disturbance_path(figure) if figure is not None else None)]
+    for what, out in outputs:
+        for src in inputs:
+            if out is not None and _same_path(out, src):
+                raise ConfigError(f"{what} {str(out)!r}: is a file this run reads ({str(src)!r}); writing it would "
+                                  "destroy it: give another name")
 
 
 def _has_disturbances(result) -> bool:
@@ -441,7 +499,7 @@ def _cmd_compare(args) -> int:
     if not args.no_figure:
         from .plotting import comparison_figure, save_figure
 
-        fig = comparison_figure(cmp_.results, title=f"{name}: {sc.scenario.description}")
+        fig = comparison_figure(cmp_.results, title=_figure_title(f"{name}: {sc.scenario.description}"))
         print(f"figure     {save_figure(fig, out / f'{name}_compare.png')}")
     return EXIT_DIVERGED if any(r.status == "diverged" for r in cmp_.rows) else EXIT_OK
 
@@ -546,7 +604,7 @@ def _add_sweep_parser(sub) -> None:
                                     "(finished chunks are kept).")
     sw.add_argument("study", help="study TOML file or bundled study name (almost_global)")
     sw.add_argument("--runs", type=int, default=None, help="number of runs (overrides [study].runs)")
-    sw.add_argument("--out", type=Path, default=Path("."), help="folder for the store and figure (default: .)")
+    sw.add_argument("--out", type=_path_arg, default=Path("."), help="folder for the store and figure (default: .)")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="Dask scheduler address (tcp://host:8786), 'local' (default: a LocalCluster, one process "
                          "per core, unless Dask's configuration names a scheduler) or 'serial' (this process)")
@@ -633,8 +691,8 @@ def _add_animate_parser(sub) -> None:
                                     "errors. Writes MP4 where ffmpeg is found, GIF otherwise. Exit codes: 0 ok, "
                                     "2 bad option or format (.mp4 without ffmpeg), 4 file error, 130/143 "
                                     "interrupted (no partial file is left).")
-    an.add_argument("result", type=Path, help="results file (.nc)")
-    an.add_argument("-o", "--output", type=Path, default=None,
+    an.add_argument("result", type=_path_arg, help="results file (.nc)")
+    an.add_argument("-o", "--output", type=_path_arg, default=None,
                     help="animation path, .gif or .mp4 (default: RESULT with .mp4 if ffmpeg is found, else .gif)")
     an.add_argument("--fps", type=int, default=20, help="frames per second (default: 20)")
     an.add_argument("--every", type=int, default=None, metavar="K",
@@ -674,7 +732,7 @@ def _add_report_parser(sub) -> None:
                                     "into place when complete. Exit codes: 0 written, 2 invalid option or a missing "
                                     "extra (matplotlib, zarr), 4 DIR cannot be written (a file, not writable, a folder "
                                     "of other files), 130/143 interrupted (DIR unchanged, nothing left behind).")
-    rp.add_argument("--out", type=Path, default=Path("report"),
+    rp.add_argument("--out", type=_path_arg, default=Path("report"),
                     help="report folder (default: report); created, or replaced when it holds a previous report")
     rp.add_argument("--quick", action="store_true",
                     help="reduced durations and study size (about a minute on 2 cores); stated in the report")

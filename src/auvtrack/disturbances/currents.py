@@ -564,15 +564,19 @@ class DepthProfileCurrent:
         idx = [header.index(c) for c in _CSV_COLUMNS]
         rows = []
         for lineno, text in lines[1:]:
-            cells = [c.strip() for c in next(csv.reader(io.StringIO(text)))]
+            try:
+                cells = [c.strip() for c in next(csv.reader(io.StringIO(text)))]
+            except csv.Error as exc:  # e.g. a cell longer than the csv module's field limit
+                raise ConfigError(f"{origin}: line {lineno}: not a CSV row ({exc})") from None
             if len(cells) != len(header):
                 raise ConfigError(f"{origin}: line {lineno}: expected {len(header)} values, got {len(cells)}: {text!r}")
             try:
                 vals = [float(cells[i]) for i in idx]
             except ValueError:
                 raise ConfigError(f"{origin}: line {lineno}: expected numbers, got {text!r}") from None
-            if not all(math.isfinite(v) for v in vals):
-                raise ParameterError(f"{origin}: line {lineno}: expected finite numbers, got {text!r}")
+            if not all(math.isfinite(v) and abs(v) < 1e150 for v in vals):  # (their squares must stay finite)
+                raise ParameterError(f"{origin}: line {lineno}: expected finite numbers of physical size, got "
+                                     f"{text!r}")
             rows.append(vals)
         if len(rows) < 2:
             raise ConfigError(f"{origin}: expected at least 2 data rows (depths), got {len(rows)}")

@@ -124,7 +124,7 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
               compensator, check_steps):
     """The checks and counts of ``simulate`` (same errors, same messages)."""
     from ..errors import ParameterError
-    from ..sim.simulate import _check_components, _count, check_step_sizes
+    from ..sim.simulate import _check_components, _count, check_run_size, check_step_sizes
     from ..sim.state import VehicleState
     from ..validation import as_float
 
@@ -157,6 +157,7 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
     if n_periods % rec_every:
         raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration:g} s (so that the "
                              f"final state is recorded), got {record_dt:g} s")
+    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_periods // rec_every + 1)
     return initial, duration, dt, period, n_sub, rec_every, n_periods
 
 
@@ -185,13 +186,6 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
     run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
                    compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
                    derive)
-    from ..errors import ParameterError
-    from ..sim.simulate import _MAX_SAMPLES
-
-    if run.n_rec > _MAX_SAMPLES:  # simulate's cap on a whole result (the chunked run streams: no cap)
-        raise ParameterError(f"simulation.duration: {run.duration:g} s at a record interval of "
-                             f"{run.rec_every * run.period:g} s needs {run.n_rec:.3g} samples; expected at most "
-                             f"{_MAX_SAMPLES:.0e} (a shorter duration or a larger record_dt)")
     (res,) = _pieces(run, run.n_rec, None, final_only=True)
     if progress is not None:
         progress(1.0)

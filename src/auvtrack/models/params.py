@@ -470,7 +470,9 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
             f"got {describe(name_or_path)}"
         )
     path = Path(name_or_path)
-    if isinstance(name_or_path, Path) or path.suffix == ".toml" or path.exists() or path.name != str(name_or_path):
+    bundled_key = isinstance(name_or_path, str) and name_or_path in bundled_vehicles()  # a key wins over ./key
+    if not bundled_key and (isinstance(name_or_path, Path) or path.suffix == ".toml" or path.exists()
+                            or path.name != str(name_or_path)):
         text, origin = read_text(path, "vehicle file", MAX_VEHICLE_BYTES), str(path)
     else:
         key = str(name_or_path)

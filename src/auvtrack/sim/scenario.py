@@ -1012,6 +1012,19 @@ def scenario_message(section: str, message: str) -> str:
     return message
 
 
+def _check_size(sim) -> None:
+    """The run's size limits (:func:`auvtrack.sim.simulate.check_run_size`) from the
+    ``[simulation]`` numbers alone."""
+    from .simulate import _count, check_run_size
+
+    rate = sim.control_rate_hz
+    period = sim.dt if rate == "continuous" else 1.0 / float(rate)
+    record_dt = sim.record_dt if sim.record_dt is not None else period
+    n_steps = _count("simulation.duration", sim.duration, sim.dt, "step")
+    n_samples = _count("simulation.duration", sim.duration, record_dt, "record interval") + 1
+    check_run_size(sim.duration, sim.dt, record_dt, n_steps, n_samples)
+
+
 def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuation: bool = False) -> Run:
     """Construct vehicle, trajectory, controller, actuators and initial state; library
     errors are re-raised as :class:`ConfigError` prefixed by the section they came from.
@@ -1026,9 +1039,14 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
             raise ConfigError(msg if msg.startswith(name) else f"{name}: {msg}") from None
         except AuvtrackError as exc:
             raise ConfigError(f"{name}: {scenario_message(name, str(exc))}") from None
-        except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
+        except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:
+            raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
+        except ValueError as exc:
+            if str(exc) != "math domain error":
+                raise
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
 
+    _check_size(sc.simulation)  # before any component is built (a thrust schedule integrates the whole run)
     veh = section("vehicle", lambda: _load_vehicle(sc.vehicle.name, sc.folder))
     # the mission's thrust check needs the actuation and a known constant current (docs/missions.md)
     ideal = ideal_actuation or sc.actuators.type == "ideal"

@@ -106,6 +106,24 @@ def plant_accelerations(plant: VehicleParams, disturbance=None, current=None) ->
     return accel
 
 
+#: integration steps of one run at most: 1e9 steps are ~10 minutes compiled and days in numpy
+_MAX_STEPS = 1_000_000_000
+
+
+def check_run_size(duration: float, dt: float, record_dt: float, n_steps: int, n_samples: int) -> None:
+    """The size limits of one run (``simulate`` and the compiled loop alike): at most
+    :data:`_MAX_SAMPLES` recorded samples and :data:`_MAX_STEPS` integration steps, or a
+    ParameterError naming ``simulation.duration``."""
+    if n_samples > _MAX_SAMPLES:
+        raise ParameterError(
+            f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs {n_samples:.3g} "
+            f"samples; expected at most {_MAX_SAMPLES:.0e} (a shorter duration or a larger record_dt)")
+    if n_steps > _MAX_STEPS:
+        raise ParameterError(
+            f"simulation.duration: {duration:g} s at dt = {dt:g} s is {n_steps:.3g} integration steps; expected at "
+            f"most {_MAX_STEPS:.0e} (a shorter duration or a larger dt)")
+
+
 def _count(name: str, total: float, unit: float, what: str) -> int:
     """``total / unit`` as a whole number of periods, or a ParameterError naming ``name``."""
     ratio = total / unit
@@ -255,11 +273,7 @@ def simulate(
             f"recorded), got {record_dt:g} s"
         )
     n_rec = n_periods // rec_every + 1
-    if n_rec > _MAX_SAMPLES:
-        raise ParameterError(
-            f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs {n_rec:.3g} samples; "
-            f"expected at most {_MAX_SAMPLES:.0e} (a shorter duration or a larger record_dt)"
-        )
+    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_rec)
 
     plant_accel = plant_accelerations(plant, disturbance, current)
 

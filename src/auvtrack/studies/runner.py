@@ -636,6 +636,19 @@ def _client(scheduler: str | None):
         raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
 
 
+def _create_store(st, study, meta, fp, fpn) -> None:
+    """A new store for ``study`` with its attributes and the run index."""
+    st.create(_groups(study), {"study_name": meta.name, "description": meta.description, "runs": study.n_runs,
+                               "chunk_size": meta.chunk_size, "seed": meta.seed, "study_fingerprint": fp,
+                               "study_fingerprint_numbers": fpn, "study_toml": study.text,
+                               "auvtrack_version": _version(),
+                               "status_codes": "0 completed, 1 diverged, 2 failed",
+                               "path_codes": "0 reference (numpy simulate), 1 compiled (numba batch kernel)",
+                               "position_tolerance": meta.position_tolerance,
+                               "attitude_tolerance_deg": meta.attitude_tolerance_deg},
+              initial={"run": np.arange(study.n_runs, dtype="i8")})
+
+
 def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, chunk_size: int | None = None,
               scheduler: str | None = None, engine: str = "auto", progress: bool | None = None,
               store: str | Path | None = None, max_chunks: int | None = None) -> StudyRun:
@@ -659,21 +672,23 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
         raise ResultFileError(f"--out: folder {str(path.parent)!r} is not writable")
     st = StudyStore(path)
     fp, fpn = study.fingerprint(), study.fingerprint(include_chunking=False)
+    early = None
+    if not st.exists():  # a bad --scheduler fails before a new store is created (none is left behind)
+        early = _client(scheduler)
     if st.exists():
         if not path.is_dir():
             raise ResultFileError(f"store {str(path)!r}: exists and is not a folder")
         st.check_compatible(fp, fpn, meta.chunk_size)
         st.clean_temporaries()
     else:
-        st.create(_groups(study), {"study_name": meta.name, "description": meta.description, "runs": study.n_runs,
-                                   "chunk_size": meta.chunk_size, "seed": meta.seed, "study_fingerprint": fp,
-                                   "study_fingerprint_numbers": fpn, "study_toml": study.text,
-                                   "auvtrack_version": _version(),
-                                   "status_codes": "0 completed, 1 diverged, 2 failed",
-                                   "path_codes": "0 reference (numpy simulate), 1 compiled (numba batch kernel)",
-                                   "position_tolerance": meta.position_tolerance,
-                                   "attitude_tolerance_deg": meta.attitude_tolerance_deg},
-                  initial={"run": np.arange(study.n_runs, dtype="i8")})
+        try:
+            _create_store(st, study, meta, fp, fpn)
+        except BaseException:
+            if early is not None and early[0] is not None:
+                early[0].close()
+                if early[1] is not None:
+                    early[1].close()
+            raise
     ranges = chunk_ranges(study.n_runs, meta.chunk_size)
     done = st.done_chunks()
     todo = [k for k in range(len(ranges)) if k not in done]
@@ -706,7 +721,9 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
     client = cluster = None
     label = "serial"
     try:
-        if todo or need_saddles:
+        if early is not None:
+            client, cluster, label = early
+        elif todo or need_saddles:
             client, cluster, label = _client(scheduler)
         if client is None:
             for k in todo:
