@@ -658,3 +658,44 @@ def test_a_sweep_with_a_bad_scheduler_leaves_no_store(tmp_path, capsys):
                  "tcp://127.0.0.1:1"]) == EXIT_CONFIG
     assert "cannot connect" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def _damaged(tmp_path, src, name, damage):
+    import shutil
+
+    import netCDF4
+
+    out = tmp_path / name
+    shutil.copy(src, out)
+    with netCDF4.Dataset(out, "a") as ds:
+        damage(ds)
+    return out
+
+
+def test_incomplete_result_files_are_refused_by_every_reader(tmp_path, capsys):
+    """read_result checks every variable's shape and type, the thrusters' variables and the
+    metadata, whatever a command reads (plot accepted files that --3d refused)."""
+    from auvtrack.io import read_result
+
+    from auvtrack.sim.scenario import bundled_scenario_path
+
+    sc = tmp_path / "s.toml"  # the default scenario (8 thrusters), 0.5 s
+    sc.write_text(bundled_scenario_path("helix_default").read_text().replace("duration = 60.0", "duration = 0.5"))
+    good = tmp_path / "good.nc"
+    assert main(["run", str(sc), "-q", "--no-figure", "--results", str(good)]) in (EXIT_OK, EXIT_DIVERGED)
+    read_result(good)
+    cases = {
+        "no_thrust.nc": lambda ds: ds.renameVariable("thrust", "other"),
+        "no_metadata.nc": lambda ds: ds.delncattr("metadata_json"),
+        "R_shape.nc": lambda ds: (ds.renameVariable("R_nb", "R_old"),
+                                  ds.createVariable("R_nb", "f8", ("time", "axis"))),
+        "V_text.nc": lambda ds: (ds.renameVariable("V", "V_old"), ds.createVariable("V", str, ("time",))),
+    }
+    for name, damage in cases.items():
+        bad = _damaged(tmp_path, good, name, damage)
+        with pytest.raises(ResultFileError, match="metadata_json|not a complete auvtrack result"):
+            read_result(bad, variables=["p_n"])  # a partial read refuses it too
+        for argv in (["plot", str(bad), "-o", str(tmp_path / "f.png")], ["plot", "--3d", str(bad), "-o",
+                                                                         str(tmp_path / "g.png")]):
+            assert main(argv) == EXIT_IO, (name, argv)
+        capsys.readouterr()

@@ -17,7 +17,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import InputFileError, ResultFileError
-from ..schema import RESULT_VARIABLES, RUN_VARIABLES
+from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 from .files import check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
 
@@ -88,6 +88,28 @@ def _read(v, n: int, step: int, last: bool) -> np.ndarray:
     return a
 
 
+def _check_shapes(ds, label: str, n: int) -> None:
+    """Every result variable in ``ds`` has the schema's shape ``(n, *sample_shape)`` and a
+    numeric type, and a file with thrusters has all of theirs (the thrusts, their limits):
+    one file is complete or not for every command, whatever variables a command reads."""
+    n_thr = ds.dimensions["thruster"].size if "thruster" in ds.dimensions else 0
+    bad = []
+    for name, var in RESULT_VARIABLES.items():
+        if name not in ds.variables:
+            if n_thr and "thruster" in var.dims:
+                bad.append(f"{name} missing (the file has {n_thr} thrusters)")
+            continue
+        want = (n, *sample_shape(var, n_thr))
+        v = ds[name]
+        if tuple(v.shape) != want or np.dtype(v.dtype).kind not in "fiu":
+            bad.append(f"{name} {tuple(v.shape)} {v.dtype} (expected {want} numbers)")
+    for name, var in RUN_VARIABLES.items():
+        if n_thr and (name not in ds.variables or tuple(ds[name].shape) != (n_thr,)):
+            bad.append(f"{name}: expected {n_thr} values, one per thruster")
+    if bad:
+        raise ResultFileError(f"{label}: not a complete auvtrack result: {'; '.join(bad)}")
+
+
 def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max_points: int | None = None) -> dict:
     """Read a file written by :func:`save_result` or :class:`~auvtrack.io.writer.ResultWriter`
     (or by the xarray writer of earlier versions): the keyword arguments of
@@ -127,8 +149,10 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
             raise ResultFileError(f"{label}: missing variable(s) {missing}; not a complete auvtrack result")
         if "status" not in attrs:
             raise ResultFileError(f"{label}: missing global attribute 'status'")
+        if "metadata_json" not in attrs:
+            raise ResultFileError(f"{label}: missing global attribute 'metadata_json'")
         try:
-            metadata = json.loads(attrs.get("metadata_json", "{}"))
+            metadata = json.loads(attrs["metadata_json"])
         except (TypeError, ValueError) as exc:
             raise ResultFileError(f"{label}: attribute metadata_json: expected a JSON object ({exc})") from None
         if not isinstance(metadata, dict):
@@ -139,6 +163,9 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
                and (ds[name].ndim == 0 or ds[name].shape[0] != n or ds[name].dimensions[0] != "time")]
         if bad or n < 0:
             raise ResultFileError(f"{label}: variable(s) {bad}: expected {n} time samples to match 'time'")
+        if n < 1:
+            raise ResultFileError(f"{label}: has no samples; not a complete auvtrack result")
+        _check_shapes(ds, label, n)
         step, last = thin_indices(n, max_points)
         t = _read(ds["time"], n, step, last)
         arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
