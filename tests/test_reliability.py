@@ -699,3 +699,26 @@ def test_incomplete_result_files_are_refused_by_every_reader(tmp_path, capsys):
                                                                          str(tmp_path / "g.png")]):
             assert main(argv) == EXIT_IO, (name, argv)
         capsys.readouterr()
+
+
+def test_simulate_checks_its_hooks_and_keeps_the_path_it_ran(compiled_kernels):
+    from auvtrack import simulate
+    from auvtrack.disturbances import ConstantCurrent, ConstantWrench
+
+    v, c, tr, s0 = _kernel_case()
+    wrench = ConstantWrench([1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    bad = [(dict(current=wrench), r"current: expected a current field"),  # ran with its force as a velocity
+           (dict(current=[0.1, 0.0, 0.0]), r"current: expected a current field"),
+           (dict(disturbance=ConstantCurrent([0.1, 0.0, 0.0])), r"disturbance: expected a wrench"),
+           (dict(disturbance=5), r"disturbance"), (dict(compensator="x"), r"compensator: expected"),
+           (dict(noise=0.01), r"noise: expected a MeasurementNoise"), (dict(progress="x"), r"progress"),
+           (dict(metadata="abc"), r"metadata: expected a mapping")]
+    for kw, match in bad:
+        with pytest.raises(TypeError, match=match):
+            simulate(v, c, tr, s0, 0.1, **kw)
+        if "current" not in kw or callable(kw["current"]):
+            if "progress" not in kw:
+                with pytest.raises(TypeError, match=match):
+                    compiled_kernels.simulate_compiled(v, c, tr, s0, 0.1, **kw)
+    res = simulate(v, c, tr, s0, 0.1, metadata={"path": "compiled", "note": "x"})
+    assert res.metadata["path"] == "reference" and res.metadata["note"] == "x"

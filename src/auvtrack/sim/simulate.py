@@ -132,6 +132,49 @@ def _count(name: str, total: float, unit: float, what: str) -> int:
     return int(round(ratio))
 
 
+def _accepts(fn, n: int) -> bool:
+    """Whether ``fn`` can be called with ``n`` positional arguments (True where its
+    signature cannot be read)."""
+    import inspect
+
+    try:
+        inspect.signature(fn).bind(*range(n))
+    except TypeError:
+        return False
+    except ValueError:  # a builtin without a signature
+        return True
+    return True
+
+
+def check_hooks(current=None, disturbance=None, compensator=None, noise=None, progress=None,
+                metadata=None) -> None:
+    """Types of ``simulate``'s optional hooks at the entry point (a TypeError naming the
+    argument): a current is called ``current(t, p_n, dp_n)``, a disturbance
+    ``disturbance(t, p_n, R_nb, nu_b, omega_b)`` (a ConstantWrench given as the current
+    ran with its force read as a water velocity), a compensator has the
+    :class:`~auvtrack.interfaces.Compensator` methods, noise a ``sampler()``, progress is
+    callable and metadata a mapping."""
+    from collections.abc import Mapping
+
+    from ..interfaces import Compensator
+
+    if current is not None and not (callable(current) and _accepts(current, 3) and not _accepts(current, 5)):
+        raise TypeError(f"simulate: current: expected a current field current(t, p_n, dp_n) -> (v_c_n, a_c_n) "
+                        f"(auvtrack.disturbances), got {type(current).__name__}")
+    if disturbance is not None and not (callable(disturbance) and _accepts(disturbance, 5)):
+        raise TypeError(f"simulate: disturbance: expected a wrench disturbance(t, p_n, R_nb, nu_b, omega_b) -> "
+                        f"(phi_u_b, tau_u_b) (auvtrack.disturbances), got {type(disturbance).__name__}")
+    if compensator is not None and not isinstance(compensator, Compensator):
+        raise TypeError(f"simulate: compensator: expected an auvtrack.interfaces.Compensator (ObserverCompensation, "
+                        f"PaperRejection), got {type(compensator).__name__}")
+    if noise is not None and not callable(getattr(noise, "sampler", None)):
+        raise TypeError(f"simulate: noise: expected a MeasurementNoise, got {type(noise).__name__}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"simulate: progress: expected a callable progress(fraction), got {type(progress).__name__}")
+    if metadata is not None and not isinstance(metadata, Mapping):
+        raise TypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
+
+
 def _check_components(plant, controller, trajectory, initial, actuators) -> None:
     """Types at the public entry point: a clear TypeError instead of one from deep inside."""
     if not isinstance(plant, VehicleParams):
@@ -230,6 +273,7 @@ def simulate(
     """
     actuators = IdealActuation() if actuators is None else actuators
     _check_components(plant, controller, trajectory, initial, actuators)
+    check_hooks(current, disturbance, compensator, noise, progress, metadata)
     duration = as_float("simulation.duration", duration, positive=True)
     dt = as_float("simulation.dt", dt, positive=True)
     initial = VehicleState.make(*initial)  # validated private copy
@@ -399,8 +443,8 @@ def simulate(
     )
     meta = info.to_metadata()  # the serialised form, for files
     # which loop ran (auvtrack.kernels.simulate_compiled writes "compiled") and its wall time
-    meta.update(path="reference", run_wall_time_s=wall)
     meta.update(metadata or {})
+    meta.update(path="reference", run_wall_time_s=wall)  # after the caller's: which loop ran is a fact
     return SimulationResult(
         t=np.arange(recorder.n) * rec_every * period, arrays=arrays,
         attitude_error=rotation_angle(arrays["Q"]) if recorder.n else np.zeros(0),
