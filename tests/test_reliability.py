@@ -722,3 +722,28 @@ def test_simulate_checks_its_hooks_and_keeps_the_path_it_ran(compiled_kernels):
                     compiled_kernels.simulate_compiled(v, c, tr, s0, 0.1, **kw)
     res = simulate(v, c, tr, s0, 0.1, metadata={"path": "compiled", "note": "x"})
     assert res.metadata["path"] == "reference" and res.metadata["note"] == "x"
+
+
+def test_scenario_names_are_safe_file_stems_and_output_folders_are_named(tmp_path, capsys):
+    for name in ("..", ".", "x" * 129):
+        sc = tmp_path / "s.toml"
+        sc.write_text(station_keeping_text(0.2, name=name))
+        assert main(["run", str(sc), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
+        assert "scenario.name" in capsys.readouterr().err
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    sc.write_text(station_keeping_text(0.2))
+    for argv in (["run", str(sc), "-o", str(afile)], ["compare", str(sc), "-o", str(afile)],
+                 ["sweep", "almost_global", "--out", str(afile)]):
+        assert main(argv) == EXIT_IO
+        assert "is not a folder" in capsys.readouterr().err
+
+
+def test_run_chunk_indices_are_checked():
+    from auvtrack.studies import load_study
+    from auvtrack.studies.runner import run_chunk
+
+    study = load_study("almost_global").with_overrides(10, None)
+    for start, stop in ((0, 10 ** 12), (5, 2), (-1, 3), (0.0, 2), (None, 2), (True, 2)):
+        with pytest.raises(ConfigError, match="run_chunk"):
+            run_chunk(study, start, stop)

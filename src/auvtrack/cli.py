@@ -34,6 +34,18 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 __all__ = ["main", "console_main", "build_parser"]
 
 
+def _output_folder(out: Path, option: str) -> Path:
+    """``out`` if it is an existing, writable folder, else a ResultFileError (exit 4) that
+    says which of the three it is not (checked before any work)."""
+    if not out.exists():
+        raise ResultFileError(f"{option}: folder {str(out)!r} does not exist")
+    if not out.is_dir():
+        raise ResultFileError(f"{option}: {str(out)!r} is not a folder")
+    if not os.access(out, os.W_OK):
+        raise ResultFileError(f"{option}: folder {str(out)!r} is not writable")
+    return out
+
+
 def _path_arg(text: str) -> Path:
     """An argparse path: an empty string is a usage error (``Path("")`` would be ``.``)."""
     if text == "":
@@ -108,11 +120,7 @@ def _cmd_run(args) -> int:
     from .sim.scenario import DEFAULT_SCENARIO, load_scenario
 
     sc = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO)
-    out = args.output_dir
-    if not out.exists():
-        raise ResultFileError(f"--output-dir: folder {str(out)!r} does not exist")
-    if not out.is_dir():
-        raise ResultFileError(f"--output-dir: {str(out)!r} is not a folder")
+    out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name
     results = args.results or out / (sc.output.results or f"{name}.nc")
     figure = None if args.no_figure or sc.output.figure == "" else (args.figure or out / (sc.output.figure or f"{name}.png"))
@@ -482,9 +490,7 @@ def _cmd_compare(args) -> int:
     from .sim.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    out = args.output_dir
-    if not out.is_dir():
-        raise ResultFileError(f"--output-dir: folder {str(out)!r} does not exist")
+    out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name
     print(f"scenario   {name}: {sc.scenario.description}")
     cmp_ = compare_controllers(sc, args.controllers.split(","))
@@ -626,9 +632,7 @@ def _cmd_sweep(args) -> int:
         raise ConfigError(f"--runs: expected a positive integer, got {args.runs}")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise ConfigError(f"--chunk-size: expected a positive integer, got {args.chunk_size}")
-    out = args.out
-    if not out.is_dir():
-        raise ResultFileError(f"--out: folder {str(out)!r} does not exist")
+    out = _output_folder(args.out, "--out")
     name = study.study.name
     fig_path = None if args.no_figure else out / f"{name}.png"
     if fig_path is not None:

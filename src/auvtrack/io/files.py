@@ -106,7 +106,12 @@ def figure_formats(suffix: str | None = None) -> dict[str, str]:
         return {key: "figure"}
     from matplotlib.backend_bases import FigureCanvasBase
 
-    return dict(FigureCanvasBase.get_supported_filetypes())
+    formats = dict(FigureCanvasBase.get_supported_filetypes())
+    import shutil
+
+    if not any(shutil.which(tex) for tex in ("xelatex", "pdflatex", "lualatex")):
+        formats.pop("pgf", None)  # matplotlib writes PGF through LaTeX: refused before the run, not after it
+    return formats
 
 
 def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, str] | None = None) -> Path:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
 from ..errors import AuvtrackError, ConfigError, InputFileError, describe
@@ -66,8 +66,16 @@ class _Attitude(_Section):
 
 
 class ScenarioMeta(_Section):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    # a file-name stem for the outputs: no path, not "." / ".." (hidden "...nc"), short enough for a file system
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", max_length=128)
     description: str = ""
+
+    @field_validator("name")
+    @classmethod
+    def _not_a_dot_name(cls, name: str) -> str:
+        if name in (".", ".."):
+            raise ValueError(f"expected a file-name stem (outputs are NAME.nc, NAME.png), got {name!r}")
+        return name
 
 
 class VehicleSection(_Section):

@@ -372,6 +372,12 @@ def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads
     study and indices, whatever the chunking, the process or the thread count."""
     from ..sim.scenario import build_run
 
+    for what, value in (("start", start), ("stop", stop)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ConfigError(f"run_chunk: {what}: expected a run index (an integer), got {value!r}")
+    if not 0 <= start <= stop <= study.n_runs:
+        raise ConfigError(f"run_chunk: expected 0 <= start <= stop <= runs = {study.n_runs}, got start = {start}, "
+                          f"stop = {stop}")
     if threads is not None:
         try:
             import numba
