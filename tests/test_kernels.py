@@ -1071,8 +1071,8 @@ def test_full_batch_equals_single(rng):
 
 
 def test_serial_batch_path_equals_the_parallel_kernel(rng):
-    """One vehicle (or one numba thread) runs on the calling thread (_loop.run_full_batch):
-    the same rows and summaries as the prange kernel, bit for bit."""
+    """One vehicle runs on the calling thread (_loop.run_full_batch): the same rows and
+    summaries as the prange kernel, bit for bit (and the kernel on one thread as on two)."""
     import numba
 
     sc = load_scenario(bundled_scenario_path("current_observer"))

@@ -1095,15 +1095,14 @@ def run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noi
 
 def run_full_batch(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt, n_sub,
                    n_periods, record_every, decimate, out, pos_tol, att_tol, summaries):
-    """:func:`run_full_batch_kernel`, or, for a single vehicle (or one numba thread), the
-    same runs one after the other on the calling thread: a parallel launch for one vehicle
-    gains nothing and waits for a second core (1.3 -> 8.6 ms for a 10 s run when another
-    job holds that core). Both call :func:`_run_full` with the same arguments (a fresh
-    carry per vehicle, the reference tabulated once), so the rows are the same bit for bit."""
-    import numba
-
+    """:func:`run_full_batch_kernel`, or, for a single vehicle, the same run on the calling
+    thread: a parallel launch for one vehicle gains nothing and waits for a second core
+    (1.3 -> 8.6 ms for a 10 s run when another job holds that core). Both call
+    :func:`_run_full` with the same arguments (a fresh carry, the reference tabulated once),
+    so the rows are the same bit for bit. (Not for more vehicles on one thread: each call
+    from Python types its ~20 arguments again, ~0.4 ms a vehicle in a study's workers.)"""
     N = X0.shape[0]
-    if N > 1 and numba.get_num_threads() > 1:
+    if N > 1:
         return run_full_batch_kernel(Pp, Pc, G, Ref, ref_table, E, gm_vel, gm_slope, D, noise, act, X0, period, dt,
                                      n_sub, n_periods, record_every, decimate, out, pos_tol, att_tol, summaries)
     # the prange kernel's loop, on this thread (not shared through a compiled helper: numba
