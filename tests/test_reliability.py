@@ -682,7 +682,8 @@ def test_incomplete_result_files_are_refused_by_every_reader(tmp_path, capsys):
     sc = tmp_path / "s.toml"  # the default scenario (8 thrusters), 0.5 s
     sc.write_text(bundled_scenario_path("helix_default").read_text().replace("duration = 60.0", "duration = 0.5"))
     good = tmp_path / "good.nc"
-    assert main(["run", str(sc), "-q", "--no-figure", "--results", str(good)]) in (EXIT_OK, EXIT_DIVERGED)
+    assert main(["run", str(sc), "-q", "--no-figure", "--results", str(good), "--engine", "reference"]) in (
+        EXIT_OK, EXIT_DIVERGED)
     read_result(good)
     cases = {
         "no_thrust.nc": lambda ds: ds.renameVariable("thrust", "other"),
