@@ -748,3 +748,39 @@ def test_run_chunk_indices_are_checked():
     for start, stop in ((0, 10 ** 12), (5, 2), (-1, 3), (0.0, 2), (None, 2), (True, 2)):
         with pytest.raises(ConfigError, match="run_chunk"):
             run_chunk(study, start, stop)
+
+
+def test_output_names_stay_in_the_output_folder_and_vehicle_names_are_not_empty(tmp_path, capsys):
+    sc = tmp_path / "s.toml"
+    for section in ('[output]\nresults = "../escape.nc"\n', '[output]\nfigure = "/tmp/x.png"\n',
+                    '[vehicle]\nname = ""\n'):
+        sc.write_text(station_keeping_text(0.2) + section)
+        assert main(["run", str(sc), "-q", "-o", str(tmp_path)]) == EXIT_CONFIG
+        err = capsys.readouterr().err
+        assert "output.results" in err or "output.figure" in err or "vehicle.name" in err
+    assert not (tmp_path.parent / "escape.nc").exists()
+
+
+def test_gain_message_names_the_close_pair(capsys):
+    from auvtrack import GeometricGains
+    from auvtrack.errors import GainError
+
+    with pytest.raises(GainError, match=r"1 and 1 are closer|1\.5 and 1\.5"):
+        GeometricGains(K=[1.0, 1.5, 1.5], L_nu=1.0, L_omega=1.0, N=1.0)
+    GeometricGains(K=[1.0, 1.5, 1e8], L_nu=1.0, L_omega=1.0, N=1.0)  # distinct (gaps > 1e-9 x 1e8)
+
+
+def test_a_study_with_invalid_draws_leaves_no_store(tmp_path, capsys):
+    """A normal draw that makes controller.N negative fails the run (exit 2); the store this
+    sweep created and wrote nothing into is removed."""
+    study = tmp_path / "bad.toml"
+    study.write_text('[study]\nname = "bad"\nruns = 8\nseed = 1\nchunk_size = 8\n'
+                     '[base.scenario]\nname = "b"\n[base.trajectory]\ntype = "station_keeping"\n'
+                     '[base.controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n'
+                     '[base.simulation]\nduration = 1.0\n[base.actuators]\ntype = "ideal"\n'
+                     '[[vary]]\nparameter = "controller.N"\ndistribution = "normal"\nmean = 15.0\nstd = 20.0\n')
+    # (seed 1: the first draw is valid, so the up-front check passes and a later run fails)
+    code = main(["sweep", str(study), "--out", str(tmp_path), "--scheduler", "serial", "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == EXIT_CONFIG, err
+    assert not (tmp_path / "bad.zarr").exists()

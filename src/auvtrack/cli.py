@@ -500,13 +500,17 @@ def _cmd_compare(args) -> int:
         _warn(f"the demanded wrench exceeded the thrusters' limits for {', '.join(saturated)}: those runs lie "
               f"outside the paper's guarantee (Theorem 1 assumes the demand is applied)")
     csv_path = out / f"{name}_compare.csv"
-    csv_path.write_text(cmp_.to_csv())
-    print(f"table      {csv_path}")
-    if not args.no_figure:
+    if not args.no_figure:  # the figure first: a figure that fails leaves no table behind
         from .plotting import comparison_figure, save_figure
 
         fig = comparison_figure(cmp_.results, title=_figure_title(f"{name}: {sc.scenario.description}"))
-        print(f"figure     {save_figure(fig, out / f'{name}_compare.png')}")
+        fig_path = save_figure(fig, out / f'{name}_compare.png')
+    from .io.atomic import atomic_write
+
+    atomic_write(csv_path, lambda tmp: Path(tmp).write_text(cmp_.to_csv()))
+    print(f"table      {csv_path}")
+    if not args.no_figure:
+        print(f"figure     {fig_path}")
     return EXIT_DIVERGED if any(r.status == "diverged" for r in cmp_.rows) else EXIT_OK
 
 

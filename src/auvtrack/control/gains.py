@@ -272,7 +272,8 @@ class GeometricGains:
             i = int(np.argmin(gaps))
             raise GainError(
                 f"GeometricGains.K: expected distinct k_i (Lemma 1: equal weights make the critical "
-                f"points of tr(K - KQ) non-isolated), got {k.tolist()} with k = {ks[i]:g} repeated"
+                f"points of tr(K - KQ) non-isolated) whose gaps exceed 1e-9 x the largest, got {k.tolist()}: "
+                f"{ks[i]:g} and {ks[i + 1]:g} are closer than {1e-9 * ks[-1]:.3g}"
             )
         k.setflags(write=False)
         object.__setattr__(self, "K", k)

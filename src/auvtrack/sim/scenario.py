@@ -79,7 +79,7 @@ class ScenarioMeta(_Section):
 
 
 class VehicleSection(_Section):
-    name: str = "bluerov2_heavy"  # a bundled key or a path to a vehicle .toml (relative to the scenario)
+    name: str = Field(default="bluerov2_heavy", min_length=1)  # a bundled key or a .toml path (from the scenario)
 
 
 # -- trajectories -----------------------------------------------------------------------
@@ -457,6 +457,14 @@ class SimulationSection(_Section):
 class OutputSection(_Section):
     results: str | None = None  # default <name>.nc
     figure: str | None = None  # default <name>.png; "" disables
+
+    @field_validator("results", "figure")
+    @classmethod
+    def _a_file_name(cls, name: str | None) -> str | None:
+        # names inside --output-dir: "../x.nc" or "/tmp/x.nc" wrote outside it (use --results / --figure for that)
+        if name and (not _is_bare(name) or name in (".", "..")):
+            raise ValueError(f"expected a file name without a folder (it is written into --output-dir), got {name!r}")
+        return name
 
 
 

@@ -772,6 +772,14 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
                 f.release()
                 if pending:
                     ac.add(submit(pending.pop(0)))
+    except AuvtrackError:
+        # an invalid study found while running (a drawn value out of range): a store this call
+        # created and wrote nothing into is removed, so a failed run leaves no output behind
+        if early is not None and computed == 0 and not st.is_done("saddles"):
+            import shutil
+
+            shutil.rmtree(path, ignore_errors=True)
+        raise
     finally:
         if bar is not None:
             bar.close()
