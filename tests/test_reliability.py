@@ -784,3 +784,17 @@ def test_a_study_with_invalid_draws_leaves_no_store(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == EXIT_CONFIG, err
     assert not (tmp_path / "bad.zarr").exists()
+
+
+def test_csv_numbers_in_csv_syntax_and_a_trailing_slash_is_not_the_file(tmp_path):
+    from auvtrack.io.files import check_input_file, csv_number
+
+    assert csv_number(" 1e3 ") == 1000.0
+    for cell in ("1_000", "1e_3", "abc"):
+        with pytest.raises(ValueError):
+            csv_number(cell)
+    f = tmp_path / "s.toml"
+    f.write_text("x")
+    assert check_input_file(str(f), "scenario") == f
+    with pytest.raises(InputFileError):
+        check_input_file(str(f) + "/", "scenario")

@@ -537,7 +537,7 @@ class DepthProfileCurrent:
             bundled = Path(str(resources.files("auvtrack") / "scenarios" / p.name))
             if bundled.is_file():
                 p = bundled
-        from ..io.files import MAX_CSV_BYTES, MAX_CSV_ROWS, read_text
+        from ..io.files import MAX_CSV_BYTES, MAX_CSV_ROWS, csv_number, read_text
 
         origin = str(p)
         text = read_text(p, "depth profile", MAX_CSV_BYTES)  # InputFileError: missing, not a file, not UTF-8
@@ -571,7 +571,7 @@ class DepthProfileCurrent:
             if len(cells) != len(header):
                 raise ConfigError(f"{origin}: line {lineno}: expected {len(header)} values, got {len(cells)}: {text!r}")
             try:
-                vals = [float(cells[i]) for i in idx]
+                vals = [csv_number(cells[i]) for i in idx]
             except ValueError:
                 raise ConfigError(f"{origin}: line {lineno}: expected numbers, got {text!r}") from None
             if not all(math.isfinite(v) and abs(v) < 1e150 for v in vals):  # (their squares must stay finite)

@@ -23,7 +23,7 @@ from pathlib import Path
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
 
 __all__ = ["MAX_SCENARIO_BYTES", "MAX_VEHICLE_BYTES", "MAX_CSV_BYTES", "MAX_CSV_ROWS", "check_input_file",
-           "read_text", "check_output_path", "figure_formats", "COMMON_FIGURE_FORMATS"]
+           "read_text", "check_output_path", "figure_formats", "COMMON_FIGURE_FORMATS", "csv_number"]
 
 MAX_SCENARIO_BYTES = 1 << 20
 """Largest scenario file read (1 MiB); the text is stored in every results file."""
@@ -48,7 +48,7 @@ def check_input_file(path: str | PathLike[str], what: str, max_bytes: int | None
     if str(path) == "":
         raise InputFileError(f"{what}: expected a file path, got an empty string")
     try:
-        st = p.stat()
+        st = os.stat(os.fspath(path))  # the name as given: "s.toml/" is not the file s.toml (Path drops the /)
     except FileNotFoundError:
         raise InputFileError(f"{_label(p, what)}: does not exist") from None
     except OSError as exc:
@@ -60,7 +60,7 @@ def check_input_file(path: str | PathLike[str], what: str, max_bytes: int | None
     if max_bytes is not None and st.st_size > max_bytes:
         raise InputFileError(
             f"{_label(p, what)}: is {st.st_size} bytes, more than the limit of {max_bytes} bytes "
-            f"({max_bytes >> 20} MiB; see docs/failures.md)"
+            f"({max_bytes / 2**20:.3g} MiB; see docs/failures.md)"
         )
     return p
 
@@ -150,6 +150,14 @@ def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, s
     os.close(fd)
     os.unlink(probe)
     return p
+
+
+def csv_number(cell: str) -> float:
+    """A CSV cell as a float, in CSV's number syntax: Python's ``1_000`` is refused
+    (ValueError, as for any other text that is not a number)."""
+    if "_" in cell:
+        raise ValueError(f"not a number: {cell!r}")
+    return float(cell)
 
 
 def parse_toml(text: str, origin: str) -> dict:

@@ -213,7 +213,7 @@ class CsvTrajectory(Trajectory):
         Column order is free; unknown or duplicated columns are rejected.
         ``interpolation`` and ``max_deviation`` are those of the class.
         """
-        from ..io.files import MAX_CSV_BYTES, MAX_CSV_ROWS, read_text
+        from ..io.files import MAX_CSV_BYTES, MAX_CSV_ROWS, csv_number, read_text
 
         try:
             text = read_text(path, "CSV track", MAX_CSV_BYTES)  # missing, not a regular file, too large, not UTF-8
@@ -269,7 +269,7 @@ class CsvTrajectory(Trajectory):
                 )
             for c, cell in enumerate(row):
                 try:
-                    data[r - 1, c] = float(cell)
+                    data[r - 1, c] = csv_number(cell)
                 except ValueError:
                     raise ConfigError(
                         f"{path}: data row {r}, column {header[c]}: expected a number, got {describe(cell.strip())}"
