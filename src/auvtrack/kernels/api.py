@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NotCompiledError
+from ..sim.simulate import _MAX_SAMPLES
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
 from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_params, pack_state
@@ -75,12 +76,13 @@ class KernelBatch:
         raise AttributeError(name)
 
 
-def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = None):
+def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = _MAX_SAMPLES):
     """``(period, dt, n_sub, n_periods, rec_every)`` of a compiled run, with ``simulate``'s
-    checks: finite positive numbers (not strings or booleans), whole counts, and at most
-    ``max_samples`` recorded samples (``simulate``'s cap) when given."""
+    checks: finite positive numbers (not strings or booleans), whole counts and its size
+    limits (:func:`~auvtrack.sim.simulate.check_run_size`; ``max_samples=None`` for a batch
+    that keeps only summaries)."""
     from ..errors import ParameterError
-    from ..sim.simulate import _MAX_SAMPLES, _count
+    from ..sim.simulate import _count, check_run_size
     from ..validation import as_float
 
     if control_rate is None:
@@ -103,16 +105,12 @@ def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = 
                              f"{period:g} s")
     if n_periods % rec_every:
         raise ParameterError(f"kernels: record_dt = {record_dt:g} s must divide the duration {duration:g} s")
-    cap = _MAX_SAMPLES if max_samples is None else max_samples
-    if n_periods // rec_every + 1 > cap:
-        raise ParameterError(f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs "
-                             f"{n_periods // rec_every + 1:.3g} samples; expected at most {cap:.0e} (a shorter "
-                             "duration or a larger record_dt)")
+    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_periods // rec_every + 1, max_samples=max_samples)
     return period, dt, n_sub, n_periods, rec_every
 
 
 #: a batch keeps no samples unless asked (``decimate``): its rows are capped in :func:`batch_buffers`
-_BATCH_UNCAPPED = 10 ** 15
+_BATCH_UNCAPPED = None
 
 
 def _tolerances(position_tolerance, attitude_tolerance_deg) -> tuple[float, float]:
@@ -213,7 +211,6 @@ def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None
     if decimate is None:
         return X0, np.empty((N, 0, width)), 1, np.zeros((N, SUMMARY_SIZE))
     from ..errors import ParameterError
-    from ..sim.simulate import _MAX_SAMPLES
 
     if isinstance(decimate, (bool, np.bool_)) or not isinstance(decimate, (int, np.integer)) or decimate < 1:
         raise ParameterError(f"kernels: decimate: expected a positive integer, got {decimate!r}")

@@ -110,14 +110,16 @@ def plant_accelerations(plant: VehicleParams, disturbance=None, current=None) ->
 _MAX_STEPS = 1_000_000_000
 
 
-def check_run_size(duration: float, dt: float, record_dt: float, n_steps: int, n_samples: int) -> None:
+def check_run_size(duration: float, dt: float, record_dt: float, n_steps: int, n_samples: int, *,
+                   max_samples: int | None = _MAX_SAMPLES) -> None:
     """The size limits of one run (``simulate`` and the compiled loop alike): at most
-    :data:`_MAX_SAMPLES` recorded samples and :data:`_MAX_STEPS` integration steps, or a
+    ``max_samples`` recorded samples (:data:`_MAX_SAMPLES`; None: no limit, for a batch
+    that keeps only summaries) and :data:`_MAX_STEPS` integration steps, or a
     ParameterError naming ``simulation.duration``."""
-    if n_samples > _MAX_SAMPLES:
+    if max_samples is not None and n_samples > max_samples:
         raise ParameterError(
             f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs {n_samples:.3g} "
-            f"samples; expected at most {_MAX_SAMPLES:.0e} (a shorter duration or a larger record_dt)")
+            f"samples; expected at most {max_samples:.0e} (a shorter duration or a larger record_dt)")
     if n_steps > _MAX_STEPS:
         raise ParameterError(
             f"simulation.duration: {duration:g} s at dt = {dt:g} s is {n_steps:.3g} integration steps; expected at "
