@@ -18,7 +18,7 @@ from .errors import ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
-           "real_array"]
+           "real_array", "as_bool", "as_int", "as_text", "as_series"]
 
 
 def real_array(value: Any) -> NDArray[np.float64]:
@@ -120,6 +120,54 @@ def as_seed(name: str, value: Any) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ConfigError(f"{name}: expected a non-negative integer, got {describe(value)}")
     return int(value)
+
+
+def as_bool(name: str, value: Any) -> bool:
+    """A boolean flag: only ``True``/``False`` (numpy's too); ``"no"`` and ``0`` are
+    not flags (``bool("no")`` is True)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{name}: expected true or false, got {describe(value)}")
+    return bool(value)
+
+
+def as_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """An integer (not a bool, not a float such as 2.0) within ``[minimum, maximum]``."""
+    lo = "" if minimum is None else f" >= {minimum}"
+    hi = "" if maximum is None else f"{' and' if lo else ''} <= {maximum}"
+    what = f"an integer{lo}{hi}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
+    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+        raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
+    return int(value)
+
+
+def as_text(name: str, value: Any, *, nonempty: bool = True) -> str:
+    """A string (optionally non-empty after stripping blanks)."""
+    if not isinstance(value, str) or (nonempty and not value.strip()):
+        what = "a non-empty string" if nonempty else "a string"
+        raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
+    return value
+
+
+def as_series(name: str, value: Any, *, min_length: int = 1, increasing: bool = False) -> NDArray[np.float64]:
+    """A read-only 1-D array of finite real numbers of any length >= ``min_length``;
+    with ``increasing=True`` strictly increasing (sample times)."""
+    what = f"a list of at least {min_length} finite numbers"
+    if increasing:
+        what += " in strictly increasing order"
+    try:
+        a = real_array(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: expected {what}, got {describe(value)}") from None
+    if a.ndim != 1 or a.size < min_length:
+        raise DimensionError(f"{name}: expected {what}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"{name}: expected {what}, got non-finite values")
+    if increasing and a.size > 1 and not np.all(np.diff(a) > 0):
+        k = int(np.argmax(~(np.diff(a) > 0)))
+        raise ParameterError(f"{name}: expected {what}, got {float(a[k])!r} then {float(a[k + 1])!r} at index {k + 1}")
+    return readonly(a)
 
 
 def spd_matrix(name: str, value: Any, *, semi: bool = False, error: type = ParameterError) -> NDArray[np.float64]:
