@@ -53,6 +53,20 @@ def _path_arg(text: str) -> Path:
     return Path(text)
 
 
+def _input_arg(text: str) -> str:
+    """An input file (or bundled name) argument: not empty, and no trailing slash
+    (``Path("s.toml/")`` is ``s.toml``, so ``run s.toml/`` had run the file)."""
+    if text == "":
+        raise argparse.ArgumentTypeError("expected a file, got ''")
+    if text.endswith(("/", os.sep)):
+        raise argparse.ArgumentTypeError(f"{text!r}: a trailing slash names a folder; expected a file")
+    return text
+
+
+def _input_path_arg(text: str) -> Path:
+    return Path(_input_arg(text))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="auvtrack",
@@ -64,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate a scenario file (default: the bundled helix demo)",
                          description="Simulate a scenario and write a results file (netCDF) and a figure (PNG).")
-    run.add_argument("scenario", nargs="?", default=None,
+    run.add_argument("scenario", nargs="?", default=None, type=_input_arg,
                      help="scenario TOML file or bundled scenario name (see 'auvtrack scenarios'); "
                           "default: helix_default")
     run.add_argument("-o", "--output-dir", type=_path_arg, default=Path("."),
@@ -81,8 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot = sub.add_parser("plot", help="redraw the figure from a results file",
                           description="Draw the tracking figure from a results file written by 'auvtrack run'.")
-    plot.add_argument("result", type=_path_arg, help="results file (.nc)")
-    plot.add_argument("more", type=_path_arg, nargs="*", metavar="MORE", help="further results files (with --overlay)")
+    plot.add_argument("result", type=_input_path_arg, help="results file (.nc)")
+    plot.add_argument("more", type=_input_path_arg, nargs="*", metavar="MORE", help="further results files (with --overlay)")
     plot.add_argument("-o", "--output", type=_path_arg, default=None,
                       help="figure path (default: RESULT with .png; RESULT_3d.png with --3d, "
                            "RESULT_overlay.png with --overlay)")
@@ -100,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="run a scenario with several controllers and compare them",
                           description="Run one scenario once per controller (same vehicle, reference, initial "
                                       "state, disturbances and thrusters) and print one table and one overlay figure.")
-    cmp_.add_argument("scenario", help="scenario TOML file or bundled name (e.g. compare_flip)")
+    cmp_.add_argument("scenario", type=_input_arg, help="scenario TOML file or bundled name (e.g. compare_flip)")
     cmp_.add_argument("--controllers", default="geometric,euler_pid,quaternion,sliding_mode,open_loop",
                       help="comma-separated controller types (default: all five)")
     cmp_.add_argument("-o", "--output-dir", type=_path_arg, default=Path("."),
@@ -123,7 +137,9 @@ def _cmd_run(args) -> int:
     out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name
     results = args.results or out / (sc.output.results or f"{name}.nc")
-    figure = None if args.no_figure or sc.output.figure == "" else (args.figure or out / (sc.output.figure or f"{name}.png"))
+    # --figure overrides [output] figure = "" (no figure) as the command line overrides the file
+    figure = None if args.no_figure else (args.figure or (None if sc.output.figure == "" else
+                                                          out / (sc.output.figure or f"{name}.png")))
     _check_outputs(results, figure, _input_files(sc, args.scenario))
     # the figure is drawn in a forked process that imports matplotlib meanwhile (plotting/worker.py)
     from .plotting.worker import FigureProcess
@@ -612,7 +628,7 @@ def _add_sweep_parser(sub) -> None:
                                     "interrupted sweep resumes where it stopped. Exit codes: 0 done, 2 invalid study, "
                                     "3 done but some runs diverged or failed, 4 file error, 130/143 interrupted "
                                     "(finished chunks are kept).")
-    sw.add_argument("study", help="study TOML file or bundled study name (almost_global)")
+    sw.add_argument("study", type=_input_arg, help="study TOML file or bundled study name (almost_global)")
     sw.add_argument("--runs", type=int, default=None, help="number of runs (overrides [study].runs)")
     sw.add_argument("--out", type=_path_arg, default=Path("."), help="folder for the store and figure (default: .)")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -699,7 +715,7 @@ def _add_animate_parser(sub) -> None:
                                     "errors. Writes MP4 where ffmpeg is found, GIF otherwise. Exit codes: 0 ok, "
                                     "2 bad option or format (.mp4 without ffmpeg), 4 file error, 130/143 "
                                     "interrupted (no partial file is left).")
-    an.add_argument("result", type=_path_arg, help="results file (.nc)")
+    an.add_argument("result", type=_input_path_arg, help="results file (.nc)")
     an.add_argument("-o", "--output", type=_path_arg, default=None,
                     help="animation path, .gif or .mp4 (default: RESULT with .mp4 if ffmpeg is found, else .gif)")
     an.add_argument("--fps", type=int, default=20, help="frames per second (default: 20)")

@@ -36,8 +36,11 @@ __all__ = ["PaperRejection", "minimal_vbar_weight"]
 def minimal_vbar_weight(ch: ConingChannel, L: NDArray) -> float:
     """Smallest ``c`` with ``c eps P - L^-1/4 >= 0`` (errata on (31)/(33))."""
     Sinv = ch._sqrtP_inv  # type: ignore[attr-defined]
-    A = Sinv @ np.linalg.inv(L) @ Sinv / (4.0 * ch.eps)
-    return float(np.linalg.eigvalsh(0.5 * (A + A.T)).max())
+    with np.errstate(all="ignore"):
+        A = Sinv @ np.linalg.inv(L) @ Sinv / (4.0 * ch.eps)
+        if not np.all(np.isfinite(A)):  # L or eps P too small for a finite weight: the caller says which
+            return float("inf")
+        return float(np.linalg.eigvalsh(0.5 * (A + A.T)).max())
 
 
 @dataclass(frozen=True, eq=False)

@@ -260,10 +260,11 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
         raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
     if control_rate is None:
         raise NotCompiledError("kernels: continuous control (control_rate=None) is not compiled")
-    from ..sim.simulate import check_hooks
+    from ..sim.simulate import check_hooks, check_vbar_weights
 
     # simulate's type errors first (a NED vector is also a current here)
     check_hooks(current if callable(current) else None, disturbance, compensator, noise, None, metadata)
+    check_vbar_weights(compensator, controller)
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
                                    current=current, disturbance=disturbance, compensator=compensator, noise=noise),
                               control_rate=control_rate, duration=duration)

@@ -11,6 +11,7 @@ See ``docs/scenarios.md`` for the full key reference.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from os import PathLike
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
-from ..errors import AuvtrackError, ConfigError, InputFileError, describe
+from ..errors import AuvtrackError, ConfigError, InputFileError, StabilityError, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
@@ -38,17 +39,27 @@ DEFAULT_SCENARIO = "helix_default"
 # for a number, no "yes" for a boolean; an integer is accepted where a float is expected).
 # TOML arrays arrive as lists, so the tuples themselves are lax; their elements are strict.
 Vec3 = Annotated[tuple[float, float, float], Strict(False)]
+#: an angle in degrees within one turn either way (1e308 degrees is no attitude: every value
+#: that large is a multiple of 360 in floating point)
+AngleDeg = Annotated[float, Field(ge=-360.0, le=360.0)]
+Angles3Deg = Annotated[tuple[AngleDeg, AngleDeg, AngleDeg], Strict(False)]
 Matrix3 = Union[float, Vec3, Annotated[tuple[Vec3, Vec3, Vec3], Strict(False)]]
 
 
 class _Section(BaseModel):
+    def time_scales(self) -> dict[str, float]:
+        """``{scenario key: seconds}``: the shortest times over which this part of the
+        scenario changes (a period, a manoeuvre's length); checked against the step by
+        :func:`_check_time_scales`."""
+        return {}
+
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
 
 class _Attitude(_Section):
     """Attitude as ZYX Euler angles (roll, pitch, yaw) in degrees or a (w, x, y, z) quaternion."""
 
-    attitude_rpy_deg: Vec3 | None = None
+    attitude_rpy_deg: Angles3Deg | None = None
     quaternion_wxyz: Annotated[tuple[float, float, float, float], Strict(False)] | None = None
 
     @model_validator(mode="after")
@@ -106,7 +117,7 @@ class CircleSpec(_Section):
     center: Vec3 = (0.0, 0.0, 0.0)
     radius: float
     speed: float
-    heading_deg: float = 0.0
+    heading_deg: AngleDeg = 0.0
     clockwise: bool = True
 
     def build(self, ctx):
@@ -137,11 +148,14 @@ class ConstantTwistSpec(_Attitude):
 class _Oscillations(_Section):
     """Tangent yaw plus an offset, sinusoidal roll and pitch (degrees and Hz at this edge)."""
 
-    roll_amplitude_deg: float = 12.0
+    roll_amplitude_deg: AngleDeg = 12.0
     pitch_amplitude_deg: float = 10.0
     roll_frequency_hz: float = Field(default=0.02, ge=0)
     pitch_frequency_hz: float = Field(default=0.03, ge=0)
-    yaw_offset_deg: float = 0.0
+    yaw_offset_deg: AngleDeg = 0.0
+
+    def time_scales(self) -> dict[str, float]:
+        return {f"{k}": 1.0 / getattr(self, k) for k in ("roll_frequency_hz", "pitch_frequency_hz") if getattr(self, k) > 0}
 
     def oscillations(self) -> dict[str, float]:
         return dict(roll_amplitude=math.radians(self.roll_amplitude_deg),
@@ -171,9 +185,12 @@ class FigureEightSpec(_Oscillations):
     period: float = Field(default=2 * math.pi / 0.04, gt=0)
     center: Vec3 = (0.0, 0.0, 5.0)
     depth_amplitude: float = 1.0
-    roll_amplitude_deg: float = 10.0
+    roll_amplitude_deg: AngleDeg = 10.0
     pitch_amplitude_deg: float = 8.0
     pitch_frequency_hz: float = Field(default=0.015, ge=0)
+
+    def time_scales(self) -> dict[str, float]:
+        return {**super().time_scales(), "period": self.period}
 
     def build(self, ctx):
         return figure_eight(amplitude_x=self.amplitude_x, amplitude_y=self.amplitude_y,
@@ -189,6 +206,9 @@ class FlipSpec(_Attitude):
     duration: float
     t_start: float = 0.0
     velocity: Vec3 = (0.0, 0.0, 0.0)
+
+    def time_scales(self) -> dict[str, float]:
+        return {"duration": self.duration}
 
     def build(self, ctx):
         return AttitudeFlip(np.array(self.position), self.rotation(), np.array(self.axis), self.duration,
@@ -217,9 +237,14 @@ class ThrustScheduleSpec(_Attitude):
                                   f"{duration:g} s, got {seg.t!r} (the segment would start after the run ends)")
         params = ctx["vehicle"] if self.vehicle is None else _load_vehicle(self.vehicle, ctx["folder"],
                                                                              "trajectory.vehicle")
-        return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
-                              np.radians(self.angular_velocity_deg_s),
-                              [(s.t, s.force, s.torque) for s in self.segments], ctx["duration"])
+        try:
+            return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
+                                  np.radians(self.angular_velocity_deg_s),
+                                  [(s.t, s.force, s.torque) for s in self.segments], ctx["duration"])
+        except ConfigError as exc:  # the library's schedule[i].force_b is the file's segments[i].force
+            msg = re.sub(r"^(ThrustSchedule\.)?schedule\[(\d+)\](\.(t|force|torque)(_b)?)?",
+                         lambda m: f"trajectory.segments[{m[2]}]" + (f".{m[4]}" if m[4] else ""), str(exc))
+            raise type(exc)(msg) from None
 
 
 class CsvSpec(_Section):
@@ -250,7 +275,7 @@ class _MissionSpec(_Section):
     tolerance: float = Field(default=0.5, gt=0)  # m, largest distance of the path from the polygon / waypoints
     turn_radius: float | None = Field(default=None, gt=0)  # m, minimum radius of curvature (default: from tolerance)
     heading: Literal["path", "fixed", "towards"] = "path"
-    heading_deg: float = 0.0  # "fixed": the yaw; "path" / "towards": an offset
+    heading_deg: AngleDeg = 0.0  # "fixed": the yaw; "path" / "towards": an offset
     look_at: Annotated[tuple[float, float], Strict(False)] | None = None  # "towards": (north, east) [m]
     check_feasibility: bool = True  # inverse-dynamics thrust demand against the vehicle's thrusters, before running
     thrust_margin: float = Field(default=0.8, ge=0.01, le=1)  # fraction of each thruster limit the reference may use
@@ -306,8 +331,8 @@ class WaypointsSpec(_MissionSpec):
     type: Literal["waypoints"]
     positions: list[Vec3] = Field(min_length=2)  # NED [m]
     speeds: list[float] | None = None  # per leg [m/s], capped by max_speed
-    headings_deg: list[float] | None = None  # per waypoint (level attitude)
-    attitudes_rpy_deg: list[Vec3] | None = None  # per waypoint
+    headings_deg: list[AngleDeg] | None = None  # per waypoint (level attitude)
+    attitudes_rpy_deg: list[Angles3Deg] | None = None  # per waypoint
     quaternions_wxyz: list[Annotated[tuple[float, float, float, float], Strict(False)]] | None = None
     heading: Literal["path", "fixed", "towards", "waypoints"] | None = None  # default: "waypoints" with attitudes
 
@@ -348,7 +373,7 @@ class SurveySpec(_MissionSpec):
     width: float = Field(gt=0)  # m, across the lines
     line_spacing: float = Field(gt=0)  # m
     depth: float  # m, NED (positive down)
-    orientation_deg: float = 0.0  # direction of the first line, from north
+    orientation_deg: AngleDeg = 0.0  # direction of the first line, from north
     side: Literal["starboard", "port"] = "starboard"  # where the next lines lie
 
     def build(self, ctx):
@@ -466,6 +491,13 @@ class OutputSection(_Section):
             raise ValueError(f"expected a file name without a folder (it is written into --output-dir), got {name!r}")
         return name
 
+    @field_validator("results")
+    @classmethod
+    def _results_named(cls, name: str | None) -> str | None:
+        if name is not None and not name.strip():  # "" had meant the default, silently
+            raise ValueError("expected a file name (leave the key out for <scenario name>.nc), got ''")
+        return name
+
 
 
 # -- disturbances, uncertainty and rejection (Section IV-V) --------------------------------
@@ -540,9 +572,12 @@ class SinusoidSpec(_Limits):
     force_amplitude: Vec3 = (0.0, 0.0, 0.0)
     torque_amplitude: Vec3 = (0.0, 0.0, 0.0)
     frequency_hz: float
-    phase_deg: float = 0.0
+    phase_deg: AngleDeg = 0.0
     bias_force: Vec3 = (0.0, 0.0, 0.0)
     bias_torque: Vec3 = (0.0, 0.0, 0.0)
+
+    def time_scales(self) -> dict[str, float]:
+        return {"frequency_hz": 1.0 / self.frequency_hz} if self.frequency_hz > 0 else {}
 
     def build(self, ctx):
         from ..disturbances import SinusoidWrench
@@ -575,6 +610,9 @@ class InternalModelWrenchSpec(_Section):
     transient_force: Vec3 = (0.0, 0.0, 0.0)
     transient_torque: Vec3 = (0.0, 0.0, 0.0)
     margin: float | None = None  # set: violate the declared bound (15) by this margin
+
+    def time_scales(self) -> dict[str, float]:
+        return {"b_frequency_hz": 1.0 / self.b_frequency_hz} if self.b_frequency_hz > 0 else {}
 
     def build(self, ctx):
         from ..disturbances.internal_model import InternalModelDisturbance
@@ -709,6 +747,12 @@ class ActuatorsSection(_Section):
     def build(self, vehicle: VehicleParams):
         kind = self.type or ("thrusters" if vehicle.thrusters else "ideal")
         if kind == "ideal":
+            unused = sorted(self.model_fields_set - {"type"})
+            if unused:  # the allocation keys configure thrusters, which ideal actuation does not have
+                why = "type = 'ideal'" if self.type else f"vehicle {vehicle.key!r} has no [[thrusters]] layout"
+                raise ConfigError(f"actuators.{unused[0]}: set, but {why}: the demanded wrench is applied as it is "
+                                  f"(no thrusters to allocate to); expected no {', '.join(unused)} key with ideal "
+                                  f"actuation")
             return None
         if not vehicle.thrusters:
             raise ConfigError(f"actuators.type: 'thrusters', but vehicle {vehicle.key!r} has no [[thrusters]] layout")
@@ -1041,6 +1085,29 @@ def _check_size(sim) -> None:
     check_run_size(sim.duration, sim.dt, record_dt, n_steps, n_samples)
 
 
+#: a period or manoeuvre spans at least this many integration steps: RK4 then resolves a
+#: sinusoid to ~1e-4 of its amplitude; a 1 MHz disturbance at dt = 5 ms was aliased silently
+MIN_STEPS_PER_TIME_SCALE = 10
+
+
+def _check_time_scales(sc: Scenario) -> None:
+    """Every time scale of the reference and the disturbances (periods, a flip's length)
+    spans at least :data:`MIN_STEPS_PER_TIME_SCALE` steps of ``simulation.dt``."""
+    dt = sc.simulation.dt
+    parts = [("trajectory", sc.trajectory)] + [(f"disturbance[{i}]", d) for i, d in enumerate(sc.disturbance)]
+    for where, spec in parts:
+        for key, T in spec.time_scales().items():
+            if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
+                hz = key.endswith("_hz")
+                got = f"{1.0 / T:g} Hz (period {T:.3g} s)" if hz else f"{T:g} s"
+                want = (f"<= {1.0 / (MIN_STEPS_PER_TIME_SCALE * dt):.4g} Hz" if hz else
+                        f">= {MIN_STEPS_PER_TIME_SCALE * dt:.4g} s")
+                raise StabilityError(
+                    f"{where}.{key}: {got} is too {'fast' if hz else 'short'} for simulation.dt = {dt:g} s; expected at least "
+                    f"{MIN_STEPS_PER_TIME_SCALE} steps per {'period' if hz or key == 'period' else 'manoeuvre'}, "
+                    f"i.e. {want} (or a smaller dt)")
+
+
 def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuation: bool = False) -> Run:
     """Construct vehicle, trajectory, controller, actuators and initial state; library
     errors are re-raised as :class:`ConfigError` prefixed by the section they came from.
@@ -1063,6 +1130,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
 
     _check_size(sc.simulation)  # before any component is built (a thrust schedule integrates the whole run)
+    _check_time_scales(sc)
     veh = section("vehicle", lambda: _load_vehicle(sc.vehicle.name, sc.folder))
     # the mission's thrust check needs the actuation and a known constant current (docs/missions.md)
     ideal = ideal_actuation or sc.actuators.type == "ideal"

@@ -28,7 +28,7 @@ import numpy as np
 from .. import __version__
 from ..actuators import IdealActuation
 from ..control.errors import tracking_errors
-from ..errors import ParameterError, StabilityError
+from ..errors import GainError, ParameterError, StabilityError
 from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step
 from ..models.params import VehicleParams
@@ -79,16 +79,31 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
             f"simulation.dt: {dt:g} s is too large for the thrusters' time constant {1.0 / actuator_rate:.3g} s; "
             f"expected dt <= {2.0 / actuator_rate:.3g} s"
         )
-    if dt * lam > 2.0:
+    if dt * lam > 2.0 or not math.isfinite(lam):
         raise StabilityError(
             f"simulation.dt: {dt:g} s is too large for stability: the closed loop's fastest rate is "
-            f"{lam:.3g} 1/s, so RK4 needs dt*rate < 2 (limit {RK4_STABILITY_LIMIT}); expected dt <= {2.0 / lam:.3g} s"
+            f"{lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, dt, 2.0)}, so RK4 needs dt*rate < 2 (limit "
+            f"{RK4_STABILITY_LIMIT}); expected dt <= {2.0 / lam:.3g} s" if math.isfinite(lam) else
+            f"simulation.dt: no step is stable: the closed loop's fastest rate is not finite"
+            f"{_rate_cause(plant, controller, speed_scale, dt, 2.0)}; expected finite, physical speeds and gains"
         )
     if control_period is not None and control_period * lam > 1.0:
         raise StabilityError(
-            f"simulation.control_rate_hz: {1 / control_period:g} Hz is too slow for the gains: the closed loop's "
-            f"fastest rate is {lam:.3g} 1/s; expected a rate >= {lam:.3g} Hz (or smaller gains)"
+            f"simulation.control_rate_hz: {1 / control_period:g} Hz is too slow: the closed loop's "
+            f"fastest rate is {lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, control_period, 1.0)}; "
+            f"expected a rate >= {lam:.3g} Hz (or smaller gains)"
         )
+
+
+def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:
+    """What makes the closed loop too fast for the step ``T``: the run's speed (quadratic
+    drag grows with it) when the loop at rest would be slow enough, else the gains."""
+    with np.errstate(all="ignore"):
+        at_rest = closed_loop_rate_bound(plant, controller, 0.0)
+    if math.isfinite(at_rest) and at_rest * T <= limit:
+        return (f" at the run's speed scale {speed_scale:.3g} m/s (reference speed plus initial velocity: quadratic "
+                f"drag; {at_rest:.3g} 1/s at rest)")
+    return " from the controller gains (controller.*) and the vehicle's damping"
 
 
 def plant_accelerations(plant: VehicleParams, disturbance=None, current=None) -> Callable:
@@ -175,6 +190,27 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
         raise TypeError(f"simulate: progress: expected a callable progress(fraction), got {type(progress).__name__}")
     if metadata is not None and not isinstance(metadata, Mapping):
         raise TypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
+
+
+def check_vbar_weights(compensator, controller) -> None:
+    """The weights of ``V_bar`` (33, errata) that the run will record must be finite: a
+    damping gain of 5e-324 is positive, yet ``c = 1/(4 eps lambda_min(L))`` overflows, and
+    the run failed only while writing its results."""
+    if compensator is None:
+        return
+    gains = getattr(controller, "gains", None)
+    with np.errstate(all="ignore"):
+        weights = compensator.vbar_weights(gains)
+    c_phi, W_phi, c_tau, W_tau = weights
+    if all(np.all(np.isfinite(w)) for w in weights):
+        return
+    lam = {name: float(np.linalg.eigvalsh(getattr(gains, name)).min()) for name in ("L_nu", "L_omega")
+           if gains is not None and hasattr(gains, name)}
+    raise GainError(
+        f"controller.L_nu / controller.L_omega: the weights of V_bar (33, errata) for {compensator.kind} compensation "
+        f"are not finite (c_phi = {float(c_phi):.3g}, c_tau = {float(c_tau):.3g}); expected damping gains large "
+        f"enough that c = 1/(4 eps lambda_min(L)) is a finite number, got lambda_min = "
+        + ", ".join(f"{k} {v:.3g}" for k, v in lam.items()))
 
 
 def _check_components(plant, controller, trajectory, initial, actuators) -> None:
@@ -276,6 +312,7 @@ def simulate(
     actuators = IdealActuation() if actuators is None else actuators
     _check_components(plant, controller, trajectory, initial, actuators)
     check_hooks(current, disturbance, compensator, noise, progress, metadata)
+    check_vbar_weights(compensator, controller)
     duration = as_float("simulation.duration", duration, positive=True)
     dt = as_float("simulation.dt", dt, positive=True)
     initial = VehicleState.make(*initial)  # validated private copy

@@ -406,9 +406,12 @@ def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads
     with _quiet():
         for key, members in groups.items():
             s0 = samples[members[0]]
-            sc = build_scenario(study, s0)
-            run = build_run(sc)
-            X = initial_states(sc, run.trajectory, [samples[j].initial_values for j in members])
+            try:
+                sc = build_scenario(study, s0)
+                run = build_run(sc)
+                X = initial_states(sc, run.trajectory, [samples[j].initial_values for j in members])
+            except AuvtrackError as exc:  # a drawn value the scenario refuses: say which run drew it
+                raise type(exc)(f"run {s0.index} (grid cell {s0.cell}, seed {s0.seed}): {exc}") from None
             rows, trajs, path, msg = _simulate_group(sc, run, X, engine, meta.position_tolerance,
                                                      meta.attitude_tolerance_deg, meta.trajectories_every, n_samples)
             if msg:

@@ -115,10 +115,10 @@ class StudyStore:
         shutil.rmtree(tmp, ignore_errors=True)
         try:
             _create_arrays(tmp, groups, {**attrs, "auvtrack_study_format": FORMAT_VERSION})
-            if initial:
-                g = _zarr().open_group(str(tmp), mode="r+", zarr_format=2)
-                for name, data in initial.items():
-                    g[name][:] = data
+            for name, data in (initial or {}).items():  # encoded here: Zarr's writer took hours for 1e8 runs
+                meta = _read_array_meta(tmp, "", name)
+                for ck, blob in _encoded_chunks(name, meta, 0, data):
+                    (tmp / name / ck).write_bytes(blob)
             (tmp / ".progress").mkdir()
             (tmp / ".layout.json").write_text(json.dumps(_layout_to_json(groups)))
             os.rename(tmp, self.path)
@@ -155,22 +155,7 @@ class StudyStore:
         cache = self.__dict__.setdefault("_meta", {})
         m = cache.get((group, name))
         if m is None:
-            import numcodecs
-
-            path = (self.path / group / name if group else self.path / name) / ".zarray"
-            try:
-                z = json.loads(path.read_text())
-            except (OSError, ValueError) as exc:
-                raise ResultFileError(f"store {str(self.path)!r}: array {name!r}: unreadable metadata ({exc})") from None
-            if z.get("zarr_format") != 2 or z.get("filters") or z.get("order", "C") != "C" or \
-                    z.get("dimension_separator", ".") != ".":
-                raise ResultFileError(f"store {str(self.path)!r}: array {name!r}: expected a Zarr 2 array in C "
-                                      f"order without filters, got {z}")
-            dt = np.dtype(z["dtype"])
-            fill = z.get("fill_value")
-            fill = 0 if fill is None else {"NaN": np.nan, "Infinity": np.inf, "-Infinity": -np.inf}.get(fill, fill)
-            codec = numcodecs.get_codec(z["compressor"]) if z.get("compressor") else None
-            m = cache[(group, name)] = (dt, tuple(z["chunks"]), fill, codec)
+            m = cache[(group, name)] = _read_array_meta(self.path, group, name)
         return m
 
     def write(self, key: str, group: str, start: int, arrays: dict[str, np.ndarray]) -> None:
@@ -189,23 +174,10 @@ class StudyStore:
             dest = self.path / group if group else self.path
             moves = []
             for name, data in arrays.items():
-                dt, chunks, fill, codec = self._array_meta(group, name)
-                a = np.asarray(data).astype(dt, copy=False)
-                c0 = chunks[0]
-                if start % c0 or a.shape[1:] != chunks[1:]:
-                    raise ValueError(f"store write {name!r}: rows {start}.. of shape {a.shape} do not align with the "
-                                     f"chunks {chunks}")
                 tmp.mkdir(exist_ok=True)
-                for k in range(start // c0, -(-(start + len(a)) // c0)):
-                    part = a[k * c0 - start:(k + 1) * c0 - start]
-                    if len(part) < c0:  # the last chunk of the array
-                        block = np.full(chunks, fill, dtype=dt)
-                        block[:len(part)] = part
-                        part = block
-                    raw = np.ascontiguousarray(part).tobytes()
-                    ck = ".".join([str(k)] + ["0"] * (len(chunks) - 1))
+                for ck, blob in _encoded_chunks(name, self._array_meta(group, name), start, data):
                     f = tmp / f"{name}.{ck}"  # one flat folder: each directory removed costs ~2 ms here
-                    f.write_bytes(codec.encode(raw) if codec is not None else raw)
+                    f.write_bytes(blob)
                     moves.append((f, dest / name / ck))
             delay = float(os.environ.get("AUVTRACK_TEST_CHUNK_DELAY", "0") or 0)
             for i, (src, dst) in enumerate(moves):
@@ -219,6 +191,46 @@ class StudyStore:
             os.replace(marker_tmp, self._marker(key))
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _read_array_meta(root: Path, group: str, name: str):
+    """``(dtype, chunk shape, fill value, codec)`` of an array from its ``.zarray``."""
+    import numcodecs
+
+    path = (root / group / name if group else root / name) / ".zarray"
+    try:
+        z = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ResultFileError(f"store {str(root)!r}: array {name!r}: unreadable metadata ({exc})") from None
+    if z.get("zarr_format") != 2 or z.get("filters") or z.get("order", "C") != "C" or \
+            z.get("dimension_separator", ".") != ".":
+        raise ResultFileError(f"store {str(root)!r}: array {name!r}: expected a Zarr 2 array in C "
+                              f"order without filters, got {z}")
+    dt = np.dtype(z["dtype"])
+    fill = z.get("fill_value")
+    fill = 0 if fill is None else {"NaN": np.nan, "Infinity": np.inf, "-Infinity": -np.inf}.get(fill, fill)
+    codec = numcodecs.get_codec(z["compressor"]) if z.get("compressor") else None
+    return dt, tuple(z["chunks"]), fill, codec
+
+
+def _encoded_chunks(name: str, meta, start: int, data):
+    """``(chunk key, encoded bytes)`` of rows ``start:start+len(data)`` of an array with
+    ``meta = (dtype, chunks, fill, codec)``, as Zarr 2 stores them; the last chunk of the
+    array is padded with the fill value, as Zarr does."""
+    dt, chunks, fill, codec = meta
+    a = np.asarray(data).astype(dt, copy=False)
+    c0 = chunks[0]
+    if start % c0 or a.shape[1:] != chunks[1:]:
+        raise ValueError(f"store write {name!r}: rows {start}.. of shape {a.shape} do not align with the "
+                         f"chunks {chunks}")
+    for k in range(start // c0, -(-(start + len(a)) // c0)):
+        part = a[k * c0 - start:(k + 1) * c0 - start]
+        if len(part) < c0:  # the last chunk of the array
+            block = np.full(chunks, fill, dtype=dt)
+            block[:len(part)] = part
+            part = block
+        raw = np.ascontiguousarray(part).tobytes()
+        yield ".".join([str(k)] + ["0"] * (len(chunks) - 1)), (codec.encode(raw) if codec is not None else raw)
 
 
 def _layout_to_json(groups):

@@ -36,6 +36,11 @@ INITIAL_PARAMETERS = {"initial.attitude": 4, "initial.position": 3, "initial.vel
                       "initial.angular_velocity_deg_s": 3}
 
 
+#: runs of one study at most (the store is created in ~10 s for 1e8 runs) and per chunk
+MAX_RUNS = 100_000_000
+MAX_CHUNK_SIZE = 1_000_000
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
@@ -43,9 +48,9 @@ class _Section(BaseModel):
 class StudyMeta(_Section):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
-    runs: int | None = Field(default=None, ge=1, le=100_000_000)  # default: the number of grid cells
+    runs: int | None = Field(default=None, ge=1, le=MAX_RUNS)  # default: the number of grid cells
     seed: int = Field(default=0, ge=0)
-    chunk_size: int = Field(default=500, ge=1, le=1_000_000)
+    chunk_size: int = Field(default=500, ge=1, le=MAX_CHUNK_SIZE)
     trajectories_every: int = Field(default=0, ge=0)  # keep every n-th recorded row (0: summaries only)
     position_tolerance: float = Field(default=0.05, gt=0)  # m, settling / convergence
     attitude_tolerance_deg: float = Field(default=2.0, gt=0)
@@ -106,14 +111,19 @@ class Study(_Section):
         return n
 
     def with_overrides(self, runs: int | None = None, chunk_size: int | None = None) -> "Study":
+        from ..validation import as_int
+
         upd = {}
-        if runs is not None:
-            upd["runs"] = int(runs)
+        if runs is not None:  # the schema's limits, named as the command line names them
+            upd["runs"] = as_int("--runs", runs, minimum=1, maximum=MAX_RUNS)
         if chunk_size is not None:
-            upd["chunk_size"] = int(chunk_size)
+            upd["chunk_size"] = as_int("--chunk-size", chunk_size, minimum=1, maximum=MAX_CHUNK_SIZE)
         if not upd:
             return self
-        meta = StudyMeta.model_validate({**self.study.model_dump(exclude_unset=False), **upd})
+        try:
+            meta = StudyMeta.model_validate({**self.study.model_dump(exclude_unset=False), **upd})
+        except ValidationError as exc:
+            raise ConfigError(_format(exc, "study")) from None
         return self.model_copy(update={"study": meta})
 
     def fingerprint(self, include_chunking: bool = True) -> str:

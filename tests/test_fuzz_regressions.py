@@ -1,0 +1,158 @@
+"""Regressions of the session-6 fuzz findings (issue 7): the scenario keys a message names,
+nonsense that used to run, and the study limits. Each test fails on the code before."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvtrack.cli import EXIT_CONFIG, main
+from auvtrack.errors import ConfigError, GainError, StabilityError
+from auvtrack.sim.scenario import build_run, load_scenario, parse_scenario
+
+from scenario_text import station_keeping_text  # tests/scenario_text.py
+
+BASE = station_keeping_text(0.2)
+BUNDLED = Path(__file__).resolve().parents[1] / "src" / "auvtrack" / "scenarios"
+
+
+def _build(text):
+    return build_run(parse_scenario(text, "s.toml"))
+
+
+def _error(text, exc=ConfigError):
+    with pytest.raises(exc) as info:
+        _build(text)
+    return str(info.value)
+
+
+def test_vbar_weight_that_overflows_is_refused_before_the_run(tmp_path, capsys):
+    """controller.L_nu = 5e-324 is positive, but c = 1/(4 eps lambda_min(L)) of (33) is not
+    finite: the run had failed with LinAlgError while writing its results (exit 1)."""
+    text = (BUNDLED / "internal_model_rejection.toml").read_text().replace("L_nu = 30.0", "L_nu = 5e-324")
+    text = text.replace("duration = 60.0", "duration = 0.2")
+    (tmp_path / "s.toml").write_text(text)
+    for engine in ("compiled", "reference"):
+        assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path),
+                     "--engine", engine]) == EXIT_CONFIG
+        err = capsys.readouterr().err
+        assert "controller.L_nu" in err and "V_bar (33" in err and "Traceback" not in err, err
+    assert not list(tmp_path.glob("*.nc"))
+
+
+def test_vbar_weights_of_ordinary_gains_pass():
+    from auvtrack.sim.simulate import check_vbar_weights
+
+    run = build_run(load_scenario(BUNDLED / "internal_model_rejection.toml"))
+    check_vbar_weights(run.compensator, run.controller)  # no error
+    c_phi, _, c_tau, _ = run.compensator.vbar_weights(run.controller.gains)
+    assert 0 < c_phi < np.inf and 0 < c_tau < np.inf
+
+
+def test_step_message_names_the_cause_gains_or_speed(tmp_path, capsys):
+    def err(text):
+        (tmp_path / "s.toml").write_text(text)
+        assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
+        return capsys.readouterr().err
+
+    gains = err(BASE.replace("L_nu = 30.0", "L_nu = 9e18"))
+    assert "simulation.dt" in gains and "from the controller gains" in gains, gains
+    speed = err(BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "line"\nspeed = 1e308'))
+    assert "speed scale" in speed and "expected dt <= 0 s" not in speed, speed
+
+
+@pytest.mark.parametrize("extra, key", [
+    ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [5.0, 0, 0]\nfrequency_hz = 1e6\n',
+     "disturbance[0].frequency_hz"),
+    ('[[disturbance]]\ntype = "constant"\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
+     'frequency_hz = 21.0\n', "disturbance[1].frequency_hz"),
+])
+def test_disturbances_faster_than_the_step_are_refused(extra, key):
+    msg = _error(BASE + extra, StabilityError)
+    assert msg.startswith(key) and "10 steps per period" in msg and "<= 20 Hz" in msg, msg
+
+
+def test_time_scales_at_the_limit_run():
+    ok = BASE + '[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\nfrequency_hz = 20.0\n'
+    assert _build(ok).disturbance is not None
+
+
+def test_a_flip_shorter_than_ten_steps_is_refused():
+    text = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "flip"\nduration = 1e-6')
+    msg = _error(text, StabilityError)
+    assert msg.startswith("trajectory.duration: 1e-06 s is too short") and ">= 0.05 s" in msg, msg
+
+
+def test_thrust_schedule_errors_name_the_segments_key():
+    text = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                        'type = "thrust_schedule"\n[[trajectory.segments]]\nt = 0.1')
+    # the [[trajectory.segments]] table ends [trajectory]: the rest of the file follows it
+    msg = _error(text)
+    assert msg.startswith("trajectory.segments[0].t: expected the first switch time"), msg
+
+
+@pytest.mark.parametrize("line, key", [("attitude_rpy_deg = [1e308, 0, 0]", "initial.attitude_rpy_deg"),
+                                       ("attitude_rpy_deg = [0, 0, 400]", "initial.attitude_rpy_deg")])
+def test_angles_beyond_one_turn_are_refused(line, key):
+    text = BASE.replace("[initial]\n", f"[initial]\n{line}\n")
+    with pytest.raises(ConfigError, match=re.escape(key)):
+        parse_scenario(text, "s.toml")
+
+
+def test_allocation_keys_with_ideal_actuation_are_refused():
+    msg = _error(BASE + '[actuators]\ntype = "ideal"\nallocation = "pseudo_inverse"\n')
+    assert msg.startswith("actuators.allocation: set, but type = 'ideal'"), msg
+    assert _build(BASE + '[actuators]\ntype = "ideal"\n').actuators is None
+
+
+def test_empty_results_name_is_refused_and_figure_option_overrides_an_empty_figure(tmp_path, capsys):
+    with pytest.raises(ConfigError, match="output.results"):
+        parse_scenario(BASE + '[output]\nresults = ""\n', "s.toml")
+    (tmp_path / "s.toml").write_text(BASE + '[output]\nfigure = ""\n')
+    fig = tmp_path / "wanted.png"
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "-o", str(tmp_path), "--figure", str(fig)]) == 0
+    assert fig.is_file()
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "-o", str(tmp_path)]) == 0
+    assert not (tmp_path / "t.png").exists()  # the file's figure = "" still means no figure
+
+
+@pytest.mark.parametrize("cmd", [["run", "{f}/"], ["plot", "{f}/"], ["animate", "{f}/"], ["sweep", "{f}/"],
+                                 ["compare", "{f}/"]])
+def test_a_trailing_slash_on_an_input_file_is_a_usage_error(tmp_path, capsys, cmd):
+    f = tmp_path / "s.toml"
+    f.write_text(BASE)
+    assert main([c.format(f=f) for c in cmd]) == EXIT_CONFIG
+    assert "a trailing slash names a folder" in capsys.readouterr().err
+
+
+def test_study_run_counts_are_checked_and_invalid_draws_name_the_run(tmp_path, capsys):
+    from auvtrack.studies import load_study, run_study
+
+    st = load_study("almost_global")
+    for kw, key in [(dict(runs=0), "--runs"), (dict(runs=2.5), "--runs"), (dict(runs="3"), "--runs"),
+                    (dict(chunk_size=0), "--chunk-size"), (dict(runs=10**9), "--runs")]:
+        with pytest.raises(ConfigError, match=re.escape(key) + ": expected an integer >= 1"):
+            run_study(st, tmp_path, scheduler="serial", max_chunks=0, progress=False, **kw)
+    study = tmp_path / "bad.toml"
+    study.write_text('[study]\nname = "bad"\nruns = 8\nseed = 1\nchunk_size = 8\n'
+                     '[base.scenario]\nname = "b"\n[base.trajectory]\ntype = "station_keeping"\n'
+                     '[base.controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n'
+                     '[base.simulation]\nduration = 1.0\n[base.actuators]\ntype = "ideal"\n'
+                     '[[vary]]\nparameter = "controller.N"\ndistribution = "normal"\nmean = 15.0\nstd = 20.0\n')
+    assert main(["sweep", str(study), "--out", str(tmp_path), "--scheduler", "serial", "--no-figure"]) == EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert re.search(r"run \d+ \(grid cell 0, seed \d+\): controller\.N", err), err
+
+
+def test_a_large_study_store_is_created_quickly_with_its_run_index(tmp_path):
+    """The run index was written through Zarr's own writer, chunk by chunk: 1e8 runs were
+    still being created after minutes. Now it is encoded directly; the store reads back."""
+    from auvtrack.studies import load_study, open_results, run_study
+
+    st = load_study("almost_global")
+    run_study(st, tmp_path, runs=2_000_001, chunk_size=1000, scheduler="serial", max_chunks=0, progress=False)
+    ds = open_results(tmp_path / "almost_global.zarr")
+    run = ds["run"].values
+    assert run.shape == (2_000_001,) and np.array_equal(run, np.arange(2_000_001))
+    assert int(ds["done"].sum()) == 0
