@@ -67,4 +67,7 @@ def test_the_console_script_points_at_console_main():
     import tomllib
 
     project = tomllib.loads((Path(SRC).parent / "pyproject.toml").read_text())
-    assert project["project"]["scripts"]["auvtrack"] == "auvtrack.cli:console_main"
+    assert project["project"]["scripts"]["auvtrack"] == "auvtrack.console:console_main"  # -> cli.console_main
+    from auvtrack import console
+
+    assert "from .cli import console_main" in Path(console.__file__).read_text()

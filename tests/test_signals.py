@@ -124,3 +124,53 @@ def test_dask_local_workers_start_with_sigint_ignored():
     _local_cluster(FakeCluster, 2)
     assert seen == [(signal.SIG_IGN, 2)]  # what the spawned worker processes inherit
     assert signal.getsignal(signal.SIGINT) is before
+
+
+_SIGNAL_DURING_IMPORT = r"""
+import os, signal, sys, time
+import auvtrack
+
+
+class SignalDuringImport:  # a meta-path finder: the signal arrives while auvtrack.cli loads
+    def find_spec(self, name, path=None, target=None):
+        if name == "auvtrack.cli":
+            os.kill(os.getpid(), signal.SIG{sig})
+            time.sleep(0.5)
+        return None
+
+
+sys.meta_path.insert(0, SignalDuringImport())
+from auvtrack.console import console_main
+
+console_main(["--version"])
+"""
+
+
+@pytest.mark.parametrize("sig, code, word", [("INT", 130, "interrupted"), ("TERM", 143, "terminated")])
+def test_a_signal_while_the_program_loads_is_the_documented_exit_without_traceback(sig, code, word):
+    """A Ctrl-C in the first ~0.4 s (numpy and numba loading) printed an import traceback
+    and exited 1: the console entry point now installs handlers before loading the CLI."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import auvtrack
+
+    src = str(Path(auvtrack.__file__).resolve().parents[1])
+    p = subprocess.run([sys.executable, "-c", _SIGNAL_DURING_IMPORT.replace("{sig}", sig)], capture_output=True,
+                       text=True, timeout=60, env=dict(os.environ, PYTHONPATH=src))
+    assert p.returncode == code, p.stderr
+    assert p.stderr.strip() == f"auvtrack: error: {word}" and "Traceback" not in p.stderr
+
+
+def test_the_command_line_loads_without_numpy():
+    """``main`` installs its handlers before any heavy import: importing the CLI (and the
+    package) must not load numpy, netCDF4, scipy or numba."""
+    import subprocess
+    import sys
+
+    code = ("import sys, auvtrack, auvtrack.cli, auvtrack.io.atomic; "
+            "print([m for m in ('numpy', 'scipy', 'netCDF4', 'numba', 'xarray') if m in sys.modules])")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.stdout.strip() == "[]", p.stdout + p.stderr

@@ -17,9 +17,32 @@ from .errors import (  # noqa: E402
     SimulationError,
     StabilityError,
 )
-from .models import VehicleParams, load_vehicle, bundled_vehicles, plant_rhs  # noqa: E402
-from .control import GeometricController, GeometricGains, LinearShaping, LogShaping  # noqa: E402
-from .sim import SimulationResult, TrackingSummary, VehicleState, simulate  # noqa: E402
+
+# The rest is imported on first use (PEP 562): ``import auvtrack.cli`` stays light, so the
+# command line installs its signal handlers before numpy and numba load (a Ctrl-C in the
+# first 0.4 s had printed an import traceback).
+_LAZY = {
+    "VehicleParams": "models", "load_vehicle": "models", "bundled_vehicles": "models", "plant_rhs": "models",
+    "GeometricController": "control", "GeometricGains": "control", "LinearShaping": "control",
+    "LogShaping": "control",
+    "SimulationResult": "sim", "TrackingSummary": "sim", "VehicleState": "sim", "simulate": "sim",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'auvtrack' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # once: later lookups are ordinary attribute reads
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "__version__",

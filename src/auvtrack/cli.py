@@ -536,11 +536,30 @@ def _warn(msg: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (never calls sys.exit itself)."""
-    parser = build_parser()
+    from .io.atomic import SIGNALS, raise_for_signal
+
+    # the handlers first, before numpy loads: a signal from here on is exit 130/143, no traceback
+    main_thread = threading.current_thread() is threading.main_thread()
+    SIGNALS.reset()
+    old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse exits on --help / usage errors
-        return int(exc.code or 0)
+        return _main(argv)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from .io.atomic import SIGNALS, Terminated, check_interrupted
+
+    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse exits on --help / usage errors
+            return int(exc.code or 0)
+    except (KeyboardInterrupt, Terminated):
+        return _interrupted(SIGNALS.first or signal.SIGINT)
     if args.command is None:
         parser.print_help()
         return EXIT_CONFIG
@@ -548,11 +567,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "compare": _cmd_compare, "sweep": _cmd_sweep}
     handlers["animate"] = _cmd_animate
     handlers["report"] = _cmd_report
-    from .io.atomic import SIGNALS, Terminated, check_interrupted, raise_for_signal
-
-    main_thread = threading.current_thread() is threading.main_thread()
-    SIGNALS.reset()
-    old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     try:
         with _quiet_numerics():
             code = handlers[args.command](args)
@@ -573,9 +587,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(exc, (KeyboardInterrupt, Terminated)):  # raised without a signal (tests, callers)
             return _interrupted(signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
         raise
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def _interrupted(signum: int) -> int:

@@ -1,0 +1,29 @@
+"""The ``auvtrack`` program's entry point (the console script and ``python -m auvtrack``).
+
+It only installs provisional SIGINT/SIGTERM handlers and then loads the command line
+(:func:`auvtrack.cli.console_main`), whose own handlers replace them. Until then nothing
+has been read or written, so a signal ends the process at once with the documented exit
+code (130/143) and one line, instead of an import traceback. (The interpreter's own start,
+~50 ms before this module runs, is Python's: a Ctrl-C there prints ``KeyboardInterrupt``.)
+"""
+
+import os
+import signal
+import threading
+
+_MESSAGES = {signal.SIGINT: b"auvtrack: error: interrupted\n", signal.SIGTERM: b"auvtrack: error: terminated\n"}
+
+
+def _end_at_once(signum, frame):  # pragma: no cover - runs in the signalled process
+    os.write(2, _MESSAGES.get(signum, b""))
+    os._exit(128 + signum)
+
+
+def console_main(argv=None) -> None:
+    """Install the provisional handlers, then run :func:`auvtrack.cli.console_main`."""
+    if threading.current_thread() is threading.main_thread():
+        for s in _MESSAGES:
+            signal.signal(s, _end_at_once)
+    from .cli import console_main as run
+
+    run(argv)
