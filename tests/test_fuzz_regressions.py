@@ -156,3 +156,20 @@ def test_a_large_study_store_is_created_quickly_with_its_run_index(tmp_path):
     run = ds["run"].values
     assert run.shape == (2_000_001,) and np.array_equal(run, np.arange(2_000_001))
     assert int(ds["done"].sum()) == 0
+
+
+def test_a_results_name_that_is_not_utf8_fails_before_the_run(tmp_path, capsys):
+    import os
+
+    from auvtrack.errors import ResultFileError
+    from auvtrack.io import read_result
+
+    (tmp_path / "s.toml").write_text(BASE)
+    bad = os.fsdecode(os.fsencode(str(tmp_path)) + b"/\xff\xfe.nc")
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "--results", bad]) == 4
+    out, err = capsys.readouterr()
+    assert "expected a file name in UTF-8" in err and out == "", (out, err)  # no summary: nothing ran
+    assert os.listdir(tmp_path) == ["s.toml"]
+    Path(bad).write_bytes(b"")  # a file of that name exists: reading it is refused by name, not "does not exist"
+    with pytest.raises(ResultFileError, match="expected a file name in UTF-8"):
+        read_result(bad)

@@ -114,6 +114,16 @@ def figure_formats(suffix: str | None = None) -> dict[str, str]:
     return formats
 
 
+def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> None:
+    """``error`` unless ``path`` can be spelled in UTF-8: netCDF-C opens files by a UTF-8
+    name, so a name with undecodable bytes (``\\xff.nc``) failed only after the run."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(f"{_label(path, what)}: expected a file name in UTF-8 (netCDF and the figure writers "
+                    f"need one), got undecodable bytes") from None
+
+
 def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, str] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written: its folder exists, is a folder
     and is writable (a probe file is created and removed), and ``path`` is not a folder or
@@ -132,6 +142,7 @@ def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, s
                 f"{', '.join('.' + k for k in sorted(formats))}, got "
                 + (f"'.{suffix}'" if suffix else "no suffix")
             )
+    check_utf8_name(p, what, ResultFileError)
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.exists():
         raise ResultFileError(f"{_label(p, what)}: folder {describe(str(folder))} does not exist")

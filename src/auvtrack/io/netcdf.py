@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import InputFileError, ResultFileError
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
-from .files import check_input_file
+from .files import check_input_file, check_utf8_name
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
 
 __all__ = ["result_to_dataset", "save_result", "read_result", "thin_indices"]
@@ -128,6 +128,7 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
     label = f"results file {str(path)!r}"
     try:
         check_input_file(path, "results file")
+        check_utf8_name(Path(path), "results file", InputFileError)
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
     wanted = list(RESULT_VARIABLES) if variables is None else list(dict.fromkeys(variables))
