@@ -145,7 +145,25 @@ def _huge_cases():
         ["simulation.duration"], []
 
 
-CLI_CASES = [c for gen in (_encoding_cases, _format_cases, _path_cases, _type_cases, _huge_cases) for c in gen()]
+def _nonsense_cases():
+    """Values that ran and meant nothing, or failed with the wrong name (session 6)."""
+    yield "1 MHz disturbance", {"s.toml": (CLI_BASE + '[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [5.0, 0, 0]'
+                                           '\nfrequency_hz = 1e6\n').encode()}, ["disturbance[0].frequency_hz"], []
+    yield "flip in 1 us", {"s.toml": _with_traj('type = "flip"\nduration = 1e-6').encode()}, ["trajectory.duration"], []
+    yield "attitude 1e308 deg", {"s.toml": CLI_BASE.replace("[simulation]", "[initial]\nattitude_rpy_deg = [1e308, 0, 0]"
+                                                            "\n[simulation]").encode()}, ["initial.attitude_rpy_deg"], []
+    yield "results empty", {"s.toml": (CLI_BASE + '[output]\nresults = ""\n').encode()}, ["output.results"], []
+    yield "allocation, ideal", {"s.toml": (CLI_BASE + '[actuators]\ntype = "ideal"\nforce_weight = 2.0\n').encode()}, \
+        ["actuators.force_weight"], []
+    yield "segments t = 0.1", {"s.toml": _with_traj('type = "thrust_schedule"\n[[trajectory.segments]]\nt = 0.1')
+                               .encode()}, ["trajectory.segments[0].t"], []
+    yield "speed 1e308", {"s.toml": _with_traj('type = "line"\nspeed = 1e308').encode()}, ["speed scale"], []
+    yield "scenario/", {"s.toml": CLI_BASE.encode()}, ["trailing slash"], ["{d}/../s.toml/"]
+    yield "results not UTF-8", {"s.toml": CLI_BASE.encode()}, ["UTF-8"], ["--results", "{d}/\udcff.nc"]
+
+
+CLI_CASES = [c for gen in (_encoding_cases, _format_cases, _path_cases, _type_cases, _huge_cases, _nonsense_cases)
+             for c in gen()]
 
 
 @pytest.mark.parametrize("label, files, names, extra", CLI_CASES, ids=[c[0] for c in CLI_CASES])
