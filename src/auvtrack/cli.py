@@ -641,7 +641,7 @@ def _add_sweep_parser(sub) -> None:
                                     "(finished chunks are kept).")
     sw.add_argument("study", type=_input_arg, help="study TOML file or bundled study name (almost_global)")
     sw.add_argument("--runs", type=int, default=None, help="number of runs (overrides [study].runs)")
-    sw.add_argument("--out", type=_path_arg, default=Path("."), help="folder for the store and figure (default: .)")
+    sw.add_argument("-o", "--out", type=_path_arg, default=Path("."), help="folder for the store and figure (default: .)")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="Dask scheduler address (tcp://host:8786), 'local' (default: a LocalCluster, one process "
                          "per core, unless Dask's configuration names a scheduler) or 'serial' (this process)")
@@ -767,7 +767,7 @@ def _add_report_parser(sub) -> None:
                                     "into place when complete. Exit codes: 0 written, 2 invalid option or a missing "
                                     "extra (matplotlib, zarr), 4 DIR cannot be written (a file, not writable, a folder "
                                     "of other files), 130/143 interrupted (DIR unchanged, nothing left behind).")
-    rp.add_argument("--out", type=_path_arg, default=Path("report"),
+    rp.add_argument("-o", "--out", type=_path_arg, default=Path("report"),
                     help="report folder (default: report); created, or replaced when it holds a previous report")
     rp.add_argument("--quick", action="store_true",
                     help="reduced durations and study size (about a minute on 2 cores); stated in the report")
