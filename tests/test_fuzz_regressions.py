@@ -173,3 +173,34 @@ def test_a_results_name_that_is_not_utf8_fails_before_the_run(tmp_path, capsys):
     Path(bad).write_bytes(b"")  # a file of that name exists: reading it is refused by name, not "does not exist"
     with pytest.raises(ResultFileError, match="expected a file name in UTF-8"):
         read_result(bad)
+
+
+def _traj(t):
+    return BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', t)
+
+
+@pytest.mark.parametrize("text, key", [
+    (_traj('type = "circle"\nradius = 2.0\nspeed = 0.0'), "trajectory.speed"),
+    (_traj('type = "circle"\nradius = 0.0\nspeed = 1.0'), "trajectory.radius:"),
+    (_traj('type = "helix_attitude"\npitch_amplitude_deg = 100.0'), "trajectory.pitch_amplitude_deg:"),
+    (_traj('type = "survey"\nlength = 10.0\nwidth = 10.0\nline_spacing = 5.0\ndepth = 1e308'),
+     "trajectory.origin / length / width / depth:"),
+    (BASE.replace("[initial]\n", "[initial]\nquaternion_wxyz = [0.0, 0.0, 0.0, 0.0]\n"), "initial.quaternion_wxyz:"),
+    (BASE + '[[disturbance]]\ntype = "constant"\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
+            'frequency_hz = -0.1\n', "disturbance[1].frequency_hz:"),
+])
+def test_library_errors_are_named_by_the_scenario_key(text, key):
+    """Library parameter names (angular_rate, pitch, positions, quaternion) had led the
+    messages; now the key of the file does, with the disturbance's index."""
+    assert _error(text).startswith(key)
+
+
+def test_keyed_message_leaves_other_messages_alone():
+    from auvtrack.sim.scenario import CircleSpec, keyed_message
+
+    spec = CircleSpec(type="circle", radius=1.0, speed=1.0)
+    assert keyed_message("trajectory", spec, "angular_rate: expected x") == "trajectory.speed / radius: expected x"
+    assert keyed_message("trajectory", spec, "ConstantTwist.radius: bad") == "trajectory.radius: bad"
+    assert keyed_message("trajectory", spec, "unknown_name: bad") == "unknown_name: bad"
+    assert keyed_message("trajectory", spec, "trajectory.radius: bad") == "trajectory.radius: bad"
+    assert keyed_message("trajectory", spec, "a sentence: with a colon") == "a sentence: with a colon"

@@ -47,6 +47,10 @@ Matrix3 = Union[float, Vec3, Annotated[tuple[Vec3, Vec3, Vec3], Strict(False)]]
 
 
 class _Section(BaseModel):
+    #: library parameter -> scenario key, for the messages of errors raised while building
+    #: (:func:`keyed_message`); a parameter that is also a key of the section needs no entry
+    _KEYS: ClassVar[dict[str, str]] = {}
+
     def time_scales(self) -> dict[str, float]:
         """``{scenario key: seconds}``: the shortest times over which this part of the
         scenario changes (a period, a manoeuvre's length); checked against the step by
@@ -58,6 +62,11 @@ class _Section(BaseModel):
 
 class _Attitude(_Section):
     """Attitude as ZYX Euler angles (roll, pitch, yaw) in degrees or a (w, x, y, z) quaternion."""
+
+    _KEYS: ClassVar[dict[str, str]] = {"quaternion": "quaternion_wxyz", "q": "quaternion_wxyz",
+                                       "R_nb": "attitude_rpy_deg / quaternion_wxyz",
+                                       "R_nr": "attitude_rpy_deg / quaternion_wxyz",
+                                       "p_n": "position", "nu_b": "velocity", "omega_b": "angular_velocity_deg_s"}
 
     attitude_rpy_deg: Angles3Deg | None = None
     quaternion_wxyz: Annotated[tuple[float, float, float, float], Strict(False)] | None = None
@@ -114,6 +123,7 @@ class LineSpec(_Attitude):
 
 class CircleSpec(_Section):
     type: Literal["circle"]
+    _KEYS: ClassVar[dict[str, str]] = {"angular_rate": "speed / radius", "center_n": "center"}
     center: Vec3 = (0.0, 0.0, 0.0)
     radius: float
     speed: float
@@ -154,6 +164,12 @@ class _Oscillations(_Section):
     pitch_frequency_hz: float = Field(default=0.03, ge=0)
     yaw_offset_deg: AngleDeg = 0.0
 
+    _KEYS: ClassVar[dict[str, str]] = {
+        "pitch": "pitch_amplitude_deg", "roll": "roll_amplitude_deg", "roll_amplitude": "roll_amplitude_deg",
+        "pitch_amplitude": "pitch_amplitude_deg", "roll_frequency": "roll_frequency_hz",
+        "pitch_frequency": "pitch_frequency_hz", "yaw_offset": "yaw_offset_deg", "angular_rate": "speed / radius",
+        "center_n": "center"}
+
     def time_scales(self) -> dict[str, float]:
         return {f"{k}": 1.0 / getattr(self, k) for k in ("roll_frequency_hz", "pitch_frequency_hz") if getattr(self, k) > 0}
 
@@ -188,6 +204,8 @@ class FigureEightSpec(_Oscillations):
     roll_amplitude_deg: AngleDeg = 10.0
     pitch_amplitude_deg: float = 8.0
     pitch_frequency_hz: float = Field(default=0.015, ge=0)
+
+    _KEYS: ClassVar[dict[str, str]] = {**_Oscillations._KEYS, "angular_rate": "period", "center_n": "center"}
 
     def time_scales(self) -> dict[str, float]:
         return {**super().time_scales(), "period": self.period}
@@ -375,6 +393,9 @@ class SurveySpec(_MissionSpec):
     depth: float  # m, NED (positive down)
     orientation_deg: AngleDeg = 0.0  # direction of the first line, from north
     side: Literal["starboard", "port"] = "starboard"  # where the next lines lie
+
+    _KEYS: ClassVar[dict[str, str]] = {**_MissionSpec._KEYS, "waypoints": "origin / length / width / depth",
+                                       "positions": "origin / length / width / depth"}
 
     def build(self, ctx):
         from ..trajectories import survey
@@ -569,6 +590,7 @@ class StepsSpec(_Limits):
 
 class SinusoidSpec(_Limits):
     type: Literal["sinusoid"]
+    _KEYS: ClassVar[dict[str, str]] = {"frequency": "frequency_hz", "phase": "phase_deg"}
     force_amplitude: Vec3 = (0.0, 0.0, 0.0)
     torque_amplitude: Vec3 = (0.0, 0.0, 0.0)
     frequency_hz: float
@@ -1050,6 +1072,30 @@ SCENARIO_KEYS: dict[str, dict[str, str]] = {
 }
 
 
+def keyed_message(section: str, spec: object, message: str) -> str:
+    """``message`` of a library error raised while building ``section`` from ``spec``, led by
+    the scenario key: ``"angular_rate: ..."`` from a circle is ``"trajectory.speed / radius:
+    ..."``, ``"radius: ..."`` is ``"trajectory.radius: ..."``. The leading name (its last
+    dotted part, with an index ``[i]``) is looked up in the spec's ``_KEYS``, then among its
+    keys; a message whose name is neither, or that already starts with ``section``, is
+    returned unchanged."""
+    if message.startswith(section):
+        return message
+    m = re.match(r"^([A-Za-z_][\w.]*)(\[\d+\])?((?:\.\w+)*):(.*)$", message, re.S)
+    if m is None or spec is None:
+        return message
+    name = m[1].rsplit(".", 1)[-1]
+    keys = getattr(type(spec), "_KEYS", {})
+    fields = getattr(type(spec), "model_fields", {})
+    if name in keys:
+        key = keys[name]
+    elif name in fields:
+        key = name
+    else:
+        return message
+    return f"{section}.{key}{m[2] or ''}{m[3] or ''}:{m[4]}"
+
+
 def scenario_message(section: str, message: str) -> str:
     """``message`` of a library error raised while building ``section``, with the library's
     parameter name at its start replaced by the scenario key (:data:`SCENARIO_KEYS`).
@@ -1114,14 +1160,15 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
 
     ``controller_type`` replaces ``[controller] type`` (for comparisons);
     ``ideal_actuation`` applies the demanded wrench whatever ``[actuators]`` says."""
-    def section(name, fn):
+    def section(name, fn, spec=None):
         try:
             return fn()
         except ConfigError as exc:
-            msg = scenario_message(name, str(exc))
+            msg = keyed_message(name, spec, scenario_message(name, str(exc)))
             raise ConfigError(msg if msg.startswith(name) else f"{name}: {msg}") from None
         except AuvtrackError as exc:
-            raise ConfigError(f"{name}: {scenario_message(name, str(exc))}") from None
+            msg = keyed_message(name, spec, scenario_message(name, str(exc)))
+            raise ConfigError(msg if msg.startswith(name) else f"{name}: {msg}") from None
         except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
         except ValueError as exc:
@@ -1136,7 +1183,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     ideal = ideal_actuation or sc.actuators.type == "ideal"
     ctx = {"vehicle": veh, "folder": sc.folder, "duration": sc.simulation.duration, "ideal_actuation": ideal,
            "current": sc.current}
-    traj: Trajectory = section("trajectory", lambda: sc.trajectory.build(ctx))
+    traj: Trajectory = section("trajectory", lambda: sc.trajectory.build(ctx), sc.trajectory)
     model = veh
     if sc.mismatch is not None:
         from ..disturbances import mismatched
@@ -1145,17 +1192,17 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
         model = section("mismatch", lambda: mismatched(veh, M=mm.M, J=mm.J, damping=mm.damping, W=mm.W, B=mm.B,
                                                        r_B=mm.r_B, seed=mm.seed))
     ctrl = section("controller", lambda: build_controller(sc.controller, model, controller_type))
-    actuators = None if ideal_actuation else section("actuators", lambda: sc.actuators.build(veh))
+    actuators = None if ideal_actuation else section("actuators", lambda: sc.actuators.build(veh), sc.actuators)
     ctx["internal_model"] = (section("internal_model", sc.internal_model.build)
                              if sc.internal_model is not None else None)
-    parts = [section("disturbance", lambda d=d: d.build(ctx)) for d in sc.disturbance]
+    parts = [section(f"disturbance[{i}]", lambda d=d: d.build(ctx), d) for i, d in enumerate(sc.disturbance)]
     if len(parts) > 1:
         from ..disturbances import SumOfWrenches
 
         disturbance = SumOfWrenches(parts)
     else:
         disturbance = parts[0] if parts else None
-    current = section("current", lambda: sc.current.build(ctx)) if sc.current is not None else None
+    current = section("current", lambda: sc.current.build(ctx), sc.current) if sc.current is not None else None
     noise = None
     if sc.noise is not None:
         from ..disturbances import MeasurementNoise
@@ -1177,7 +1224,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
         return VehicleState.make(r0.p_n + r0.R_nr @ x, r0.R_nr @ Q, np.array(ini.velocity) + Q.T @ nu_r,
                                  np.radians(ini.angular_velocity_deg_s) + Q.T @ r0.omega_r)
 
-    x0 = section("initial", initial)
+    x0 = section("initial", initial, sc.initial)
     return Run(scenario=sc, plant=veh, controller=ctrl, trajectory=traj, initial=x0, disturbance=disturbance,
                current=current, noise=noise, compensator=compensator, actuators=actuators)
 
