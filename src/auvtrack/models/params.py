@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from ..conventions import G_STANDARD
 from ..errors import ConfigError, DimensionError, ParameterError, describe
-from ..validation import as_float, as_vector, readonly, spd_matrix
+from ..validation import as_bool, as_float, as_text, as_vector, readonly, spd_matrix
 
 __all__ = ["Provenance", "Thruster", "VehicleParams", "load_vehicle", "bundled_vehicles"]
 
@@ -50,6 +50,12 @@ class Provenance:
     source: str
     status: str
     note: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("unit", "source", "note"):
+            as_text(f"Provenance.{name}", getattr(self, name), nonempty=False)
+        if not isinstance(self.status, str) or self.status not in _STATUSES:
+            raise ConfigError(f"Provenance.status: expected one of {_STATUSES}, got {describe(self.status)}")
 
 
 @dataclass(frozen=True)
@@ -85,7 +91,7 @@ class Thruster:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "name", str(self.name))
+        set_(self, "name", as_text("Thruster.name", self.name))
         set_(self, "position_b", tuple(as_vector("Thruster.position_b", self.position_b).tolist()))
         d = as_vector("Thruster.direction_b", self.direction_b)
         norm = float(np.linalg.norm(d))
@@ -97,8 +103,39 @@ class Thruster:
             set_(self, name, as_float(f"Thruster.{name}", getattr(self, name), positive=True))
         if self.time_constant_s is not None:
             set_(self, "time_constant_s", as_float("Thruster.time_constant_s", self.time_constant_s, positive=True))
-        if self.status not in _STATUSES + ("",):
+        as_text("Thruster.source", self.source, nonempty=False)
+        if not isinstance(self.status, str) or self.status not in _STATUSES + ("",):
             raise ParameterError(f"Thruster.status: expected one of {_STATUSES} or '', got {describe(self.status)}")
+
+
+def check_rigid_inertia(name: str, J: NDArray[np.float64]) -> None:
+    """The principal moments ``J1 <= J2 <= J3`` of a rigid body's inertia (a symmetric
+    positive definite 3x3 matrix) satisfy the triangle inequality ``J1 + J2 >= J3``
+    (``J1 + J2 - J3 = 2 int x3^2 dm >= 0`` in principal axes; equality for a lamina).
+    Raises :class:`~auvtrack.errors.ParameterError` naming ``name`` and the moments.
+    Only for a rigid body: added inertia and the total ``J`` need not satisfy it."""
+    moments = np.linalg.eigvalsh(J)  # ascending
+    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9):  # rounding slack for a lamina
+        raise ParameterError(
+            f"{name}: expected the inertia of a rigid body, whose principal moments satisfy J1 + J2 >= J3 "
+            f"(triangle inequality), got principal moments {np.round(moments, 12).tolist()} kg m^2 "
+            f"({moments[0]:.6g} + {moments[1]:.6g} < {moments[2]:.6g})")
+
+
+def _thrusters(value: Any) -> tuple[Thruster, ...]:
+    """A tuple of :class:`Thruster` with distinct names."""
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+        raise ConfigError(f"VehicleParams.thrusters: expected a sequence of Thruster, got {describe(value)}")
+    ths = tuple(value)
+    for i, th in enumerate(ths):
+        if not isinstance(th, Thruster):
+            raise ConfigError(f"VehicleParams.thrusters[{i}]: expected a Thruster, got {describe(th)}")
+    names = [th.name for th in ths]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ParameterError(f"VehicleParams.thrusters: expected distinct thruster names, got {dup} more than once "
+                             f"(names {names})")
+    return ths
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,7 +149,9 @@ class VehicleParams:
     volume : float
         Displaced volume [m^3]; buoyancy ``B = rho g volume``.
     inertia_cg : ndarray (3, 3)
-        Rigid-body inertia about C_G in body axes [kg m^2].
+        Rigid-body inertia about C_G in body axes [kg m^2]: symmetric positive definite,
+        principal moments satisfying the triangle inequality ``J1 + J2 >= J3``
+        (:func:`check_rigid_inertia`; not required of the added or total inertia).
     added_mass, added_inertia : ndarray (3, 3)
         Added mass [kg] and added inertia [kg m^2], positive semi-definite magnitudes
         (``-X_udot`` etc.).
@@ -124,7 +163,9 @@ class VehicleParams:
     rho, g : float
         Water density [kg/m^3] and gravity [m/s^2].
     thrusters : tuple of Thruster
-        Actuator layout (used by thrust allocation, not by the plant).
+        Actuator layout (used by thrust allocation, not by the plant), distinct names.
+    key, name : str
+        Non-empty; ``description`` a string, ``approximate`` a bool (not ``"no"``).
 
     Derived: ``M = m I + added_mass`` and ``J = inertia_cg + added_inertia`` (the paper's
     M and J), ``W = m g``, ``B = rho g volume``.
@@ -169,9 +210,19 @@ class VehicleParams:
                     f"got {arr.tolist()}"
                 )
             set_(self, name, arr)
-        set_(self, "provenance", MappingProxyType(dict(self.provenance)))
-        set_(self, "sources", MappingProxyType(dict(self.sources)))
-        set_(self, "thrusters", tuple(self.thrusters))
+        check_rigid_inertia("VehicleParams.inertia_cg", self.inertia_cg)
+        set_(self, "key", as_text("VehicleParams.key", self.key))
+        set_(self, "name", as_text("VehicleParams.name", self.name))
+        set_(self, "description", as_text("VehicleParams.description", self.description, nonempty=False))
+        set_(self, "approximate", as_bool("VehicleParams.approximate", self.approximate))
+        set_(self, "thrusters", _thrusters(self.thrusters))
+        for name, kind in (("provenance", Provenance), ("sources", str)):
+            value = getattr(self, name)
+            if not isinstance(value, Mapping) or not all(
+                    isinstance(k, str) and isinstance(v, kind) for k, v in value.items()):
+                raise ConfigError(f"VehicleParams.{name}: expected a mapping of names to "
+                                  f"{'Provenance' if kind is Provenance else 'strings'}, got {describe(value)}")
+            set_(self, name, MappingProxyType(dict(value)))
         M = self.mass * np.eye(3) + self.added_mass
         J = self.inertia_cg + self.added_inertia
         set_(self, "_M", spd_matrix("VehicleParams.M (mass + added mass)", M))
@@ -417,6 +468,12 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
         except ParameterError as exc:
             raise _translate(exc, "Thruster", _THRUSTER_KEYS, f"{where}.") from None
 
+    seen: dict[str, int] = {}
+    for i, th in enumerate(thrusters):
+        if th.name in seen:
+            raise ParameterError(f"{origin}: thrusters[{i}].name: expected a name not used by another thruster, got "
+                                 f"{th.name!r} (also thrusters[{seen[th.name]}].name)")
+        seen[th.name] = i
     # the file keys of each VehicleParams field, for its messages
     field_keys = {name: " / ".join(keys.get(name, [name])) for name in
                   ("mass", "rho", "g", "inertia_cg", "added_mass", "added_inertia", "r_B")}

@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import STATE_SIZE
-from ..errors import DimensionError
+from ..errors import ConfigError, DimensionError, describe
 from ..geometry import cross, hat
+from ..validation import real_array
 from .params import VehicleParams
 
 __all__ = [
@@ -45,6 +46,39 @@ __all__ = [
     "kinetic_energy",
     "spatial_impulse",
 ]
+
+
+def _check_params(fn: str, params) -> None:
+    if not isinstance(params, VehicleParams):
+        raise ConfigError(f"{fn}: params: expected a VehicleParams (auvtrack.load_vehicle), got {describe(params)}")
+
+
+def _sample(fn: str, name: str, a, shape: tuple[int, ...]) -> NDArray:
+    """``a`` as a float array of ``shape`` (one sample); a float ndarray of that shape is
+    returned as it is (the per-step path: two attribute tests, no copy). NaN passes (a
+    diverging run is detected by the loop, not here)."""
+    if type(a) is np.ndarray and a.shape == shape and a.dtype.kind == "f":
+        return a
+    try:
+        arr = real_array(a)
+    except TypeError:
+        raise ConfigError(f"{fn}: {name}: expected an array of real numbers of shape {shape}, "
+                          f"got {describe(a)}") from None
+    if arr.shape != shape:
+        raise DimensionError(f"{fn}: {name}: expected shape {shape}, got {describe(a)} of shape {arr.shape}")
+    return arr
+
+
+def _batch(fn: str, name: str, a, tail: tuple[int, ...]) -> NDArray:
+    """``a`` as a float array of shape ``(..., *tail)``."""
+    try:
+        arr = real_array(a)
+    except TypeError:
+        raise ConfigError(f"{fn}: {name}: expected an array of real numbers of shape (..., "
+                          f"{', '.join(map(str, tail))}), got {describe(a)}") from None
+    if arr.shape[arr.ndim - len(tail):] != tail or arr.ndim < len(tail):
+        raise DimensionError(f"{fn}: {name}: expected shape (..., {', '.join(map(str, tail))}), got shape {arr.shape}")
+    return arr
 
 
 def drag_force(nu_rel_b: NDArray, params: VehicleParams) -> NDArray:
@@ -79,6 +113,11 @@ def body_accelerations(
     ``force_b``/``torque_b`` are ``phi_c + phi_u`` and ``tau_c + tau_u``. ``v_c_n`` and
     ``a_c_n`` are the current velocity and its rate in NED (``None`` = still water).
     """
+    _check_params("body_accelerations", params)
+    fn = "body_accelerations"
+    R_nb = _sample(fn, "R_nb", R_nb, (3, 3))
+    nu_b, omega_b = _sample(fn, "nu_b", nu_b, (3,)), _sample(fn, "omega_b", omega_b, (3,))
+    force_b, torque_b = _sample(fn, "force_b", force_b, (3,)), _sample(fn, "torque_b", torque_b, (3,))
     if v_c_n is None:
         f_nom, t_nom = nominal_wrench(R_nb, nu_b, omega_b, params)  # (2), errata
         return params.M_inv @ (f_nom + force_b), params.J_inv @ (t_nom + torque_b)
@@ -147,7 +186,9 @@ def plant_rhs(t: float, x: NDArray, u: NDArray, params: VehicleParams,
     ``disturbance`` a :class:`~auvtrack.disturbances.WrenchDisturbance` or ``None``.
     Returns ``dx/dt`` with ``dR/dt = R hat(Omega)`` (eq. (1)).
     """
-    p, R, nu, om = unpack_state(np.asarray(x, dtype=float))
+    _check_params("plant_rhs", params)
+    p, R, nu, om = unpack_state(_sample("plant_rhs", "x", x, (STATE_SIZE,)))
+    u = _sample("plant_rhs", "u", u, (6,))
     force, torque = u[:3], u[3:]
     dp = R @ nu  # (1)
     if disturbance is not None:
@@ -161,7 +202,10 @@ def plant_rhs(t: float, x: NDArray, u: NDArray, params: VehicleParams,
 
 
 def kinetic_energy(nu_b: NDArray, omega_b: NDArray, params: VehicleParams) -> NDArray:
-    """``T = nu'M nu/2 + Omega'J Omega/2`` (body plus added fluid kinetic energy) [J]."""
+    """``T = nu'M nu/2 + Omega'J Omega/2`` (body plus added fluid kinetic energy) [J];
+    ``nu_b``, ``omega_b`` of shape (..., 3)."""
+    _check_params("kinetic_energy", params)
+    nu_b, omega_b = _batch("kinetic_energy", "nu_b", nu_b, (3,)), _batch("kinetic_energy", "omega_b", omega_b, (3,))
     return 0.5 * np.einsum("...i,ij,...j->...", nu_b, params.M, nu_b) + 0.5 * np.einsum(
         "...i,ij,...j->...", omega_b, params.J, omega_b
     )
@@ -170,7 +214,12 @@ def kinetic_energy(nu_b: NDArray, omega_b: NDArray, params: VehicleParams) -> ND
 def spatial_impulse(p_n: NDArray, R_nb: NDArray, nu_b: NDArray, omega_b: NDArray,
                     params: VehicleParams) -> tuple[NDArray, NDArray]:
     """Linear and angular impulse in NED about its origin: ``P = R M nu`` and
-    ``Pi = R J Omega + p x P``. Conserved in an ideal fluid (Kirchhoff)."""
+    ``Pi = R J Omega + p x P``. Conserved in an ideal fluid (Kirchhoff). Shapes (..., 3)
+    and (..., 3, 3)."""
+    fn = "spatial_impulse"
+    _check_params(fn, params)
+    p_n, nu_b, omega_b = (_batch(fn, n, a, (3,)) for n, a in (("p_n", p_n), ("nu_b", nu_b), ("omega_b", omega_b)))
+    R_nb = _batch(fn, "R_nb", R_nb, (3, 3))
     P = np.einsum("...ij,...j->...i", R_nb, nu_b @ params.M.T)
     Pi = np.einsum("...ij,...j->...i", R_nb, omega_b @ params.J.T) + cross(p_n, P)
     return P, Pi
