@@ -25,6 +25,20 @@ def thrusters_from_vehicle(vehicle, allocation: str = "saturating", force_weight
     """
     import dataclasses
 
+    from ..errors import ConfigError, describe
+    from ..models.params import VehicleParams
+    from ..validation import as_bool, as_float
+
+    if not isinstance(vehicle, VehicleParams):
+        raise ConfigError(f"thrusters_from_vehicle: vehicle: expected a VehicleParams (auvtrack.load_vehicle), "
+                          f"got {describe(vehicle)}")
+
+    if not isinstance(allocation, str) or allocation not in ("saturating", "pseudo_inverse"):
+        raise ConfigError(f"thrusters_from_vehicle: allocation: expected 'saturating' or 'pseudo_inverse', "
+                          f"got {describe(allocation)}")
+    force_weight = as_float("thrusters_from_vehicle: force_weight", force_weight, positive=True)
+    torque_weight = as_float("thrusters_from_vehicle: torque_weight", torque_weight, positive=True)
+    dynamics = as_bool("thrusters_from_vehicle: dynamics", dynamics)
     layout = ThrusterLayout.from_vehicle(vehicle)
     if not dynamics and layout.time_constants is not None:
         layout = dataclasses.replace(layout, time_constants=None)

@@ -54,20 +54,41 @@ from operator import mul as _mul, sub as _sub
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DimensionError, ParameterError, describe
+from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..validation import as_bool, as_float, as_int, real_array
 
 __all__ = ["PseudoInverseAllocator", "SaturatingAllocator", "weighted_error"]
 
 _TABLE_MAX_N = 10  # precompute the 2^n subproblem inverses up to this many thrusters
 
 
+def _real(name: str, value) -> NDArray[np.float64]:
+    try:
+        return real_array(value)
+    except TypeError:
+        raise ConfigError(f"{name}: expected an array of real numbers, got {describe(value)}") from None
+
+
+def _wrench(owner: str, wrench) -> NDArray:
+    """The demanded wrench as a (6,) real array: a float ndarray passes with two attribute
+    tests (the per-step path); NaN passes (the thrusts are then NaN and the loop reports
+    the divergence)."""
+    if type(wrench) is np.ndarray and wrench.shape == (6,) and wrench.dtype.kind == "f":
+        return wrench
+    w = _real(f"{owner}: wrench", wrench)
+    if w.shape != (6,):
+        raise DimensionError(f"{owner}: wrench: expected shape (6,) (force_b, torque_b) [N, N m], got "
+                             f"{describe(wrench)} of shape {w.shape}")
+    return w
+
+
 def _check(B, thrust_min, thrust_max) -> tuple[NDArray, NDArray, NDArray]:
-    B = np.array(B, dtype=float)
+    B = _real("configuration matrix B", B)
     if B.ndim != 2 or B.shape[0] != 6 or B.shape[1] < 6:
         raise DimensionError(f"configuration matrix B: expected shape (6, n) with n >= 6, got {B.shape}")
     n = B.shape[1]
-    lo = np.array(thrust_min, dtype=float).reshape(-1)
-    hi = np.array(thrust_max, dtype=float).reshape(-1)
+    lo = _real("thrust_min", thrust_min).reshape(-1)
+    hi = _real("thrust_max", thrust_max).reshape(-1)
     if lo.shape != (n,) or hi.shape != (n,):
         raise DimensionError(f"thrust limits: expected shape ({n},), got {lo.shape} and {hi.shape}")
     if not (np.all(np.isfinite(B)) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
@@ -86,6 +107,14 @@ def _check(B, thrust_min, thrust_max) -> tuple[NDArray, NDArray, NDArray]:
 def weighted_error(B: NDArray, u: NDArray, wrench: NDArray, weights: NDArray | None = None) -> float:
     """``||W (B u - w)||^2`` [N^2 with unit weights], the allocation objective without the
     Tikhonov term."""
+    B, u, wrench = _real("weighted_error: B", B), _real("weighted_error: u", u), _real("weighted_error: wrench", wrench)
+    if B.ndim != 2 or B.shape[0] != 6 or u.shape != (B.shape[1],) or wrench.shape != (6,):
+        raise DimensionError(f"weighted_error: expected B (6, n), u (n,) and wrench (6,), got shapes {B.shape}, "
+                             f"{u.shape} and {wrench.shape}")
+    if weights is not None:
+        weights = _real("weighted_error: weights", weights)
+        if weights.shape != (6,):
+            raise DimensionError(f"weighted_error: weights: expected shape (6,), got {weights.shape}")
     r = B @ u - wrench
     if weights is not None:
         r = r * weights
@@ -114,14 +143,14 @@ class PseudoInverseAllocator:
 
     def __init__(self, B, thrust_min, thrust_max, clip: bool = True) -> None:
         self.B, self.thrust_min, self.thrust_max = _check(B, thrust_min, thrust_max)
-        self.clip = bool(clip)
+        self.clip = as_bool("PseudoInverseAllocator.clip", clip)
         pinv = np.linalg.pinv(self.B)  # B^T (B B^T)^-1 for full row rank (Penrose 1955)
         pinv.setflags(write=False)
         self.pinv = pinv
 
     def allocate(self, wrench) -> NDArray[np.float64]:
         """(6,) demanded ``(force_b, torque_b)`` [N, N m] -> (n,) thrusts [N]."""
-        u = self.pinv @ wrench
+        u = self.pinv @ _wrench("PseudoInverseAllocator.allocate", wrench)
         if self.clip:
             u = np.minimum(np.maximum(u, self.thrust_min), self.thrust_max)
         return u
@@ -161,17 +190,21 @@ class SaturatingAllocator:
                  max_iter: int | None = None) -> None:
         self.B, self.thrust_min, self.thrust_max = _check(B, thrust_min, thrust_max)
         n = self.B.shape[1]
-        w = np.ones(6) if weights is None else np.array(weights, dtype=float).reshape(-1)
+        what = "6 positive finite numbers (Fx, Fy, Fz, Mx, My, Mz)"
+        try:
+            w = np.ones(6) if weights is None else real_array(weights).reshape(-1)
+        except TypeError:
+            raise ConfigError(f"SaturatingAllocator.weights: expected {what}, got {describe(weights)}") from None
         if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise ParameterError(f"SaturatingAllocator.weights: expected 6 positive finite numbers "
-                                 f"(Fx, Fy, Fz, Mx, My, Mz), got {describe(weights)}")
-        if not (np.isfinite(regularization) and 0 < regularization < 1e-3):
+            raise ParameterError(f"SaturatingAllocator.weights: expected {what}, got {describe(weights)}")
+        regularization = as_float("SaturatingAllocator.regularization", regularization, positive=True)
+        if not regularization < 1e-3:
             raise ParameterError(f"SaturatingAllocator.regularization: expected a number in (0, 1e-3), "
                                  f"got {describe(regularization)}")
         self.weights = w
         self.weights.setflags(write=False)
         self.n = n
-        self.max_iter = 4 * n + 20 if max_iter is None else int(max_iter)
+        self.max_iter = 4 * n + 20 if max_iter is None else as_int("SaturatingAllocator.max_iter", max_iter, minimum=1)
         A = w[:, None] * self.B  # W B
         self.eps = float(regularization * np.linalg.norm(A, 2) ** 2)
         H = A.T @ A + self.eps * np.eye(n)  # Hessian of 1/2 (||A u - W w||^2 + eps ||u||^2)
@@ -220,7 +253,7 @@ class SaturatingAllocator:
 
     def objective(self, u, wrench) -> float:
         """``||W (B u - w)||^2`` (without the Tikhonov term)."""
-        return weighted_error(self.B, np.asarray(u, float), np.asarray(wrench, float), self.weights)
+        return weighted_error(self.B, u, wrench, self.weights)
 
     def allocate(self, wrench) -> NDArray[np.float64]:
         """(6,) demanded ``(force_b, torque_b)`` [N, N m] -> (n,) thrusts [N] within the limits."""
@@ -237,6 +270,7 @@ class SaturatingAllocator:
         # step cut run on Python lists of n floats (a numpy call costs ~0.2-1 us at this size,
         # ``ndarray.dot`` about half of ``@``). The arithmetic is operation for operation the
         # same as the all-numpy version (same results to the bit).
+        wrench = _wrench("SaturatingAllocator.allocate", wrench)
         u = self.pinv.dot(wrench)  # ndarray.dot: the same BLAS product as @, less call overhead
         ul = u.tolist()
         if all(a <= x <= b for a, x, b in zip(self._lo_list, ul, self._hi_list)):  # exact comparisons

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .thrusters import _demand, _real6
+
 __all__ = ["IdealActuation"]
 
 _EMPTY = np.zeros(0)
@@ -35,12 +37,17 @@ class IdealActuation:
         return np.zeros(0)
 
     def command(self, force_b, torque_b) -> NDArray:
-        return np.concatenate([force_b, torque_b])
+        """``[force_b, torque_b]`` (6,) from two (3,) real arrays [N], [N m]
+        (DimensionError / ConfigError otherwise; NaN passes)."""
+        return _demand("IdealActuation.command", force_b, torque_b)
 
     def thrust(self, command, state) -> NDArray:
         return command
 
     def wrench(self, thrust) -> tuple[NDArray, NDArray]:
+        """(6,) command -> ``(force_b, torque_b)``."""
+        if not (type(thrust) is np.ndarray and thrust.shape == (6,) and thrust.dtype.kind == "f"):
+            thrust = _real6("IdealActuation.wrench: thrust", thrust, "shape (6,) (force_b, torque_b)")
         return thrust[:3], thrust[3:]
 
     def derivative(self, command, state) -> NDArray:

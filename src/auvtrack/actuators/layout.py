@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DimensionError, ParameterError, describe
-from ..validation import readonly, set_field
+from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..validation import as_text, readonly, real_array, set_field
 
 __all__ = ["ThrusterLayout", "WRENCH_AXES"]
 
@@ -34,9 +34,9 @@ _SHORT = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 def _matrix(name: str, value, n: int | None, cols: int | None) -> NDArray[np.float64]:
     """A finite float array of shape (n, cols) (cols None: (n,)); n None: any n >= 1."""
     try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}: expected an array of finite numbers, got {describe(value)}") from None
+        a = real_array(value)  # not "1", True or 1+0j
+    except TypeError:
+        raise ConfigError(f"{name}: expected an array of finite numbers, got {describe(value)}") from None
     ok = (a.ndim == (1 if cols is None else 2) and a.shape[0] >= 1 and (n is None or a.shape[0] == n)
           and (cols is None or a.shape[1] == cols))
     if not ok:
@@ -119,7 +119,7 @@ class ThrusterLayout:
     vehicle: str = "<layout>"
 
     def __post_init__(self) -> None:
-        v = self.vehicle
+        v = as_text("ThrusterLayout.vehicle", self.vehicle)
         pos = _matrix(f"{v}: thruster positions", self.positions, None, 3)
         n = pos.shape[0]
         d = _matrix(f"{v}: thruster directions", self.directions, n, 3)
@@ -141,9 +141,15 @@ class ThrusterLayout:
             if np.any(tau <= 0):
                 i = int(np.flatnonzero(tau <= 0)[0])
                 raise ParameterError(f"{v}: thruster {i} time constant: expected > 0 s, got {tau[i]:g}")
-        names = tuple(str(s) for s in self.names) or tuple(f"T{i + 1}" for i in range(n))
+        if isinstance(self.names, (str, bytes)) or not hasattr(self.names, "__iter__"):
+            raise ConfigError(f"{v}: names: expected a sequence of {n} strings, got {describe(self.names)}")
+        names = tuple(as_text(f"{v}: names[{i}]", s) for i, s in enumerate(self.names)) or tuple(
+            f"T{i + 1}" for i in range(n))
         if len(names) != n:
             raise DimensionError(f"{v}: names: expected {n} names, got {len(names)}")
+        dup = sorted({s for s in names if names.count(s) > 1})
+        if dup:
+            raise ParameterError(f"{v}: names: expected distinct thruster names, got {dup} more than once")
         for name, val in (("positions", pos), ("directions", d), ("thrust_min", lo), ("thrust_max", hi),
                           ("time_constants", tau)):
             set_field(self, name, None if val is None else readonly(val))
@@ -169,6 +175,11 @@ class ThrusterLayout:
         ``thrust_min = -max_reverse``, ``thrust_max = max_forward``; time constants are
         used if every thruster gives one, and must then be given for all.
         """
+        from ..models.params import VehicleParams
+
+        if not isinstance(params, VehicleParams):
+            raise ConfigError(f"ThrusterLayout.from_vehicle: params: expected a VehicleParams (auvtrack.load_vehicle), "
+                              f"got {describe(params)}")
         ths = tuple(params.thrusters)
         if not ths:
             raise ParameterError(f"{params.key}: thrusters: expected at least 6 [[thrusters]] entries "

@@ -20,12 +20,37 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, describe
+from ..validation import real_array
 from .allocation import PseudoInverseAllocator, SaturatingAllocator
 from .layout import ThrusterLayout
 
 __all__ = ["ThrusterActuators"]
 
 _ALLOCATIONS = ("saturating", "pseudo_inverse")
+
+
+def _real6(name: str, a, what: str, shape: tuple[int, ...] = (6,)) -> NDArray[np.float64]:
+    """``a`` as a real array of ``shape``; a float ndarray of that shape passes as it is."""
+    if type(a) is np.ndarray and a.shape == shape and a.dtype.kind == "f":
+        return a
+    try:
+        w = real_array(a)
+    except TypeError:
+        raise ConfigError(f"{name}: expected real numbers, {what}, got {describe(a)}") from None
+    if w.shape != shape:
+        raise DimensionError(f"{name}: expected {what}, got {describe(a)} of shape {w.shape}")
+    return w
+
+
+def _demand(owner: str, force_b, torque_b) -> NDArray[np.float64]:
+    """``[force_b, torque_b]`` (6,) from two (3,) real arrays (DimensionError/ConfigError
+    naming ``owner`` otherwise). Per-step path: two attribute tests per float array."""
+    parts = []
+    for name, a in (("force_b", force_b), ("torque_b", torque_b)):
+        if not (type(a) is np.ndarray and a.shape == (3,) and a.dtype.kind == "f"):
+            a = _real6(f"{owner}: {name}", a, "shape (3,) [N] or [N m]", (3,))
+        parts.append(a)
+    return np.concatenate(parts)
 
 
 class ThrusterActuators:
@@ -63,7 +88,7 @@ class ThrusterActuators:
     def __init__(self, layout: ThrusterLayout, allocation: str = "saturating", weights=None) -> None:
         if not isinstance(layout, ThrusterLayout):
             raise ConfigError(f"ThrusterActuators.layout: expected a ThrusterLayout, got {describe(layout)}")
-        if allocation not in _ALLOCATIONS:
+        if not isinstance(allocation, str) or allocation not in _ALLOCATIONS:
             raise ConfigError(f"ThrusterActuators.allocation: expected one of {_ALLOCATIONS}, got {describe(allocation)}")
         if allocation == "pseudo_inverse" and weights is not None:
             raise ConfigError("ThrusterActuators.weights: only used by allocation = 'saturating', "
@@ -72,6 +97,7 @@ class ThrusterActuators:
         self.allocation = allocation
         B = layout.configuration_matrix
         self._B = B
+        self._n_shape = (layout.n,)
         self.names = layout.names
         self.thrust_min = layout.thrust_min
         self.thrust_max = layout.thrust_max
@@ -89,8 +115,9 @@ class ThrusterActuators:
 
     def command(self, force_b, torque_b) -> NDArray[np.float64]:
         """Demanded body wrench ([N], [N m], (3,) each) -> (n,) thrust commands [N] within
-        the limits."""
-        return self.allocator.allocate(np.concatenate([force_b, torque_b]))
+        the limits. Raises DimensionError / ConfigError for other shapes or non-numbers
+        (two attribute tests per call on float arrays); a NaN demand gives NaN thrusts."""
+        return self.allocator.allocate(_demand("ThrusterActuators.command", force_b, torque_b))
 
     def thrust(self, command, state) -> NDArray[np.float64]:
         """(n,) thrust produced [N]: the command (instantaneous) or the lagged state."""
@@ -98,6 +125,8 @@ class ThrusterActuators:
 
     def wrench(self, thrust) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(n,) thrust [N] -> ``(force_b, torque_b)`` = ``(B u)[:3], (B u)[3:]``."""
+        if not (type(thrust) is np.ndarray and thrust.shape == self._n_shape and thrust.dtype.kind == "f"):
+            thrust = _real6("ThrusterActuators.wrench: thrust", thrust, f"shape {self._n_shape}", self._n_shape)
         w = self._B @ thrust
         return w[:3], w[3:]
 
@@ -122,8 +151,8 @@ class ThrusterActuators:
         ``||B u - w|| > 1e-9 ||w|| + 1e-12`` (the absolute floor only matters for a zero
         demand).
         """
-        w = np.concatenate(demand) if isinstance(demand, tuple) else np.asarray(demand, dtype=float)
-        if w.shape != (6,):
-            raise DimensionError(f"saturated: demand: expected (force_b, torque_b) or shape (6,), got {w.shape}")
+        w = _demand("ThrusterActuators.saturated", *demand) if isinstance(demand, tuple) and len(demand) == 2 \
+            else _real6("ThrusterActuators.saturated: demand", demand, "(force_b, torque_b) or shape (6,)")
+        command = _real6("ThrusterActuators.saturated: command", command, f"shape {self._n_shape}", self._n_shape)
         err = float(np.linalg.norm(self._B @ command - w))
         return err > 1e-9 * float(np.linalg.norm(w)) + 1e-12
