@@ -23,7 +23,7 @@ from auvtrack.control.baselines import (
     SlidingModeController,
     reference_wrench,
 )
-from auvtrack.errors import GainError, ParameterError
+from auvtrack.errors import ConfigError, GainError, ParameterError
 from auvtrack.geometry import cross, exp_so3, rot_y, rotation_angle
 from auvtrack.integrators.lie_rk4 import rkmk4_step
 from auvtrack.interfaces import Controller
@@ -165,7 +165,7 @@ def test_gain_errors_are_gain_errors_and_params_checked(rov):
     with pytest.raises(GainError, match="EulerPIDController.kp_att: expected a positive definite matrix"):
         EulerPIDController.default_gains(rov, kp_att=[1.0, 0.0, 1.0])
     for cls in CONTROLLERS.values():
-        with pytest.raises(TypeError, match="params: expected a VehicleParams"):
+        with pytest.raises(ConfigError, match="params: expected a VehicleParams"):
             cls.default_gains("not params")
 
 

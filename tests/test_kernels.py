@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("numba")
 
 from auvtrack import GeometricController, GeometricGains, LogShaping, VehicleState, kernels, simulate  # noqa: E402
-from auvtrack.errors import NotCompiledError  # noqa: E402
+from auvtrack.errors import ConfigError, NotCompiledError  # noqa: E402
 from auvtrack.control.errors import tracking_errors  # noqa: E402
 from auvtrack.control.geometric import geometric_control  # noqa: E402
 from auvtrack.control.lyapunov import dissipation_rate, lyapunov_function  # noqa: E402
@@ -1151,7 +1151,7 @@ def test_an_observer_with_its_own_model_is_not_compiled(aniso, rov):
     init = VehicleState.make([0.5, 0.0, 1.0])
     with pytest.raises(NotCompiledError, match="observer"):
         kernels.simulate_compiled(rov, ctrl, base["trajectory"], init, 1.0, compensator=other)
-    with pytest.raises(TypeError, match="MomentumObserver: params"):
+    with pytest.raises(ConfigError, match="MomentumObserver: params"):
         MomentumObserver(None, 2.0, 2.0)
-    with pytest.raises(TypeError, match="ObserverCompensation: observer"):
+    with pytest.raises(ConfigError, match="ObserverCompensation: observer"):
         ObserverCompensation(None)

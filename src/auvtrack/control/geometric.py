@@ -29,13 +29,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParameterError, describe
+from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..geometry import cross
 from ..models.params import VehicleParams
 from ..models.plant import drag_force, drag_moment
 from ..trajectories.base import ReferenceSample
 from .errors import TrackingErrors, tracking_errors
 from .gains import GeometricGains, morse_gradient_max
+from ..validation import as_float, real_array
 from .lyapunov import attitude_potential_argument, dissipation_rate, lyapunov_function, lyapunov_rate
 
 __all__ = ["morse_gradient", "geometric_control", "ControlOutput", "GeometricController", "GeometricCertificate",
@@ -60,6 +61,9 @@ def printed_forms(value: Any) -> frozenset[str]:
         return frozenset()
     if isinstance(value, str):
         value = [value]
+    if isinstance(value, (bytes, dict)) or hasattr(value, "keys"):  # a mapping is not a selection of names
+        raise ParameterError(f"GeometricController.printed: expected a list of names from {sorted(PRINTED_FORMS)}, "
+                             f"got {describe(value)}")
     try:
         names = list(value)
     except TypeError:
@@ -263,6 +267,21 @@ class GeometricCertificate:
         return lyapunov_rate(err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref, self.M, self.J, self.gains)
 
 
+def _state_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """A finite real array of ``shape`` for :meth:`GeometricController.__call__`."""
+    try:
+        a = real_array(value)
+    except TypeError:
+        raise ConfigError(f"GeometricController: {name}: expected real numbers of shape {shape}, "
+                          f"got {describe(value)}") from None
+    if a.shape != shape:
+        raise DimensionError(f"GeometricController: {name}: expected shape {shape}, got {describe(value)} "
+                             f"of shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"GeometricController: {name}: expected finite numbers, got {describe(a.tolist())}")
+    return a
+
+
 @dataclass(frozen=True, eq=False)
 class GeometricController:
     """The paper's almost-global tracking controller (Section III-B, errata).
@@ -299,15 +318,32 @@ class GeometricController:
     n_states = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "printed", printed_forms(self.printed))
         if not isinstance(self.params, VehicleParams):
-            raise TypeError(f"GeometricController: params: expected a VehicleParams, got {type(self.params).__name__}")
+            raise ConfigError(f"GeometricController.params: expected a VehicleParams, got {describe(self.params)}")
         if not isinstance(self.gains, GeometricGains):
-            raise TypeError(f"GeometricController: gains: expected a GeometricGains, got {type(self.gains).__name__}")
+            raise ConfigError(f"GeometricController.gains: expected a GeometricGains, got {describe(self.gains)}")
+        object.__setattr__(self, "printed", printed_forms(self.printed))
         object.__setattr__(self, "certificate", GeometricCertificate(self.params.M, self.params.J, self.gains))
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b, ref: ReferenceSample,
                  phi_comp=None, tau_comp=None) -> ControlOutput:
+        """The law (8)-(9) with its errors, V (12) and dissipation at one sample.
+
+        Checks its arguments (the loop calls :meth:`demand`, which does not): ``t`` a
+        finite number [s], ``p_n``, ``nu_b``, ``omega_b`` (3,) and ``R_nb`` (3, 3) of
+        finite real numbers (``R_nb`` is not tested for orthogonality: an integrator's
+        stage may be slightly off SO(3)), ``ref`` a ReferenceSample,
+        ``phi_comp``/``tau_comp`` None or (3,); ConfigError / DimensionError /
+        ParameterError naming the argument otherwise.
+        """
+        as_float("GeometricController: t", t)
+        p_n, nu_b, omega_b = (_state_array(n, a, (3,)) for n, a in (("p_n", p_n), ("nu_b", nu_b), ("omega_b", omega_b)))
+        R_nb = _state_array("R_nb", R_nb, (3, 3))
+        if not isinstance(ref, ReferenceSample):
+            raise ConfigError(f"GeometricController: ref: expected a ReferenceSample (trajectory.sample(t)), "
+                              f"got {describe(ref)}")
+        phi_comp = None if phi_comp is None else _state_array("phi_comp", phi_comp, (3,))
+        tau_comp = None if tau_comp is None else _state_array("tau_comp", tau_comp, (3,))
         err = tracking_errors(p_n, R_nb, nu_b, omega_b, ref)
         f, tq = geometric_control(err, R_nb, nu_b, omega_b, ref, self.params, self.gains, phi_comp, tau_comp,
                                   printed=self.printed)
@@ -329,6 +365,8 @@ class GeometricController:
         return xi
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
+        if not isinstance(plant, VehicleParams):
+            raise ConfigError(f"GeometricController.rate_bound: plant: expected a VehicleParams, got {describe(plant)}")
         return linearised_rate(plant.M_inv, plant.J_inv, self.gains)
 
     def wrench_bound(self, v_max: float, w_max: float, ref_bounds: ReferenceBounds | None = None,

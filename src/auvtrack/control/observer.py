@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ConfigError, describe
 from ..validation import as_float
 from ..geometry import cross
 from ..models.params import VehicleParams
@@ -61,8 +62,8 @@ class MomentumObserver:
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, VehicleParams):
-            raise TypeError(f"MomentumObserver: params: expected the controller's VehicleParams, got "
-                            f"{type(self.params).__name__}")
+            raise ConfigError(f"MomentumObserver: params: expected the controller's VehicleParams, got "
+                              f"{describe(self.params)}")
         object.__setattr__(self, "k_F", as_float("rejection.k_F", self.k_F, positive=True))
         object.__setattr__(self, "k_T", as_float("rejection.k_T", self.k_T, positive=True))
 
@@ -89,6 +90,10 @@ class MomentumObserver:
     def vbar_weights(self, gains) -> tuple[float, float]:
         """``(c_F, c_T)`` with ``c k lambda_min(L) = 1/4`` (errata), the smallest weights for
         which ``V_bar`` is non-increasing under constant disturbances."""
+        from .gains import GeometricGains
+
+        if not isinstance(gains, GeometricGains):
+            raise ConfigError(f"MomentumObserver.vbar_weights: gains: expected a GeometricGains, got {describe(gains)}")
         lF = float(np.linalg.eigvalsh(gains.L_nu).min())
         lT = float(np.linalg.eigvalsh(gains.L_omega).min())
         return 1.0 / (4.0 * self.k_F * lF), 1.0 / (4.0 * self.k_T * lT)
@@ -107,8 +112,8 @@ class ObserverCompensation:
 
     def __post_init__(self) -> None:
         if not isinstance(self.observer, MomentumObserver):
-            raise TypeError(f"ObserverCompensation: observer: expected a MomentumObserver, got "
-                            f"{type(self.observer).__name__}")
+            raise ConfigError(f"ObserverCompensation: observer: expected a MomentumObserver, got "
+                              f"{describe(self.observer)}")
         for name in ("c_F", "c_T"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_float(f"rejection.{name}", getattr(self, name), positive=True))

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ...errors import ConfigError, describe
 from ...models.params import VehicleParams
 from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
@@ -39,7 +40,7 @@ __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_
 def check_params(owner: str, params) -> None:
     """Raise TypeError naming ``owner`` unless ``params`` is a VehicleParams."""
     if not isinstance(params, VehicleParams):
-        raise TypeError(f"{owner}: params: expected a VehicleParams, got {type(params).__name__}")
+        raise ConfigError(f"{owner}: params: expected a VehicleParams, got {describe(params)}")
 
 
 def reference_wrench(ref: ReferenceSample, params: VehicleParams,

@@ -46,7 +46,7 @@ from ...geometry import cross, dexp_inv_so3, log_so3
 from ...models.params import VehicleParams
 from ...models.plant import nominal_wrench
 from ...trajectories.base import ReferenceSample
-from ...validation import as_vector, set_field
+from ...validation import as_vector, real_array, set_field
 from ..errors import tracking_errors
 from ..gains import spd_matrix
 from .open_loop import check_params, drag_rate
@@ -57,7 +57,11 @@ _SWITCHING = {"sat": lambda y: np.clip(y, -1.0, 1.0), "tanh": np.tanh}
 
 
 def _positive3(name: str, value) -> NDArray:
-    arr = as_vector(name, np.broadcast_to(np.asarray(value, dtype=float), (3,)) if np.ndim(value) == 0 else value)
+    try:  # one number for all three axes; "1", True and 1+0j are not numbers (real_array)
+        value = np.broadcast_to(real_array(value), (3,)) if np.ndim(value) == 0 else value
+    except TypeError:
+        pass  # as_vector names the field
+    arr = as_vector(name, value)
     if np.any(arr <= 0):
         raise GainError(f"{name}: expected 3 positive numbers (or one), got {arr.tolist()}")
     return arr
@@ -96,7 +100,7 @@ class SlidingModeController:
             set_field(self, name, spd_matrix(f"SlidingModeController.{name}", getattr(self, name)))
         for name in ("k_pos", "k_att", "phi_pos", "phi_att"):
             set_field(self, name, _positive3(f"SlidingModeController.{name}", getattr(self, name)))
-        if self.switching not in _SWITCHING:
+        if not isinstance(self.switching, str) or self.switching not in _SWITCHING:
             raise GainError(
                 f"SlidingModeController.switching: expected one of {sorted(_SWITCHING)}, got {self.switching!r}")
 
