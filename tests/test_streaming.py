@@ -248,7 +248,7 @@ def test_slices_are_read_only_views_and_concatenate_checks_the_pieces(runs):
         SimulationResult.concatenate([res[10:20], res[15:30]])
     with pytest.raises(ValueError, match=r"piece 1: expected the thrusters of piece 0"):
         SimulationResult.concatenate([res[:5], runs["ideal"][5:10]])
-    with pytest.raises(ValueError, match="pieces: samples: expected a positive integer"):
+    with pytest.raises(ValueError, match="pieces: samples: expected an integer >= 1"):
         next(res.pieces(0))
 
 

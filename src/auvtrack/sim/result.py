@@ -10,11 +10,16 @@ from typing import Any, Iterable, Iterator, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..geometry import rotation_angle
+from ..validation import as_float, as_int, as_text
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
-           "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS"]
+           "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS", "STATUSES"]
+
+#: the statuses of a result: a run's ("completed", "diverged") and of a streamed piece before the last ("running")
+STATUSES = ("completed", "diverged", "running")
 
 #: name -> (unit, frame, description) of every array over time (from :mod:`auvtrack.schema`)
 ARRAY_FIELDS: dict[str, tuple[str, str, str]] = {k: (v.unit, v.frame, v.description) for k, v in RESULT_VARIABLES.items()}
@@ -325,16 +330,46 @@ class SimulationResult:
     def __init__(self, t, arrays: Mapping[str, Any], *, attitude_error=None, thrusters: Mapping[str, Any] | None = None,
                  status: str = "completed", message: str = "", metadata: Mapping[str, Any] | None = None,
                  info: RunInfo | None = None, copy: bool = True) -> None:
-        def ro(a):
-            arr = np.array(a, dtype=float) if copy else np.asarray(a, dtype=float).view()
+        def ro(name, a):
+            raw = a if isinstance(a, np.ndarray) else np.asarray(a)
+            if raw.dtype.kind not in "fiu":  # "1", True, 1+0j and objects are not samples
+                raise ConfigError(f"SimulationResult.{name}: expected real numbers, got {describe(a)}")
+            arr = np.array(raw, dtype=float) if copy else np.asarray(raw, dtype=float).view()
             arr.setflags(write=False)
             return arr
 
-        t = ro(t)
+        t = ro("t", t)
+        if t.ndim != 1:
+            raise DimensionError(f"SimulationResult.t: expected a 1-D array of sample times [s], got shape {t.shape}")
         n = len(t)
+        if n and not (np.all(np.isfinite(t)) and (n == 1 or np.all(t[1:] > t[:-1]))):
+            bad = np.flatnonzero(~np.isfinite(t))
+            k = int(bad[0]) if bad.size else int(np.flatnonzero(~(t[1:] > t[:-1]))[0]) + 1
+            raise ParameterError(f"SimulationResult.t: expected finite sample times in strictly increasing order [s], "
+                                 f"got t[{k}] = {float(t[k])!r}" + (f" after t[{k - 1}] = {float(t[k - 1])!r}" if k else ""))
+        if not isinstance(arrays, Mapping):
+            raise ConfigError(f"SimulationResult.arrays: expected a mapping of variable names to arrays, "
+                              f"got {describe(arrays)}")
+        unknown = sorted(set(arrays) - set(RESULT_VARIABLES), key=str)
+        if unknown:
+            raise ConfigError(f"SimulationResult.arrays: {describe(unknown)}: expected names of "
+                              f"auvtrack.schema.RESULT_VARIABLES")
+        if thrusters is not None and not isinstance(thrusters, Mapping):
+            raise ConfigError(f"SimulationResult.thrusters: expected a mapping (names, thrust_max, thrust_min), "
+                              f"got {describe(thrusters)}")
+        if not isinstance(status, str) or status not in STATUSES:
+            raise ConfigError(f"SimulationResult.status: expected one of {STATUSES}, got {describe(status)}")
+        as_text("SimulationResult.message", message, nonempty=False)
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise ConfigError(f"SimulationResult.metadata: expected a mapping of names to values, "
+                              f"got {describe(metadata)}")
         out: dict[str, NDArray] = {}
         th = dict(thrusters or {})
-        names = tuple(str(x) for x in th.get("names", ()))
+        raw_names = th.get("names", ())
+        if isinstance(raw_names, (str, bytes)) or not hasattr(raw_names, "__iter__"):
+            raise ConfigError(f"SimulationResult.thrusters['names']: expected a sequence of thruster names, "
+                              f"got {describe(raw_names)}")
+        names = tuple(str(x) for x in raw_names)
         for name, var in RESULT_VARIABLES.items():
             val = arrays.get(name)
             if name == "attitude_error":  # derived: the rotation angle of Q
@@ -343,19 +378,30 @@ class SimulationResult:
                     val = rotation_angle(np.asarray(arrays["Q"], dtype=float))
             shape = (n,) + sample_shape(var, len(names))
             # a variable not given (a partial load) is NaN without memory: a read-only broadcast view
-            out[name] = np.broadcast_to(np.float64(np.nan), shape) if val is None else ro(np.reshape(val, shape))
+            if val is None:
+                out[name] = np.broadcast_to(np.float64(np.nan), shape)
+                continue
+            arr = ro(name, val)
+            if arr.shape != shape and (arr.size != int(np.prod(shape)) or arr.shape[:1] != shape[:1]):
+                raise DimensionError(f"SimulationResult.{name}: expected shape {shape} ({n} samples of "
+                                     f"{sample_shape(var, len(names)) or 'a scalar'}), got shape {arr.shape}")
+            out[name] = arr.reshape(shape)
         th_out = {"names": names}
         for name in RUN_VARIABLES:
-            th_out[name] = ro(th.get(name, np.zeros(len(names))))
+            arr = ro(f"thrusters[{name!r}]", th.get(name, np.zeros(len(names))))
+            if arr.shape != (len(names),):
+                raise DimensionError(f"SimulationResult.thrusters[{name!r}]: expected shape ({len(names)},) (one per "
+                                     f"thruster), got shape {arr.shape}")
+            th_out[name] = arr
         set_ = object.__setattr__
         set_(self, "t", t)
         set_(self, "arrays", MappingProxyType(out))
         set_(self, "thrusters", MappingProxyType(th_out))
-        set_(self, "status", str(status))
-        set_(self, "message", str(message))
+        set_(self, "status", status)
+        set_(self, "message", message)
         set_(self, "metadata", dict(metadata or {}))
         if info is not None and not isinstance(info, RunInfo):
-            raise TypeError(f"SimulationResult: info: expected a RunInfo, got {type(info).__name__}")
+            raise TypeError(f"SimulationResult: info: expected a RunInfo, got {type(info).__name__}")  # (tests/test_seams)
         set_(self, "info", info if info is not None else RunInfo.from_metadata(self.metadata))
 
     def __getattr__(self, name: str):
@@ -397,8 +443,7 @@ class SimulationResult:
     def pieces(self, samples: int) -> Iterator["SimulationResult"]:
         """Consecutive pieces of at most ``samples`` samples each (views), in order; an empty
         result gives one empty piece. ``SimulationResult.concatenate(res.pieces(k))`` equals ``res``."""
-        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-            raise ValueError(f"pieces: samples: expected a positive integer, got {samples!r}")
+        samples = as_int("SimulationResult.pieces: samples", samples, minimum=1)
         n = len(self.t)
         if n == 0:
             yield self
@@ -414,10 +459,13 @@ class SimulationResult:
         across them; the status and message are the last piece's (a run's status is known
         at its end), the metadata too (:func:`run_metadata`: the wall times summed over the
         pieces, the per-piece keys dropped) and the info is rebuilt from it. Raises
-        ValueError otherwise."""
+        ConfigError (a ValueError) otherwise."""
+        if isinstance(pieces, (SimulationResult, str, bytes)) or not hasattr(pieces, "__iter__"):
+            raise ConfigError(f"SimulationResult.concatenate: pieces: expected an iterable of SimulationResult, "
+                              f"got {describe(pieces)}")
         pieces = list(pieces)
         if not pieces:
-            raise ValueError("SimulationResult.concatenate: expected at least one piece, got none")
+            raise ConfigError("SimulationResult.concatenate: pieces: expected at least one piece, got none")
         if len(pieces) == 1 and isinstance(pieces[0], SimulationResult):
             return pieces[0]
         first, last = pieces[0], pieces[-1]
@@ -425,15 +473,15 @@ class SimulationResult:
         t_prev = None
         for i, p in enumerate(pieces):
             if not isinstance(p, SimulationResult):
-                raise TypeError(f"SimulationResult.concatenate: piece {i}: expected a SimulationResult, "
+                raise ConfigError(f"SimulationResult.concatenate: piece {i}: expected a SimulationResult, "
                                 f"got {type(p).__name__}")
             if tuple(p.thrusters["names"]) != names or any(
                     not np.array_equal(p.thrusters[k], first.thrusters[k]) for k in RUN_VARIABLES):
-                raise ValueError(f"SimulationResult.concatenate: piece {i}: expected the thrusters of piece 0 "
+                raise ConfigError(f"SimulationResult.concatenate: piece {i}: expected the thrusters of piece 0 "
                                  f"({names}), got {tuple(p.thrusters['names'])}")
             if len(p.t):
                 if t_prev is not None and not p.t[0] > t_prev:
-                    raise ValueError(f"SimulationResult.concatenate: piece {i}: expected its first time after "
+                    raise ConfigError(f"SimulationResult.concatenate: piece {i}: expected its first time after "
                                      f"{t_prev:.9g} s (the previous piece's last), got {p.t[0]:.9g} s")
                 t_prev = float(p.t[-1])
         t = np.concatenate([p.t for p in pieces])
@@ -494,6 +542,7 @@ class SimulationResult:
 
     def critical_point(self, tol: float = 1e-3) -> str | None:
         """The saddle of Lemma 1 (``diag(1,-1,-1)``, ...) at which the run ended at rest, if any."""
+        tol = as_float("SimulationResult.critical_point: tol", tol, positive=True)
         if len(self.t) == 0:
             return None
         Q, w, v = self.Q[-1], self.w[-1], self.v[-1]
@@ -597,8 +646,8 @@ class SummaryAccumulator:
     """
 
     def __init__(self, position_tolerance: float = 0.05, attitude_tolerance_deg: float = 2.0) -> None:
-        self.position_tolerance = position_tolerance
-        self.attitude_tolerance_deg = attitude_tolerance_deg
+        self.position_tolerance = as_float("position_tolerance", position_tolerance, positive=True)
+        self.attitude_tolerance_deg = as_float("attitude_tolerance_deg", attitude_tolerance_deg, positive=True)
         self.n = 0
         self._pe2, self._ae2 = _BlockSum(), _BlockSum()
         self._peaks: dict[str, list[float]] = {k: [] for k in ("pe", "ae", "force", "torque", "pt", "tt", "fd", "td",
@@ -619,6 +668,8 @@ class SummaryAccumulator:
 
     def add(self, piece: SimulationResult) -> "SummaryAccumulator":
         """Take the next piece; returns self."""
+        if not isinstance(piece, SimulationResult):
+            raise ConfigError(f"SummaryAccumulator.add: piece: expected a SimulationResult, got {describe(piece)}")
         if self._limits is None:
             self._names = tuple(piece.thrusters["names"])
             self._limits = (piece.thrusters["thrust_max"], piece.thrusters["thrust_min"])
