@@ -11,12 +11,13 @@ interrupted write never leaves a half-written file under the target name.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
-from ..errors import InputFileError, ResultFileError
+from ..errors import ConfigError, InputFileError, ResultFileError, describe
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 from .files import check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
@@ -50,6 +51,15 @@ def result_to_dataset(result):
                                                                           result.metadata))
 
 
+def _path(path) -> Path:
+    """``path`` as a Path: a non-empty str or os.PathLike (not None, bytes or a number)."""
+    if isinstance(path, (str, os.PathLike)) and not isinstance(path, bytes) and str(path) != "":
+        p = Path(path)
+        if str(p) != "" and not isinstance(os.fspath(path), bytes):
+            return p
+    raise ResultFileError(f"results file: expected a file name (a non-empty str or path), got {describe(path)}")
+
+
 def save_result(result, path: str | Path, *, compress: bool | int = False) -> Path:
     """Write ``result`` to ``path`` (netCDF-4) atomically; returns the path.
 
@@ -58,9 +68,12 @@ def save_result(result, path: str | Path, *, compress: bool | int = False) -> Pa
     interrupted write leaves the old file, if any, unchanged and no temporary file. The
     scenario text is stored once, inside ``metadata_json``. ``compress``: zlib (lossless),
     ``True`` or a level 0-9."""
-    w = ResultWriter(path, compress=compress, expected_samples=len(result.t) if result is not None else None)
-    if result is None:
-        raise ResultFileError(f"results file {str(path)!r}: expected a SimulationResult, got None")
+    from ..sim.result import SimulationResult
+
+    path = _path(path)
+    if not isinstance(result, SimulationResult):
+        raise ResultFileError(f"results file {str(path)!r}: result: expected a SimulationResult, got {describe(result)}")
+    w = ResultWriter(path, compress=compress, expected_samples=len(result.t))
     w.append(result)
     return w.close()
 
@@ -69,10 +82,11 @@ def thin_indices(n: int, max_points: int | None) -> tuple[int, bool]:
     """Decimation of ``n`` samples to at most ``max_points`` (about): every ``step``-th
     sample from the first, and the last one (``include_last``) when the step misses it.
     Returns ``(step, include_last)``; ``(1, False)`` keeps every sample."""
+    if max_points is not None and (isinstance(max_points, (bool, np.bool_)) or not isinstance(
+            max_points, (int, np.integer)) or max_points < 1):
+        raise ConfigError(f"max_points: expected a positive integer or None, got {describe(max_points)}")
     if max_points is None or n <= max_points:
         return 1, False
-    if max_points < 1:
-        raise ValueError(f"max_points: expected a positive integer, got {max_points}")
     step = -(-n // max_points)
     return step, (n - 1) % step != 0
 
@@ -124,13 +138,18 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
 
     import netCDF4
 
-    path = Path(path)
+    path = _path(path)
     label = f"results file {str(path)!r}"
+    if variables is not None and (isinstance(variables, (str, bytes)) or not hasattr(variables, "__iter__")):
+        raise ResultFileError(f"{label}: variables: expected a list of result variable names, got {describe(variables)}")
+    thin_indices(0, max_points)  # checks max_points before the file is opened
     try:
         check_input_file(path, "results file")
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
     wanted = list(RESULT_VARIABLES) if variables is None else list(dict.fromkeys(variables))
+    if not all(isinstance(name, str) for name in wanted):
+        raise ResultFileError(f"{label}: variables: expected names (strings), got {describe(wanted)}")
     unknown = [name for name in wanted if name not in RESULT_VARIABLES]
     if unknown:
         raise ResultFileError(f"{label}: variables: {unknown} are not result variables; see auvtrack.schema.RESULT_VARIABLES")
