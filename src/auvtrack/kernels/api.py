@@ -124,6 +124,35 @@ def _tolerances(position_tolerance, attitude_tolerance_deg) -> tuple[float, floa
 loop_timing = _timing
 
 
+def check_components(fn: str, plant, controller, trajectory) -> None:
+    """The front ends' component types, before anything is packed: ``plant`` a
+    VehicleParams, ``controller`` a controller with a VehicleParams model (``.params``;
+    whether its type is compiled is :func:`~auvtrack.kernels.rival_packing.controller_kind`'s
+    NotCompiledError), ``trajectory`` a Trajectory. ConfigError naming ``fn`` and the
+    argument otherwise (instead of an AttributeError deep in the packing)."""
+    from ..errors import ConfigError, describe
+    from ..models.params import VehicleParams
+    from ..trajectories.base import Trajectory
+
+    if not isinstance(plant, VehicleParams):
+        raise ConfigError(f"{fn}: plant: expected a VehicleParams (auvtrack.load_vehicle), got {describe(plant)}")
+    if not isinstance(getattr(controller, "params", None), VehicleParams):
+        raise ConfigError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), e.g. a "
+                          f"GeometricController, got {describe(controller)}")
+    if not isinstance(trajectory, Trajectory):
+        raise ConfigError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory, got {describe(trajectory)}")
+
+
+def _initial(fn: str, initial):
+    """A VehicleState from a VehicleState or a 4-sequence (checked by VehicleState.make)."""
+    from ..errors import ConfigError, describe
+    from ..sim.state import VehicleState
+
+    if isinstance(initial, (str, bytes)) or not hasattr(initial, "__len__") or len(initial) != 4:
+        raise ConfigError(f"{fn}: initial: expected a VehicleState or (p_n, R_nb, nu_b, omega_b), got {describe(initial)}")
+    return VehicleState.make(*initial)
+
+
 def _ideal_loop_arrays(plant, controller, trajectory, current, period, n_periods):
     """What the full loop needs for ideal actuation, no compensator, no noise."""
     from .compiled import reference_arrays
@@ -154,10 +183,10 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     GaussMarkovCurrent, DepthProfileCurrent). No step-size check is done (call
     :func:`auvtrack.sim.simulate.check_step_sizes` first if in doubt).
     """
-    from ..sim.state import VehicleState
     from ._loop import run_full_kernel
 
-    initial = VehicleState.make(*initial)
+    check_components("run_zoh", plant, controller, trajectory)
+    initial = _initial("run_zoh", initial)
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
@@ -177,13 +206,33 @@ def pack_initials(initials) -> NDArray[np.float64]:
     row by row bit for bit), so that row ``i`` of a batch is the single run of
     ``initials[i]`` exactly, whatever the input's rounding. ``initials``: an ``(N, 18)``
     array or a sequence of VehicleState (or 4-tuples)."""
-    from ..errors import DimensionError, ParameterError
+    from ..errors import ConfigError, DimensionError, ParameterError, describe
     from ..geometry import project_so3
 
+    from ..validation import real_array
+
     if isinstance(initials, np.ndarray):
-        X0 = np.array(initials, dtype=float)  # a copy: the caller's array is left alone
+        try:
+            X0 = real_array(initials)  # a copy: the caller's array is left alone; not strings
+        except TypeError:
+            raise ConfigError(f"kernels: initials: expected real numbers, got {describe(initials)}") from None
+    elif isinstance(initials, (str, bytes)) or not hasattr(initials, "__len__"):
+        raise ConfigError(f"kernels: initials: expected an (N, 18) array or a sequence of VehicleState, "
+                          f"got {describe(initials)}")
     else:
-        X0 = np.stack([pack_state(s) for s in initials]) if len(initials) else np.zeros((0, 18))
+        rows = []
+        for i, st in enumerate(initials):  # pack_state's layout, from real numbers only
+            what = "a VehicleState or (p_n (3,), R_nb (3, 3), nu_b (3,), omega_b (3,))"
+            try:
+                if isinstance(st, (str, bytes)) or len(st) != 4:
+                    raise TypeError
+                parts = [real_array(a).ravel() for a in st]
+            except TypeError:
+                raise ConfigError(f"kernels: initials[{i}]: expected {what}, got {describe(st)}") from None
+            if [a.size for a in parts] != [3, 9, 3, 3]:
+                raise DimensionError(f"kernels: initials[{i}]: expected {what}, got sizes {[a.size for a in parts]}")
+            rows.append(np.concatenate(parts))
+        X0 = np.stack(rows) if rows else np.zeros((0, 18))
     if X0.ndim != 2 or X0.shape[1] != 18:
         raise DimensionError(f"kernels: initials: expected shape (N, 18) (p_n, R_nb row-major, nu_b, omega_b), "
                              f"got {X0.shape}")
@@ -237,6 +286,7 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
     """
     from ._loop import run_full_batch
 
+    check_components("run_zoh_batch", plant, controller, trajectory)
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt, max_samples=_BATCH_UNCAPPED)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
