@@ -270,7 +270,8 @@ class SaturatingAllocator:
         # step cut run on Python lists of n floats (a numpy call costs ~0.2-1 us at this size,
         # ``ndarray.dot`` about half of ``@``). The arithmetic is operation for operation the
         # same as the all-numpy version (same results to the bit).
-        wrench = _wrench("SaturatingAllocator.allocate", wrench)
+        if not (type(wrench) is np.ndarray and wrench.shape == (6,) and wrench.dtype.kind == "f"):
+            wrench = _wrench("SaturatingAllocator.allocate", wrench)
         u = self.pinv.dot(wrench)  # ndarray.dot: the same BLAS product as @, less call overhead
         ul = u.tolist()
         if all(a <= x <= b for a, x, b in zip(self._lo_list, ul, self._hi_list)):  # exact comparisons

@@ -45,12 +45,11 @@ def _real6(name: str, a, what: str, shape: tuple[int, ...] = (6,)) -> NDArray[np
 def _demand(owner: str, force_b, torque_b) -> NDArray[np.float64]:
     """``[force_b, torque_b]`` (6,) from two (3,) real arrays (DimensionError/ConfigError
     naming ``owner`` otherwise). Per-step path: two attribute tests per float array."""
-    parts = []
-    for name, a in (("force_b", force_b), ("torque_b", torque_b)):
-        if not (type(a) is np.ndarray and a.shape == (3,) and a.dtype.kind == "f"):
-            a = _real6(f"{owner}: {name}", a, "shape (3,) [N] or [N m]", (3,))
-        parts.append(a)
-    return np.concatenate(parts)
+    if not (type(force_b) is np.ndarray and force_b.shape == (3,) and force_b.dtype.kind == "f"):
+        force_b = _real6(f"{owner}: force_b", force_b, "shape (3,) [N] or [N m]", (3,))
+    if not (type(torque_b) is np.ndarray and torque_b.shape == (3,) and torque_b.dtype.kind == "f"):
+        torque_b = _real6(f"{owner}: torque_b", torque_b, "shape (3,) [N] or [N m]", (3,))
+    return np.concatenate((force_b, torque_b))
 
 
 class ThrusterActuators:

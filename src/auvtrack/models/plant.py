@@ -48,6 +48,9 @@ __all__ = [
 ]
 
 
+_ND, _S3, _S33 = np.ndarray, (3,), (3, 3)
+
+
 def _check_params(fn: str, params) -> None:
     if not isinstance(params, VehicleParams):
         raise ConfigError(f"{fn}: params: expected a VehicleParams (auvtrack.load_vehicle), got {describe(params)}")
@@ -113,11 +116,18 @@ def body_accelerations(
     ``force_b``/``torque_b`` are ``phi_c + phi_u`` and ``tau_c + tau_u``. ``v_c_n`` and
     ``a_c_n`` are the current velocity and its rate in NED (``None`` = still water).
     """
-    _check_params("body_accelerations", params)
-    fn = "body_accelerations"
-    R_nb = _sample(fn, "R_nb", R_nb, (3, 3))
-    nu_b, omega_b = _sample(fn, "nu_b", nu_b, (3,)), _sample(fn, "omega_b", omega_b, (3,))
-    force_b, torque_b = _sample(fn, "force_b", force_b, (3,)), _sample(fn, "torque_b", torque_b, (3,))
+    if type(params) is not VehicleParams:  # (a subclass passes _check_params)
+        _check_params("body_accelerations", params)
+    if not (type(R_nb) is _ND and R_nb.shape == _S33 and R_nb.dtype.kind == "f"):  # per step: inline tests
+        R_nb = _sample("body_accelerations", "R_nb", R_nb, _S33)
+    if not (type(nu_b) is _ND and nu_b.shape == _S3 and nu_b.dtype.kind == "f"):
+        nu_b = _sample("body_accelerations", "nu_b", nu_b, _S3)
+    if not (type(omega_b) is _ND and omega_b.shape == _S3 and omega_b.dtype.kind == "f"):
+        omega_b = _sample("body_accelerations", "omega_b", omega_b, _S3)
+    if not (type(force_b) is _ND and force_b.shape == _S3 and force_b.dtype.kind == "f"):
+        force_b = _sample("body_accelerations", "force_b", force_b, _S3)
+    if not (type(torque_b) is _ND and torque_b.shape == _S3 and torque_b.dtype.kind == "f"):
+        torque_b = _sample("body_accelerations", "torque_b", torque_b, _S3)
     if v_c_n is None:
         f_nom, t_nom = nominal_wrench(R_nb, nu_b, omega_b, params)  # (2), errata
         return params.M_inv @ (f_nom + force_b), params.J_inv @ (t_nom + torque_b)
