@@ -147,9 +147,10 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         check_input_file(path, "results file")
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
-    wanted = list(RESULT_VARIABLES) if variables is None else list(dict.fromkeys(variables))
+    wanted = list(RESULT_VARIABLES) if variables is None else list(variables)
     if not all(isinstance(name, str) for name in wanted):
         raise ResultFileError(f"{label}: variables: expected names (strings), got {describe(wanted)}")
+    wanted = list(dict.fromkeys(wanted))
     unknown = [name for name in wanted if name not in RESULT_VARIABLES]
     if unknown:
         raise ResultFileError(f"{label}: variables: {unknown} are not result variables; see auvtrack.schema.RESULT_VARIABLES")

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..conventions import STATE_SIZE
 from ..errors import ConfigError, DimensionError, describe
 from ..geometry import cross, hat
-from ..validation import real_array
+from ..validation import as_float, real_array
 from .params import VehicleParams
 
 __all__ = [
@@ -197,6 +197,7 @@ def plant_rhs(t: float, x: NDArray, u: NDArray, params: VehicleParams,
     Returns ``dx/dt`` with ``dR/dt = R hat(Omega)`` (eq. (1)).
     """
     _check_params("plant_rhs", params)
+    t = as_float("plant_rhs: t", t)
     p, R, nu, om = unpack_state(_sample("plant_rhs", "x", x, (STATE_SIZE,)))
     u = _sample("plant_rhs", "u", u, (6,))
     force, torque = u[:3], u[3:]
