@@ -71,9 +71,11 @@ def save_result(result, path: str | Path, *, compress: bool | int = False) -> Pa
     from ..sim.result import SimulationResult
 
     path = _path(path)
-    if not isinstance(result, SimulationResult):
+    ok = isinstance(result, SimulationResult)
+    # the writer checks the folder and compress first (it creates no file until the first append)
+    w = ResultWriter(path, compress=compress, expected_samples=len(result.t) if ok else None)
+    if not ok:
         raise ResultFileError(f"results file {str(path)!r}: result: expected a SimulationResult, got {describe(result)}")
-    w = ResultWriter(path, compress=compress, expected_samples=len(result.t))
     w.append(result)
     return w.close()
 
