@@ -311,7 +311,7 @@ PROBES = [
     ("read_result max_points=0", lambda: read_result("x.nc", max_points=0), ConfigError,
      r"max_points: expected a positive integer or None, got 0"),
     ("read_result max_points='5'", lambda: read_result("x.nc", max_points="5"), ConfigError, r"max_points"),
-    ("save_result(None, path)", lambda: save_result(None, "/nonexistent-dir/x.nc"), ResultFileError,
+    ("save_result(None, path)", lambda: save_result(None, "/tmp/auvtrack-probe-never-written.nc"), ResultFileError,
      r"result: expected a SimulationResult, got None"),
     ("save_result(res, None)", lambda: save_result(RES, None), ResultFileError, r"results file: expected a file name"),
 ]
