@@ -329,7 +329,7 @@ def test_bad_argument_is_a_specific_auvtrack_error(label, call, error, match):
 
 KERNEL_PROBES = [
     ("run_zoh plant=None", dict(plant=None), r"run_zoh: plant: expected a VehicleParams"),
-    ("run_zoh controller=None", dict(controller=None), r"run_zoh: controller: expected a controller"),
+    ("run_zoh controller=None", dict(controller=None), r"run_zoh: controller: expected an auvtrack.interfaces.Controller"),
     ("run_zoh controller=str", dict(controller="geometric"), r"run_zoh: controller"),
     ("run_zoh trajectory=None", dict(trajectory=None), r"run_zoh: trajectory: expected an auvtrack.trajectories"),
     ("run_zoh trajectory=sample", dict(trajectory=SAMPLE), r"run_zoh: trajectory"),

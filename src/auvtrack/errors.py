@@ -18,6 +18,7 @@ __all__ = [
     "ResultFileError",
     "InputFileError",
     "NotCompiledError",
+    "ArgumentTypeError",
 ]
 
 
@@ -68,6 +69,12 @@ class InputFileError(ConfigError, OSError):
 
     Also a :class:`ConfigError` (the type these errors had before, so existing handlers
     still catch them) and an :class:`OSError`."""
+
+
+class ArgumentTypeError(ConfigError, TypeError):
+    """A library call got an argument of the wrong type (``simulate(None, ...)``): a
+    :class:`ConfigError` for auvtrack's callers and exit codes, and a :class:`TypeError`
+    as Python callers expect."""
 
 
 def describe(value: object, limit: int = 120) -> str:

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import NotCompiledError
-from ..sim.simulate import _MAX_SAMPLES
+from ..sim.simulate import _MAX_SAMPLES, check_components
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
 from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_params, pack_state
@@ -124,25 +124,6 @@ def _tolerances(position_tolerance, attitude_tolerance_deg) -> tuple[float, floa
 loop_timing = _timing
 
 
-def check_components(fn: str, plant, controller, trajectory) -> None:
-    """The front ends' component types, before anything is packed: ``plant`` a
-    VehicleParams, ``controller`` a controller with a VehicleParams model (``.params``;
-    whether its type is compiled is :func:`~auvtrack.kernels.rival_packing.controller_kind`'s
-    NotCompiledError), ``trajectory`` a Trajectory. ConfigError naming ``fn`` and the
-    argument otherwise (instead of an AttributeError deep in the packing)."""
-    from ..errors import ConfigError, describe
-    from ..models.params import VehicleParams
-    from ..trajectories.base import Trajectory
-
-    if not isinstance(plant, VehicleParams):
-        raise ConfigError(f"{fn}: plant: expected a VehicleParams (auvtrack.load_vehicle), got {describe(plant)}")
-    if not isinstance(getattr(controller, "params", None), VehicleParams):
-        raise ConfigError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), e.g. a "
-                          f"GeometricController, got {describe(controller)}")
-    if not isinstance(trajectory, Trajectory):
-        raise ConfigError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory, got {describe(trajectory)}")
-
-
 def _initial(fn: str, initial):
     """A VehicleState from a VehicleState or a 4-sequence (checked by VehicleState.make)."""
     from ..errors import ConfigError, describe
@@ -185,7 +166,7 @@ def run_zoh(plant, controller, trajectory, initial, duration: float, *, dt: floa
     """
     from ._loop import run_full_kernel
 
-    check_components("run_zoh", plant, controller, trajectory)
+    check_components(plant, controller, trajectory, fn="run_zoh")
     initial = _initial("run_zoh", initial)
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
@@ -286,7 +267,7 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
     """
     from ._loop import run_full_batch
 
-    check_components("run_zoh_batch", plant, controller, trajectory)
+    check_components(plant, controller, trajectory, fn="run_zoh_batch")
     period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt, max_samples=_BATCH_UNCAPPED)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)

@@ -124,11 +124,11 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
               compensator, check_steps):
     """The checks and counts of ``simulate`` (same errors, same messages)."""
     from ..errors import ParameterError
-    from ..sim.simulate import _check_components, _count, check_run_size, check_step_sizes
+    from ..sim.simulate import _count, check_components, check_run_size, check_step_sizes
     from ..sim.state import VehicleState
     from ..validation import as_float
 
-    _check_components(plant, controller, trajectory, initial, actuators)
+    check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
     duration = as_float("simulation.duration", duration, positive=True)
     dt = as_float("simulation.dt", dt, positive=True)
     initial = VehicleState.make(*initial)
@@ -260,9 +260,10 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
         raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
     if control_rate is None:
         raise NotCompiledError("kernels: continuous control (control_rate=None) is not compiled")
-    from ..sim.simulate import check_hooks, check_vbar_weights
+    from ..sim.simulate import check_components, check_hooks, check_vbar_weights
 
     # simulate's type errors first (a NED vector is also a current here)
+    check_components(plant, controller, trajectory, None, actuators, fn="simulate_compiled")
     check_hooks(current if callable(current) else None, disturbance, compensator, noise, None, metadata)
     check_vbar_weights(compensator, controller)
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
@@ -544,7 +545,9 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
     from .rival_packing import pack_controller
     from .api import _BATCH_UNCAPPED, _tolerances, loop_timing
+    from ..sim.simulate import check_components
 
+    check_components(plant, controller, trajectory, None, actuators, fn="run_compiled_batch")
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
                                    current=current, disturbance=disturbance, compensator=compensator, noise=noise),
                               control_rate=control_rate, duration=duration)

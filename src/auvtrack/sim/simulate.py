@@ -28,7 +28,7 @@ import numpy as np
 from .. import __version__
 from ..actuators import IdealActuation
 from ..control.errors import tracking_errors
-from ..errors import GainError, ParameterError, StabilityError
+from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, describe
 from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step
 from ..models.params import VehicleParams
@@ -40,7 +40,8 @@ from .recorder import Recorder
 from .result import DeclaredBound, RunInfo, SimulationResult
 from .state import VehicleState
 
-__all__ = ["simulate", "check_step_sizes", "closed_loop_rate_bound", "plant_accelerations"]
+__all__ = ["simulate", "check_step_sizes", "closed_loop_rate_bound", "plant_accelerations", "check_components",
+           "check_hooks"]
 
 _DIVERGENCE_LIMIT = 1e6  # |state| entries beyond this end the run as "diverged"
 _MAX_SAMPLES = 5_000_000
@@ -176,20 +177,20 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
     from ..interfaces import Compensator
 
     if current is not None and not (callable(current) and _accepts(current, 3) and not _accepts(current, 5)):
-        raise TypeError(f"simulate: current: expected a current field current(t, p_n, dp_n) -> (v_c_n, a_c_n) "
+        raise ArgumentTypeError(f"simulate: current: expected a current field current(t, p_n, dp_n) -> (v_c_n, a_c_n) "
                         f"(auvtrack.disturbances), got {type(current).__name__}")
     if disturbance is not None and not (callable(disturbance) and _accepts(disturbance, 5)):
-        raise TypeError(f"simulate: disturbance: expected a wrench disturbance(t, p_n, R_nb, nu_b, omega_b) -> "
+        raise ArgumentTypeError(f"simulate: disturbance: expected a wrench disturbance(t, p_n, R_nb, nu_b, omega_b) -> "
                         f"(phi_u_b, tau_u_b) (auvtrack.disturbances), got {type(disturbance).__name__}")
     if compensator is not None and not isinstance(compensator, Compensator):
-        raise TypeError(f"simulate: compensator: expected an auvtrack.interfaces.Compensator (ObserverCompensation, "
+        raise ArgumentTypeError(f"simulate: compensator: expected an auvtrack.interfaces.Compensator (ObserverCompensation, "
                         f"PaperRejection), got {type(compensator).__name__}")
     if noise is not None and not callable(getattr(noise, "sampler", None)):
-        raise TypeError(f"simulate: noise: expected a MeasurementNoise, got {type(noise).__name__}")
+        raise ArgumentTypeError(f"simulate: noise: expected a MeasurementNoise, got {type(noise).__name__}")
     if progress is not None and not callable(progress):
-        raise TypeError(f"simulate: progress: expected a callable progress(fraction), got {type(progress).__name__}")
+        raise ArgumentTypeError(f"simulate: progress: expected a callable progress(fraction), got {type(progress).__name__}")
     if metadata is not None and not isinstance(metadata, Mapping):
-        raise TypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
+        raise ArgumentTypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
 
 
 def check_vbar_weights(compensator, controller) -> None:
@@ -213,23 +214,31 @@ def check_vbar_weights(compensator, controller) -> None:
         + ", ".join(f"{k} {v:.3g}" for k, v in lam.items()))
 
 
-def _check_components(plant, controller, trajectory, initial, actuators) -> None:
-    """Types at the public entry point: a clear TypeError instead of one from deep inside."""
+def check_components(plant, controller, trajectory, initial=None, actuators=None, *, fn: str = "simulate") -> None:
+    """Types at the public entry points (``simulate``, the compiled front ends named by
+    ``fn``): an :class:`~auvtrack.errors.ArgumentTypeError` naming the argument instead
+    of an AttributeError from deep inside. ``initial`` and ``actuators`` are checked when
+    given (None: the caller checks or defaults them)."""
     if not isinstance(plant, VehicleParams):
-        raise TypeError(f"simulate: plant: expected a VehicleParams (auvtrack.load_vehicle), got {type(plant).__name__}")
+        raise ArgumentTypeError(f"{fn}: plant: expected a VehicleParams (auvtrack.load_vehicle), got "
+                                f"{describe(plant)}")
     for attr in ("demand", "initial_state", "derivative", "params", "n_states"):
         if not hasattr(controller, attr):
-            raise TypeError(f"simulate: controller: expected an auvtrack.interfaces.Controller (missing .{attr}), "
-                            f"got {type(controller).__name__}")
+            raise ArgumentTypeError(f"{fn}: controller: expected an auvtrack.interfaces.Controller (missing "
+                                    f".{attr}), got {describe(controller)}")
+    if not isinstance(controller.params, VehicleParams):
+        raise ArgumentTypeError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), "
+                                f"got {describe(controller.params)}")
     if not isinstance(trajectory, Trajectory):
-        raise TypeError(f"simulate: trajectory: expected an auvtrack.trajectories.Trajectory, got "
-                        f"{type(trajectory).__name__}")
-    if not isinstance(initial, VehicleState):
+        raise ArgumentTypeError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory, got "
+                                f"{describe(trajectory)}")
+    if initial is not None and not isinstance(initial, VehicleState):
         raise ParameterError(f"initial: expected a VehicleState, got {type(initial).__name__}")
-    for attr in ("command", "thrust", "wrench", "derivative", "initial_state", "n_states", "names"):
-        if not hasattr(actuators, attr):
-            raise TypeError(f"simulate: actuators: expected an auvtrack.interfaces.Actuators (missing .{attr}), "
-                            f"got {type(actuators).__name__}")
+    if actuators is not None:
+        for attr in ("command", "thrust", "wrench", "derivative", "initial_state", "n_states", "names"):
+            if not hasattr(actuators, attr):
+                raise ArgumentTypeError(f"{fn}: actuators: expected an auvtrack.interfaces.Actuators (missing "
+                                        f".{attr}), got {describe(actuators)}")
 
 
 def simulate(
@@ -310,7 +319,7 @@ def simulate(
     True
     """
     actuators = IdealActuation() if actuators is None else actuators
-    _check_components(plant, controller, trajectory, initial, actuators)
+    check_components(plant, controller, trajectory, initial, actuators)
     check_hooks(current, disturbance, compensator, noise, progress, metadata)
     check_vbar_weights(compensator, controller)
     duration = as_float("simulation.duration", duration, positive=True)
