@@ -77,36 +77,16 @@ class KernelBatch:
 
 
 def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = _MAX_SAMPLES):
-    """``(period, dt, n_sub, n_periods, rec_every)`` of a compiled run, with ``simulate``'s
-    checks: finite positive numbers (not strings or booleans), whole counts and its size
-    limits (:func:`~auvtrack.sim.simulate.check_run_size`; ``max_samples=None`` for a batch
-    that keeps only summaries)."""
-    from ..errors import ParameterError
-    from ..sim.simulate import _count, check_run_size
-    from ..validation import as_float
+    """``(period, dt, n_sub, n_periods, rec_every)`` of a compiled run, from ``simulate``'s
+    own check (:func:`~auvtrack.sim.simulate.run_timing`; ``max_samples=None`` for a batch
+    that keeps only summaries). Continuous control is not compiled."""
+    from ..sim.simulate import run_timing
 
     if control_rate is None:
         raise NotCompiledError("kernels: only sampled (zero-order-hold) control is compiled; expected a "
-                                  "control_rate")
-    duration = as_float("simulation.duration", duration, positive=True)
-    dt = as_float("simulation.dt", dt, positive=True)
-    period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
-    n_sub = _count("simulation.dt", period, dt, "step")
-    if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
-        raise ParameterError(f"kernels: dt = {dt:g} s must divide the control period {period:g} s")
-    record_dt = period if record_dt is None else as_float("simulation.record_dt", record_dt, positive=True)
-    rec_every = _count("simulation.record_dt", record_dt, period, "control period")
-    if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ParameterError(f"kernels: record_dt = {record_dt:g} s must be a multiple of the control period "
-                             f"{period:g} s")
-    n_periods = _count("simulation.duration", duration, period, "control period")
-    if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
-        raise ParameterError(f"kernels: duration = {duration:g} s must be a multiple of the control period "
-                             f"{period:g} s")
-    if n_periods % rec_every:
-        raise ParameterError(f"kernels: record_dt = {record_dt:g} s must divide the duration {duration:g} s")
-    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_periods // rec_every + 1, max_samples=max_samples)
-    return period, dt, n_sub, n_periods, rec_every
+                               "control_rate")
+    tm = run_timing(duration, dt, control_rate, record_dt, max_samples=max_samples)
+    return tm.period, tm.dt, tm.n_sub, tm.n_periods, tm.rec_every
 
 
 #: a batch keeps no samples unless asked (``decimate``): its rows are capped in :func:`batch_buffers`

@@ -17,7 +17,6 @@ first use (cached on disk, docs/kernels.md).
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Mapping
 from typing import Any, Callable
@@ -122,43 +121,16 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
 
 def _validate(plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, actuators,
               compensator, check_steps):
-    """The checks and counts of ``simulate`` (same errors, same messages)."""
-    from ..errors import ParameterError
-    from ..sim.simulate import _count, check_components, check_run_size, check_step_sizes
+    """The checks and counts of ``simulate`` (the same functions: same errors, same messages)."""
+    from ..sim.simulate import check_components, check_step_sizes_of_run, run_timing
     from ..sim.state import VehicleState
-    from ..validation import as_float
 
     check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
-    duration = as_float("simulation.duration", duration, positive=True)
-    dt = as_float("simulation.dt", dt, positive=True)
     initial = VehicleState.make(*initial)
-    period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
-    n_sub = _count("simulation.dt", period, dt, "step")
-    if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
-        raise ParameterError(f"simulation.dt: expected a step that divides the control period {period:g} s, got "
-                             f"dt = {dt:g} s")
+    tm = run_timing(duration, dt, control_rate, record_dt)
     if check_steps:
-        ref0 = trajectory.sample(0.0)
-        speed = float(np.linalg.norm(ref0.nu_r0) + np.linalg.norm(initial.nu_b) + 0.5)
-        check_step_sizes(plant, controller, dt, period, speed,
-                         compensator.rate_bound() if compensator is not None else 0.0,
-                         float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0)
-    if record_dt is None:
-        record_dt = period
-    record_dt = as_float("simulation.record_dt", record_dt, positive=True)
-    rec_every = _count("simulation.record_dt", record_dt, period, "control period")
-    if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ParameterError(f"simulation.record_dt: expected a multiple of the control period ({period:g} s), "
-                             f"got {record_dt:g} s")
-    n_periods = _count("simulation.duration", duration, period, "control period")
-    if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
-        raise ParameterError(f"simulation.duration: expected a multiple of the control period {period:g} s, got "
-                             f"{duration:g} s")
-    if n_periods % rec_every:
-        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration:g} s (so that the "
-                             f"final state is recorded), got {record_dt:g} s")
-    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_periods // rec_every + 1)
-    return initial, duration, dt, period, n_sub, rec_every, n_periods
+        check_step_sizes_of_run(plant, controller, trajectory, initial, tm, compensator, actuators)
+    return initial, tm.duration, tm.dt, tm.period, tm.n_sub, tm.rec_every, tm.n_periods
 
 
 def simulate_compiled(plant, controller, trajectory, initial, duration: float, *, dt: float = 0.005,

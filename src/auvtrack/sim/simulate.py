@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -94,6 +94,17 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
             f"fastest rate is {lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, control_period, 1.0)}; "
             f"expected a rate >= {lam:.3g} Hz (or smaller gains)"
         )
+
+
+def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "RunTiming", compensator=None,
+                            actuators=None) -> None:
+    """:func:`check_step_sizes` for a run from ``initial`` on ``trajectory``: the speed
+    scale is the reference's speed at t = 0 plus the initial speed plus 0.5 m/s."""
+    ref0 = trajectory.sample(0.0)
+    speed = float(np.linalg.norm(ref0.nu_r0) + np.linalg.norm(initial.nu_b) + 0.5)
+    check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
+                     compensator.rate_bound() if compensator is not None else 0.0,
+                     float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0)
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:
@@ -241,6 +252,65 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
                                         f".{attr}), got {describe(actuators)}")
 
 
+class RunTiming(NamedTuple):
+    """The counts of one run: ``n_periods`` control periods of ``n_sub`` steps ``dt``,
+    a record every ``rec_every`` periods (``period = dt`` for continuous control)."""
+
+    duration: float
+    dt: float
+    period: float
+    n_sub: int
+    n_periods: int
+    rec_every: int
+    record_dt: float
+    continuous: bool
+
+    @property
+    def n_steps(self) -> int:
+        return self.n_periods * self.n_sub
+
+    @property
+    def n_samples(self) -> int:
+        return self.n_periods // self.rec_every + 1
+
+
+def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = _MAX_SAMPLES) -> RunTiming:
+    """The one check of a run's times for ``simulate`` and every compiled front end:
+    finite positive numbers (not strings or booleans), a step that divides the control
+    period, a record interval that is a multiple of it and divides the duration, a
+    duration of whole periods, and the size limits (:func:`check_run_size`;
+    ``max_samples=None`` for a batch that keeps only summaries). ``control_rate=None`` is
+    continuous control (the period is ``dt``; ``record_dt`` defaults to ~0.01 s)."""
+    duration = as_float("simulation.duration", duration, positive=True)
+    dt = as_float("simulation.dt", dt, positive=True)
+    continuous = control_rate is None
+    if continuous:
+        period, n_sub = dt, 1
+    else:
+        period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
+        n_sub = _count("simulation.dt", period, dt, "step")
+        if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
+            raise ParameterError(
+                f"simulation.dt: expected a step that divides the control period {period:g} s, got dt = {dt:g} s")
+    if record_dt is None:
+        record_dt = period * max(1, round(0.01 / period)) if continuous else period
+    record_dt = as_float("simulation.record_dt", record_dt, positive=True)
+    unit = "dt" if continuous else "the control period"
+    rec_every = _count("simulation.record_dt", record_dt, period, "control period")
+    if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
+        raise ParameterError(f"simulation.record_dt: expected a multiple of {unit} ({period:g} s), got {record_dt:g} s")
+    n_periods = _count("simulation.duration", duration, period, "control period")
+    if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
+        raise ParameterError(f"simulation.duration: expected a multiple of the "
+                             f"{'step dt' if continuous else 'control period'} {period:g} s, got {duration:g} s")
+    if n_periods % rec_every:
+        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration:g} s (so that the "
+                             f"final state is recorded), got {record_dt:g} s")
+    timing = RunTiming(duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous)
+    check_run_size(duration, dt, record_dt, timing.n_steps, timing.n_samples, max_samples=max_samples)
+    return timing
+
+
 def simulate(
     plant: VehicleParams,
     controller,
@@ -322,50 +392,14 @@ def simulate(
     check_components(plant, controller, trajectory, initial, actuators)
     check_hooks(current, disturbance, compensator, noise, progress, metadata)
     check_vbar_weights(compensator, controller)
-    duration = as_float("simulation.duration", duration, positive=True)
-    dt = as_float("simulation.dt", dt, positive=True)
     initial = VehicleState.make(*initial)  # validated private copy
-    continuous = control_rate is None
-    if continuous and noise is not None:
+    if control_rate is None and noise is not None:
         raise ParameterError("noise: measurement noise needs sampled control (control_rate_hz), not continuous")
-    if continuous:
-        period = dt
-        n_sub = 1
-    else:
-        period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
-        n_sub = _count("simulation.dt", period, dt, "step")
-        if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
-            raise ParameterError(
-                f"simulation.dt: expected a step that divides the control period {period:g} s, got dt = {dt:g} s"
-            )
+    timing = run_timing(duration, dt, control_rate, record_dt)
+    duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous = timing
+    n_rec = timing.n_samples
     if check_steps:
-        ref0 = trajectory.sample(0.0)
-        speed = float(np.linalg.norm(ref0.nu_r0) + np.linalg.norm(initial.nu_b) + 0.5)
-        check_step_sizes(plant, controller, dt, None if continuous else period, speed,
-                         compensator.rate_bound() if compensator is not None else 0.0,
-                         float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0)
-    if record_dt is None:
-        record_dt = period * max(1, round(0.01 / period)) if continuous else period
-    record_dt = as_float("simulation.record_dt", record_dt, positive=True)
-    rec_every = _count("simulation.record_dt", record_dt, period, "control period")
-    if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ParameterError(
-            f"simulation.record_dt: expected a multiple of {'dt' if continuous else 'the control period'} "
-            f"({period:g} s), got {record_dt:g} s"
-        )
-    n_periods = _count("simulation.duration", duration, period, "control period")
-    if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
-        raise ParameterError(
-            f"simulation.duration: expected a multiple of the {'step dt' if continuous else 'control period'} "
-            f"{period:g} s, got {duration:g} s"
-        )
-    if n_periods % rec_every:
-        raise ParameterError(
-            f"simulation.record_dt: expected a divisor of the duration {duration:g} s (so that the final state is "
-            f"recorded), got {record_dt:g} s"
-        )
-    n_rec = n_periods // rec_every + 1
-    check_run_size(duration, dt, record_dt, n_periods * n_sub, n_rec)
+        check_step_sizes_of_run(plant, controller, trajectory, initial, timing, compensator, actuators)
 
     plant_accel = plant_accelerations(plant, disturbance, current)
 
