@@ -16,6 +16,13 @@ Conventions (stated once, used everywhere in auvtrack):
 All functions accept a leading batch shape: vectors ``(..., 3)``, matrices
 ``(..., 3, 3)``. Exp, log and dexp^-1 use Taylor expansions near the singular angles so
 that they stay accurate to rounding near 0 and near pi.
+
+Inputs must be real numbers: strings, booleans, complex numbers and objects raise
+ConfigError, wrong shapes DimensionError, each naming the argument. The conversions
+(Euler angles, quaternions, ``project_so3``, ``rot_x/y/z``) also reject NaN/inf
+(ParameterError); the maps the integrators call every step (``hat``, ``exp_so3``,
+``dexp_inv_so3``, ``log_so3``) let NaN through so that a diverging state reaches the
+simulator's divergence check, and ``exp_so3`` rejects an angle whose norm overflows.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import DimensionError
+from ..errors import ConfigError, DimensionError, ParameterError, describe
 
 __all__ = [
     "cross",
@@ -50,18 +57,57 @@ __all__ = [
 _SMALL_ANGLE_SQ = 1e-6  # below this theta^2 the Taylor series (error < theta^6/5040) is used
 
 
-def _as_vec(w: ArrayLike, name: str = "vector") -> NDArray[np.float64]:
-    w = np.asarray(w, dtype=float)
+def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
+    """``x`` as a float array, only from real numbers (numpy would also turn ``"1"``,
+    ``True`` and ``1+0j`` into floats). The float64 ndarray of the integrators' hot loop
+    passes through at the cost of two attribute reads; everything else is converted.
+    Raises ConfigError naming ``name`` for strings, booleans, complex, objects, ragged
+    nesting (validation.real_array cannot be used: validation imports geometry)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:
+        return x
+    if type(x) is float:
+        return np.array(x)
+    if isinstance(x, (str, bytes, bool, np.bool_)) or x is None or _has_bool(x):
+        raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
+    try:
+        a = np.asarray(x)
+    except ValueError:  # ragged nesting
+        raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}") from None
+    if a.dtype.kind not in "iuf":
+        raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
+    return np.asarray(a, dtype=float)
+
+
+def _has_bool(x: object) -> bool:
+    """True if a (nested) list or tuple holds a bool: ``np.asarray([True, 0, 0])`` is int."""
+    if isinstance(x, (list, tuple)):
+        return any(isinstance(v, (bool, np.bool_)) or _has_bool(v) for v in x)
+    return False
+
+
+def _finite(a: NDArray[np.float64], name: str, what: str) -> NDArray[np.float64]:
+    """``a`` unchanged if every entry is finite, else ParameterError naming ``name``."""
+    if not np.isfinite(a).all():
+        raise ParameterError(f"{name}: expected {what} of finite numbers, got {describe(a.tolist())}")
+    return a
+
+
+def _as_vec(w: ArrayLike, name: str = "vector", *, finite: bool = False) -> NDArray[np.float64]:
+    """Real vectors of shape (..., 3); with ``finite=True`` also no NaN/inf. The maps used
+    inside the integrators (hat, exp, dexp^-1, log) keep ``finite=False``: a diverging
+    state must reach the simulator's divergence check as NaN, not raise here."""
+    w = _real(w, name, "shape (..., 3)")
     if w.shape[-1:] != (3,):
         raise DimensionError(f"{name}: expected shape (..., 3), got {w.shape}")
-    return w
+    return _finite(w, name, "shape (..., 3)") if finite else w
 
 
-def _as_mat(R: ArrayLike, name: str = "matrix") -> NDArray[np.float64]:
-    R = np.asarray(R, dtype=float)
+def _as_mat(R: ArrayLike, name: str = "matrix", *, finite: bool = False) -> NDArray[np.float64]:
+    """Real matrices of shape (..., 3, 3); ``finite`` as in :func:`_as_vec`."""
+    R = _real(R, name, "shape (..., 3, 3)")
     if R.shape[-2:] != (3, 3):
         raise DimensionError(f"{name}: expected shape (..., 3, 3), got {R.shape}")
-    return R
+    return _finite(R, name, "shape (..., 3, 3)") if finite else R
 
 
 def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -123,6 +169,9 @@ def _exp_so3_single(w: NDArray[np.float64]) -> NDArray[np.float64]:
         A = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
         B = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
     else:
+        if t2 == math.inf:  # NaN passes on (divergence check); an overflowing angle is an error
+            raise ParameterError(f"rotation vector: expected a finite rotation angle, got {describe(w.tolist())} "
+                                 f"(its norm overflows)")
         t = math.sqrt(t2)
         A = math.sin(t) / t
         B = 2.0 * math.sin(0.5 * t) ** 2 / t2
@@ -227,7 +276,7 @@ def dexp_inv_so3(u: ArrayLike, w: ArrayLike) -> NDArray[np.float64]:
 
 def project_so3(A: ArrayLike) -> NDArray[np.float64]:
     """Closest rotation to ``A`` in the Frobenius norm (SVD; det fixed to +1)."""
-    A = _as_mat(A, "matrix to project")
+    A = _as_mat(A, "matrix to project", finite=True)
     U, _, Vt = np.linalg.svd(A)
     d = np.sign(np.linalg.det(U @ Vt))
     d = np.where(d == 0, 1.0, d)
@@ -240,7 +289,10 @@ def project_so3(A: ArrayLike) -> NDArray[np.float64]:
 
 def is_rotation(R: ArrayLike, atol: float = 1e-9) -> bool:
     """True when every matrix in ``R`` is orthogonal with determinant +1 to ``atol``."""
-    R = np.asarray(R, dtype=float)
+    try:
+        R = _real(R, "R", "a 3x3 matrix")
+    except ConfigError:
+        return False
     if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
         return False
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
@@ -254,8 +306,11 @@ def random_rotations(n: int, rng: np.random.Generator) -> NDArray[np.float64]:
     """
     from scipy.spatial.transform import Rotation
 
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ConfigError(f"n: expected a non-negative integer, got {describe(n)}")
     if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
+        raise ConfigError(f"rng: expected a numpy.random.Generator (numpy.random.default_rng(seed)), "
+                          f"got {describe(rng)}")
     # Shoemake's method: a Gaussian 4-vector normalised is uniform on S^3, hence Haar on SO(3).
     q = rng.standard_normal((n, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -266,12 +321,12 @@ def quat_wxyz_to_matrix(q: ArrayLike) -> NDArray[np.float64]:
     """Unit quaternion (w, x, y, z) to rotation matrix. Rejects a zero or non-finite q."""
     from scipy.spatial.transform import Rotation
 
-    q = np.asarray(q, dtype=float)
+    q = _real(q, "quaternion", "shape (..., 4) as (w, x, y, z)")
     if q.shape[-1:] != (4,):
         raise DimensionError(f"quaternion: expected shape (..., 4) as (w, x, y, z), got {q.shape}")
     n = np.linalg.norm(q, axis=-1)
     if not np.all(np.isfinite(q)) or np.any(n < 1e-12):
-        raise DimensionError(f"quaternion: expected a finite non-zero (w, x, y, z), got {q.tolist()}")
+        raise DimensionError(f"quaternion: expected a finite non-zero (w, x, y, z), got {describe(q.tolist())}")
     flat = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix()
     return flat.reshape(q.shape[:-1] + (3, 3))
 
@@ -289,7 +344,7 @@ def euler_zyx_to_matrix(rpy: ArrayLike) -> NDArray[np.float64]:
     eq. 2.18); tests hold it against ``scipy.spatial.transform.Rotation.from_euler("ZYX")``,
     which is not imported here because it costs ~0.2 s on the ``auvtrack run`` path.
     """
-    rpy = _as_vec(rpy, "Euler angles (roll, pitch, yaw)")
+    rpy = _as_vec(rpy, "Euler angles (roll, pitch, yaw)", finite=True)
     cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
     ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
     cp, sp = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
@@ -314,7 +369,10 @@ def matrix_to_euler_zyx(R: ArrayLike) -> NDArray[np.float64]:
     from scipy.spatial.transform import Rotation
     import warnings
 
-    R = _as_mat(R, "rotation matrix")
+    R = _as_mat(R, "rotation matrix", finite=True)
+    if not is_rotation(R, atol=1e-6):
+        raise ParameterError(f"rotation matrix: expected rotation matrices (R^T R = I, det R = +1, to 1e-6), "
+                             f"got {describe(R.tolist())}")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # gimbal-lock notice; documented above
         ypr = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler("ZYX")
@@ -322,7 +380,7 @@ def matrix_to_euler_zyx(R: ArrayLike) -> NDArray[np.float64]:
 
 
 def _elementary(angle: ArrayLike, axis: int) -> NDArray[np.float64]:
-    a = np.asarray(angle, dtype=float)
+    a = _finite(_real(angle, "angle", "an angle in rad"), "angle", "angles in rad")
     c, s = np.cos(a), np.sin(a)
     out = np.zeros(a.shape + (3, 3))
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
