@@ -22,8 +22,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DimensionError, GainError, describe
-from ..validation import real_array
+from ..errors import ConfigError, DimensionError, GainError, describe
+from ..validation import as_float, real_array
 from ..validation import spd_matrix as _spd
 
 __all__ = ["AttitudeShaping", "LinearShaping", "LogShaping", "PositionPotential", "QuadraticPotential",
@@ -40,6 +40,33 @@ class AttitudeShaping(Protocol):
     def dphi_max(self, s_max: float) -> float:
         """``sup Phi'(s)`` over ``0 <= s <= s_max`` (used by the declared torque bound)."""
         ...
+
+
+GAIN_RANGE = (1e-12, 1e12)
+"""Smallest and largest accepted gain (entries of K, eigenvalues of L_nu, L_omega, N) in SI
+units: beyond them the products of the law (8)-(9) lose all precision or overflow."""
+
+
+def _positive(name: str, value: Any, unit: str) -> float:
+    """A positive finite float, not a bool or a string (GainError naming ``name``)."""
+    try:
+        return as_float(name, value, positive=True)
+    except ConfigError:
+        raise GainError(f"{name}: expected a positive finite number [{unit}], got {describe(value)}") from None
+
+
+def _gain_vector(name: str, value: Any) -> NDArray[np.float64]:
+    """3 real positive finite numbers within :data:`GAIN_RANGE` (GainError / DimensionError)."""
+    try:
+        k = real_array(value)
+    except (TypeError, ValueError):
+        raise GainError(f"{name}: expected 3 distinct positive numbers, got {describe(value)}") from None
+    if k.shape != (3,):
+        raise DimensionError(f"{name}: expected 3 numbers (k1, k2, k3), got shape {k.shape}")
+    lo, hi = GAIN_RANGE
+    if not np.all(np.isfinite(k)) or np.any(k < lo) or np.any(k > hi):
+        raise GainError(f"{name}: expected positive finite numbers in [{lo:g}, {hi:g}] N m, got {k.tolist()}")
+    return k
 
 
 def morse_gradient_max(K: NDArray) -> float:
@@ -61,7 +88,7 @@ def morse_gradient_max(K: NDArray) -> float:
     -------
     float
     """
-    k = np.asarray(K, dtype=float)
+    k = _gain_vector("morse_gradient_max.K", K)
     return float(np.sum(k) - np.min(k))
 
 
@@ -91,8 +118,7 @@ class LogShaping:
     kind: str = field(default="log", init=False)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.scale) and self.scale > 0):
-            raise GainError(f"LogShaping.scale: expected a positive finite number, got {describe(self.scale)}")
+        object.__setattr__(self, "scale", _positive("LogShaping.scale", self.scale, "same unit as K"))
 
     def phi(self, s):
         return self.scale * np.log1p(s / self.scale)
@@ -175,23 +201,14 @@ class SaturatedPotential:
     kind: str = field(default="saturated", init=False)
 
     def __post_init__(self) -> None:
-        try:
-            ok = not isinstance(self.scale, (bool, str)) and math.isfinite(float(self.scale)) and float(self.scale) > 0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise GainError(f"SaturatedPotential.scale: expected a positive finite number [sqrt(N m)], "
-                            f"got {describe(self.scale)}")
-        object.__setattr__(self, "scale", float(self.scale))
+        object.__setattr__(self, "scale", _positive("SaturatedPotential.scale", self.scale, "sqrt(N m)"))
 
     @classmethod
     def for_force_bound(cls, force: float, N: Any) -> "SaturatedPotential":
         """The potential whose gradient bound ``sqrt(lambda_max(N)) s`` equals ``force`` [N]."""
-        if isinstance(force, (bool, str)) or not (math.isfinite(float(force)) and float(force) > 0):
-            raise GainError(f"SaturatedPotential.for_force_bound.force: expected a positive finite number [N], "
-                            f"got {describe(force)}")
+        force = _positive("SaturatedPotential.for_force_bound.force", force, "N")
         lam = float(np.linalg.eigvalsh(spd_matrix("SaturatedPotential.for_force_bound.N", N))[-1])
-        return cls(float(force) / math.sqrt(lam))
+        return cls(force / math.sqrt(lam))
 
     def _root(self, x, N):
         return np.sqrt(1.0 + (x @ N @ x) / self.scale**2)
@@ -235,7 +252,9 @@ class GeometricGains:
 
     Parameters
     ----------
-    K : 3 distinct positive numbers ``(k1, k2, k3)`` [N m] (Morse function weights)
+    K : 3 distinct positive numbers ``(k1, k2, k3)`` [N m] (Morse function weights); every
+        gain (entries of K, eigenvalues of L_nu, L_omega, N) lies in :data:`GAIN_RANGE`
+        ``[1e-12, 1e12]`` (SI units)
     L_nu : SPD 3x3 (or 3 diagonal entries / scalar) [N s/m], translational damping
     L_omega : SPD [N m s], rotational damping
     N : SPD [N/m], position stiffness
@@ -258,14 +277,7 @@ class GeometricGains:
     potential: Any = field(default_factory=QuadraticPotential)
 
     def __post_init__(self) -> None:
-        try:
-            k = real_array(self.K)
-        except (TypeError, ValueError):
-            raise GainError(f"GeometricGains.K: expected 3 distinct positive numbers, got {describe(self.K)}") from None
-        if k.shape != (3,):
-            raise DimensionError(f"GeometricGains.K: expected 3 numbers (k1, k2, k3), got shape {k.shape}")
-        if not np.all(np.isfinite(k)) or np.any(k <= 0):
-            raise GainError(f"GeometricGains.K: expected positive finite numbers, got {k.tolist()}")
+        k = _gain_vector("GeometricGains.K", self.K)
         ks = np.sort(k)
         gaps = np.diff(ks)
         if np.any(gaps <= 1e-9 * ks[-1]):
@@ -277,8 +289,19 @@ class GeometricGains:
             )
         k.setflags(write=False)
         object.__setattr__(self, "K", k)
-        for name in ("L_nu", "L_omega", "N"):
-            object.__setattr__(self, name, spd_matrix(f"GeometricGains.{name}", getattr(self, name)))
+        lo, hi = GAIN_RANGE
+        for name, unit in (("L_nu", "N s/m"), ("L_omega", "N m s"), ("N", "N/m")):
+            m = spd_matrix(f"GeometricGains.{name}", getattr(self, name))
+            big = float(np.abs(m).max())
+            eig = np.linalg.eigvalsh(m / big) * big  # scaled: no overflow for entries near 1e308
+            if eig[0] < lo or eig[-1] > hi:
+                raise GainError(f"GeometricGains.{name}: expected eigenvalues in [{lo:g}, {hi:g}] {unit}, "
+                                f"got {[float(f'{e:.6g}') for e in eig]}")
+            object.__setattr__(self, name, m)
+        for name in ("shaping", "potential"):
+            if isinstance(getattr(self, name), type):
+                raise GainError(f"GeometricGains.{name}: expected an instance (e.g. LogShaping(1.0)), "
+                                f"got the class {getattr(self, name).__name__}")
         if not (hasattr(self.shaping, "phi") and hasattr(self.shaping, "dphi")):
             raise GainError(f"GeometricGains.shaping: expected an AttitudeShaping, got {describe(self.shaping)}")
         if not all(hasattr(self.potential, m) for m in ("value", "gradient", "rate")):
