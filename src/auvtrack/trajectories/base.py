@@ -19,8 +19,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, ParameterError, describe
+from ..validation import as_series
 
-__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time"]
+__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "MAX_TIME"]
+
+MAX_TIME = 1e12
+"""Largest accepted ``|t|`` [s] (~31 700 years): beyond it ``omega t`` keeps no digit of an
+angle below 2 pi, and ``t = 1e300`` overflows the closed forms (exp of a constant twist)."""
 
 
 class ReferenceSample(NamedTuple):
@@ -45,19 +50,29 @@ class ReferenceSample(NamedTuple):
 
 
 def check_sample_time(traj: object, t: object) -> object:
-    """``t`` unchanged if it is a finite real number (int, float, numpy scalar; not a bool);
-    otherwise :class:`~auvtrack.errors.ConfigError` (not a number) or
-    :class:`~auvtrack.errors.ParameterError` (NaN, inf) naming ``<Class>.sample: t``."""
-    if type(t) is float:  # the loop's case, checked first
-        if math.isfinite(t):
+    """``t`` unchanged if it is a real number (int, float, numpy scalar; not a bool) with
+    ``|t| <= MAX_TIME``; otherwise :class:`~auvtrack.errors.ConfigError` (not a number) or
+    :class:`~auvtrack.errors.ParameterError` (NaN, inf, beyond 1e12 s) naming
+    ``<Class>.sample: t``. ``traj`` may also be a name (a string)."""
+    if type(t) is float:  # the loop's case, checked first; the chained comparison also rejects NaN
+        if -MAX_TIME <= t <= MAX_TIME:
             return t
     elif isinstance(t, numbers.Real) and not isinstance(t, (bool, np.bool_)):
-        if math.isfinite(t):
+        if -MAX_TIME <= t <= MAX_TIME:
             return t
     else:
-        raise ConfigError(f"{type(traj).__name__}.sample: t: expected a finite time in s (a real number), "
-                          f"got {describe(t)}")
-    raise ParameterError(f"{type(traj).__name__}.sample: t: expected a finite time in s, got {describe(t)}")
+        raise ConfigError(f"{_owner(traj)}: t: expected a finite time in s (a real number), got {describe(t)}")
+    finite = not (t != t or t == math.inf or t == -math.inf)  # math.isfinite(10**400) would overflow
+    bound = f" with |t| <= {MAX_TIME:g}" if finite else ""
+    raise ParameterError(f"{_owner(traj)}: t: expected a finite time in s{bound}, got {describe(t)}")
+
+
+def _owner(traj: object) -> str:
+    """``traj`` itself (a name), ``<Class>.sample`` for a trajectory, ``<Class>`` otherwise
+    (the disturbances, whose ``__call__(t, ...)`` checks its time with this function too)."""
+    if isinstance(traj, str):
+        return traj
+    return f"{type(traj).__name__}.sample" if isinstance(traj, Trajectory) else type(traj).__name__
 
 
 class Trajectory(ABC):
@@ -94,6 +109,9 @@ class Trajectory(ABC):
 
 
 def sample_many(traj: Trajectory, times: NDArray[np.float64]) -> ReferenceSample:
-    """Sample at many times; every field gains a leading axis of len(times)."""
-    samples = [traj.sample(float(t)) for t in np.asarray(times, dtype=float)]
+    """Sample at many times (a 1-D list of at least one finite time [s]); every field gains
+    a leading axis of len(times)."""
+    if not isinstance(traj, Trajectory):
+        raise ConfigError(f"sample_many: traj: expected a Trajectory, got {describe(traj)}")
+    samples = [traj.sample(float(t)) for t in as_series("sample_many: times", times)]
     return ReferenceSample(*(np.stack(field) for field in zip(*samples)))

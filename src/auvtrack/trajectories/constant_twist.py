@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..geometry import exp_se3, rot_z
-from ..validation import as_float, as_rotation, as_vector, set_field
+from ..validation import as_bool, as_float, as_rotation, as_vector, set_field
 from .base import ReferenceSample, Trajectory
 
 __all__ = ["ConstantTwist"]
@@ -107,7 +107,7 @@ class ConstantTwist(Trajectory):
         v = as_float("speed", speed, nonzero=True)
         w = as_float("climb_rate", climb_rate)
         psi = as_float("heading", heading)
-        sign = 1.0 if clockwise else -1.0
+        sign = 1.0 if as_bool("clockwise", clockwise) else -1.0
         R0 = rot_z(psi)
         # centre of curvature on the starboard (+y) side for a right turn
         p0 = c - sign * r * R0[:, 1]

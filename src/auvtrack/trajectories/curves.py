@@ -23,6 +23,7 @@ E is singular at pitch = +-pi/2 (gimbal lock), so the pitch excursion is limited
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -33,8 +34,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError, describe
 from ..geometry import cross, euler_zyx_to_matrix
-from ..validation import as_float, as_vector, set_field
-from .base import ReferenceSample, Trajectory
+from ..validation import as_bool, as_float, as_vector, set_field
+from .base import ReferenceSample, Trajectory, check_sample_time
 
 __all__ = [
     "PositionCurve",
@@ -57,6 +58,19 @@ class PositionCurve(ABC):
     """A smooth curve ``p_n(t)`` in NED with exact derivatives up to third order."""
 
     kind: ClassVar[str] = "abstract"
+
+    def __init_subclass__(cls, **kwargs) -> None:  # as Trajectory.sample: the time is checked first
+        super().__init_subclass__(**kwargs)
+        fn = cls.__dict__.get("derivatives")
+        if fn is None or getattr(fn, "__isabstractmethod__", False) or getattr(fn, "_checks_time", False):
+            return
+
+        @functools.wraps(fn)
+        def derivatives(self, t):
+            return fn(self, check_sample_time(f"{type(self).__name__}.derivatives", t))
+
+        derivatives._checks_time = True
+        cls.derivatives = derivatives
 
     @abstractmethod
     def derivatives(self, t: float) -> Derivs:
@@ -219,6 +233,7 @@ class Sinusoid:
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """Angle [rad], rate [rad/s] and acceleration [rad/s^2] at ``t`` [s]."""
+        t = check_sample_time("Sinusoid.evaluate", t)
         om = 2.0 * math.pi * self.frequency
         a = om * t + self.phase
         s, c = math.sin(a), math.cos(a)
@@ -426,7 +441,7 @@ def helix_with_attitude(
     """
     V = as_float("speed", speed, positive=True)
     r = as_float("radius", radius, positive=True)
-    w = V / r if clockwise else -V / r
+    w = V / r if as_bool("clockwise", clockwise) else -V / r
     curve = Helix(r, w, climb_rate, center, z0)
     return _tangent_yaw_with_oscillations(curve, roll_amplitude, roll_frequency, pitch_amplitude,
                                           pitch_frequency, yaw_offset)

@@ -63,7 +63,7 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
         raise ConfigError(f"width: expected at least line_spacing = {spacing:g} m (two lines), got {width:g} m")
     depth = as_float("depth", depth)
     psi = as_float("orientation", orientation)
-    if side not in (1, -1):
+    if isinstance(side, (bool, np.bool_)) or not isinstance(side, (int, np.integer)) or side not in (1, -1):
         raise ConfigError(f"side: expected 1 (starboard) or -1 (port), got {side!r}")
     along = np.array([math.cos(psi), math.sin(psi)])
     across = side * np.array([-math.sin(psi), math.cos(psi)])  # along rotated by +90 deg (NED: to starboard)
