@@ -9,6 +9,10 @@
 The members live in :mod:`.currents` and :mod:`.wrenches`; every member also states a
 *declared bound* (``declared_bound()``, a human-readable text) and reports its own size
 relative to it (``bound_ratio(t, ...)``, ``<= 1`` inside the bound).
+
+Every member's ``__call__(t, ...)`` first checks ``t`` with :func:`check_call_time`
+(the trajectories' check: a real number, not a bool, ``|t| <= 1e12`` s; ConfigError /
+ParameterError naming the class and ``t``), which costs ~0.1 us per call.
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-__all__ = ["CurrentField", "WrenchDisturbance"]
+from ..trajectories.base import check_sample_time as check_call_time  # the one copy of "a finite time t"
+
+__all__ = ["CurrentField", "WrenchDisturbance", "check_call_time"]
 
 
 @runtime_checkable

@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
-from ..validation import as_float, as_seed, as_vector, readonly
+from ..validation import as_float, as_seed, as_vector, readonly, real_array
+from .base import check_call_time
 
 __all__ = [
     "ConstantCurrent",
@@ -110,6 +111,7 @@ class ConstantCurrent:
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))
 
     def __call__(self, t, p_n=None, dp_n=None):
+        check_call_time(self, t)
         return self.v_c_n, self._zero  # type: ignore[attr-defined]
 
     def declared_bound(self) -> str:
@@ -372,7 +374,7 @@ class GaussMarkovCurrent:
 
     # -- evaluation ---------------------------------------------------------------
     def _locate(self, t: float) -> tuple[int, float]:
-        t = float(t)
+        t = float(check_call_time(self, t))
         if not (-1e-12 <= t <= self._t_end):  # type: ignore[attr-defined]
             raise ConfigError(
                 f"current.duration: the Gauss-Markov path covers t in [0, {_g(float(self.times[-1]))}] s "
@@ -457,8 +459,8 @@ class DepthProfileCurrent:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         try:
-            d = np.array(self.depths, dtype=float)
-            V = np.array(self.velocities_n, dtype=float)
+            d = real_array(self.depths)  # not strings, booleans or complex numbers
+            V = real_array(self.velocities_n)
         except (TypeError, ValueError):
             raise ConfigError(
                 f"current.depths/current.velocities_n: expected numeric arrays, got "
@@ -511,6 +513,7 @@ class DepthProfileCurrent:
 
     def __call__(self, t, p_n, dp_n):
         """``(v_c_n, a_c_n)`` [m/s], [m/s^2] at position ``p_n`` moving at ``dp_n``."""
+        check_call_time(self, t)
         z = float(p_n[2])
         return self.velocity(z), self.gradient(z) * float(dp_n[2])
 

@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParameterError
+from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, exp_so3, hat
-from ..validation import as_float, as_vector, spd_matrix
+from ..validation import as_float, as_text, as_vector, spd_matrix
+from .base import check_call_time
 
 __all__ = ["ConingChannel", "InternalModel", "InternalModelDisturbance"]
 
@@ -42,7 +43,10 @@ class ConingChannel:
     Parameters
     ----------
     P : SPD 3x3 (or 3 diagonal entries) [1/N^2 or 1/(N m)^2], the ellipsoid (15)
-    estimate0 : (3,) initial estimate ``phi_bar(0)`` [N or N m]
+    estimate0 : (3,) initial estimate ``phi_bar(0)`` [N or N m]; it must lie in the bound
+        set (15), ``estimate0' P estimate0 <= 1``: Section IV, "the ellipsoidal magnitude
+        bounds given by (15) are also satisfied by the force estimate" (ParameterError
+        naming ``<name>.estimate0`` otherwise)
     Xi0 : (3,) initial coning vector estimate ``Xi_bar(0)`` [-]
     eps : decay rate [1/s] (> 0)
     zeta : (3,) coning rate [rad/s]
@@ -60,12 +64,20 @@ class ConingChannel:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        set_(self, "name", as_text("ConingChannel.name", self.name))
         P = spd_matrix(f"{self.name}.P", self.P)
         set_(self, "P", P)
         w, V = np.linalg.eigh(P)
         set_(self, "_sqrtP", V @ np.diag(np.sqrt(w)) @ V.T)
         set_(self, "_sqrtP_inv", V @ np.diag(1.0 / np.sqrt(w)) @ V.T)
         set_(self, "estimate0", as_vector(f"{self.name}.estimate0", self.estimate0))
+        r0 = self.ellipsoid_ratio(self.estimate0)
+        if not r0 <= 1.0 + 1e-12:  # Section IV: the estimate satisfies (15) too; also rejects an overflow (nan)
+            raise ParameterError(
+                f"{self.name}.estimate0: expected an estimate inside the bound set (15), "
+                f"estimate0' P estimate0 <= 1, got {describe(self.estimate0.tolist())} with "
+                f"sqrt(estimate0' P estimate0) = {r0:.6g}"
+            )
         set_(self, "Xi0", as_vector(f"{self.name}.Xi0", self.Xi0))
         set_(self, "zeta", as_vector(f"{self.name}.zeta", self.zeta))
         set_(self, "eps", as_float(f"{self.name}.eps", self.eps, positive=True))
@@ -83,6 +95,7 @@ class ConingChannel:
 
     def closed_form(self, t: float) -> tuple[NDArray, NDArray]:
         """``(eta_bar(t), Xi_bar(t))``, the exact solution of (29)-(30)."""
+        t = check_call_time(f"{self.name}.closed_form", t)
         E = exp_so3(t * self.zeta)
         decay = math.exp(-self.eps * t)
         Xi = E @ self.Xi0  # (30)
@@ -111,6 +124,11 @@ class InternalModel:
 
     force: ConingChannel
     torque: ConingChannel
+
+    def __post_init__(self) -> None:
+        for name in ("force", "torque"):
+            if not isinstance(getattr(self, name), ConingChannel):
+                raise ConfigError(f"InternalModel.{name}: expected a ConingChannel, got {describe(getattr(self, name))}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,6 +164,8 @@ class InternalModelDisturbance:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if not isinstance(self.model, InternalModel):
+            raise ConfigError(f"disturbance.model: expected an InternalModel, got {describe(self.model)}")
         set_(self, "transient_force", as_vector("disturbance.transient_force", self.transient_force))
         set_(self, "transient_torque", as_vector("disturbance.transient_torque", self.transient_torque))
         for name in ("b_amplitude", "b_frequency", "scale"):
@@ -170,6 +190,7 @@ class InternalModelDisturbance:
         return ch.from_eta(self.scale * (eta_bar + cross(Xi, eta_bar)) + transient)  # (16)-(17)
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b):
+        t = check_call_time(self, t)
         return (self._channel(self.model.force, self.transient_force, t),
                 self._channel(self.model.torque, self.transient_torque, t))
 

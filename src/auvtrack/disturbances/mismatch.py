@@ -14,29 +14,28 @@ import numpy as np
 
 from ..errors import ConfigError, ParameterError, describe
 from ..models.params import VehicleParams
-from ..validation import as_seed
+from ..validation import as_float, as_seed
 
 __all__ = ["MISMATCH_KEYS", "mismatched", "mismatch_report"]
 
 MISMATCH_KEYS: tuple[str, ...] = ("M", "J", "damping", "W", "B", "r_B")
 """The mismatch fractions, in the order the random mode draws them."""
 
+MAX_FRACTION = 1e3
+"""Largest fixed-mode fraction: a model parameter at most 1001 times the plant's (beyond
+that the derived model's products overflow long before 1e308)."""
+
 
 def _fraction(key: str, value: Any, random: bool) -> float:
-    if isinstance(value, bool):
-        raise ConfigError(f"mismatch.{key}: expected a number, got {describe(value)}")
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"mismatch.{key}: expected a number, got {describe(value)}") from None
+    f = as_float(f"mismatch.{key}", value)  # not "0.1", True, None or 1+0j
     if random:
         if not (math.isfinite(f) and 0.0 <= f < 1.0):
             raise ParameterError(
                 f"mismatch.{key}: expected a fraction in [0, 1) for random mode "
                 f"(the error is drawn uniformly in [-f, f]), got {describe(f)}"
             )
-    elif not (math.isfinite(f) and f > -1.0):
-        raise ParameterError(f"mismatch.{key}: expected a finite fraction > -1, got {describe(f)}")
+    elif not (-1.0 < f <= MAX_FRACTION):
+        raise ParameterError(f"mismatch.{key}: expected a fraction in (-1, {MAX_FRACTION:g}], got {describe(f)}")
     return f
 
 
@@ -58,8 +57,9 @@ def mismatched(
     params : VehicleParams
         The plant's parameters.
     M, J, damping, W, B, r_B : float, optional
-        Relative errors (fractions, ``0.2`` = 20 %). In fixed mode (``seed=None``) each
-        quantity is multiplied exactly by ``1 + f`` (``f > -1``). In random mode
+        Relative errors (fractions, ``0.2`` = 20 %), real numbers (not strings or
+        booleans). In fixed mode (``seed=None``) each quantity is multiplied exactly by
+        ``1 + f`` (``-1 < f <= 1000``, :data:`MAX_FRACTION`). In random mode
         (``seed`` an int) each ``f`` (``0 <= f < 1``) is replaced by an independent
         uniform draw in ``[-f, f]``: ``f * u_i`` with
         ``u = default_rng(SeedSequence(seed)).uniform(-1, 1, 6)`` taken in the order
@@ -84,7 +84,9 @@ def mismatched(
     ------
     ParameterError
         A fraction is out of range, or ``M (1 + f_M) - m' I`` is not positive
-        semi-definite (the model's added mass would be negative): named ``mismatch.M``.
+        semi-definite (the model's added mass would be negative): named ``mismatch.M``;
+        or the derived model's ``M``, ``J`` are not finite positive definite matrices or
+        its ``W``, ``B``, ``r_B``, damping not finite (named by the fraction that did it).
 
     Examples
     --------
@@ -127,7 +129,7 @@ def mismatched(
     sJ, sd = 1.0 + frac["J"], 1.0 + frac["damping"]
     label = ", ".join(f"{k} {frac[k]:+.4g}" for k in MISMATCH_KEYS if frac[k] != 0.0) or "none"
     description = (params.description + " " if params.description else "") + f"[model mismatch: {label}]"
-    return params.replace(
+    model = params.replace(
         key=f"{params.key}+mismatch",
         mass=mass,
         added_mass=added,
@@ -139,6 +141,27 @@ def mismatched(
         r_B=params.r_B * (1.0 + frac["r_B"]),
         description=description,
     )
+    _check_model(model, frac)
+    return model
+
+
+def _check_model(model: VehicleParams, frac: dict[str, float]) -> None:
+    """The derived model must still be a model: finite M, J positive definite (their
+    inverses enter the plant and the law), finite W, B, r_B and damping."""
+    checks = (("M", model.M, True), ("J", model.J, True), ("W", np.array([model.W]), False),
+              ("B", np.array([model.B]), False), ("r_B", model.r_B, False),
+              ("damping", np.concatenate([model.linear_damping, model.quadratic_damping]), False))
+    for key, value, spd in checks:
+        a = np.asarray(value, dtype=float)
+        ok = bool(np.all(np.isfinite(a)))
+        if ok and spd:
+            with np.errstate(all="ignore"):
+                inv = np.linalg.inv(a) if np.linalg.eigvalsh(a).min() > 0.0 else None
+            ok = inv is not None and bool(np.all(np.isfinite(inv)))
+        if not ok:
+            what = "a finite positive definite matrix with a finite inverse" if spd else "finite values"
+            raise ParameterError(f"mismatch.{key}: expected a fraction that leaves the model's {key} {what}, "
+                                 f"got f_{key} = {frac[key]:.6g} ({key} = {describe(np.round(a, 6).tolist())})")
 
 
 def _relative(plant: np.ndarray, model: np.ndarray) -> float:

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..geometry import exp_so3
-from ..validation import as_seed
+from ..validation import as_seed, real_array
 from .currents import _g
 
 __all__ = ["MeasurementNoise", "NoiseSampler"]
@@ -30,7 +30,7 @@ _FIELDS = (
 
 def _std3(name: str, value: object) -> NDArray[np.float64]:
     try:
-        a = np.array(value, dtype=float)
+        a = real_array(value)  # not "1", True or 1+0j
     except (TypeError, ValueError):
         raise ConfigError(f"noise.{name}: expected a number or 3 numbers, got {describe(value)}") from None
     if a.shape == ():

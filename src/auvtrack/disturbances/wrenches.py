@@ -26,10 +26,11 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, describe
+from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross
 from ..validation import as_float, as_vector, readonly
-from .currents import _g, _norm3, _ratio
+from .base import check_call_time
+from .currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent, _g, _norm3, _ratio
 
 __all__ = [
     "ConstantWrench",
@@ -109,6 +110,7 @@ class ConstantWrench(_Bounded):
         _set_bounds(self, _norm3(self.force_b), _norm3(self.torque_b))
 
     def __call__(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None):
+        check_call_time(self, t)
         return self.force_b, self.torque_b
 
 
@@ -149,6 +151,7 @@ class ConstantWorldForce(_Bounded):
         _set_bounds(self, _norm3(self.force_n), _norm3(self.torque_b))
 
     def __call__(self, t, p_n, R_nb, nu_b=None, omega_b=None):
+        check_call_time(self, t)
         return np.asarray(R_nb, dtype=float).T @ self.force_n, self.torque_b
 
     def bound_ratio(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None) -> float:
@@ -166,7 +169,7 @@ class StepWrench(_Bounded):
     Parameters
     ----------
     steps : sequence of (t_i, force_b, torque_b)
-        Strictly increasing switch times [s] with the body force [N] and moment [N m]
+        Strictly increasing switch times [s], ``>= 0`` (runs start at 0), with the body force [N] and moment [N m]
         (3-vectors) applied from then on.
     max_force, max_torque : float, optional
         Declared bounds; default the largest ``|force_i|`` and ``|torque_i|``.
@@ -202,7 +205,7 @@ class StepWrench(_Bounded):
                 raise ConfigError(
                     f"disturbance.steps[{i}]: expected a triple (t [s], force_b [N], torque_b [N m]), got {describe(step)}"
                 )
-            t_i = as_float(f"disturbance.steps[{i}].t", step[0])
+            t_i = as_float(f"disturbance.steps[{i}].t", step[0], nonnegative=True)  # runs start at t = 0
             f_i = as_vector(f"disturbance.steps[{i}].force_b", step[1])
             q_i = as_vector(f"disturbance.steps[{i}].torque_b", step[2])
             times.append(t_i)
@@ -226,7 +229,7 @@ class StepWrench(_Bounded):
         )
 
     def __call__(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None):
-        i = int(np.searchsorted(self.times, float(t), side="right")) - 1  # type: ignore[attr-defined]
+        i = int(np.searchsorted(self.times, check_call_time(self, t), side="right")) - 1  # type: ignore[attr-defined]
         if i < 0:
             return self._zero, self._zero  # type: ignore[attr-defined]
         return self.forces_b[i], self.torques_b[i]  # type: ignore[attr-defined]
@@ -284,7 +287,7 @@ class SinusoidWrench(_Bounded):
         _set_bounds(self, max(_norm3(bf + af), _norm3(bf - af)), max(_norm3(bt + at), _norm3(bt - at)))
 
     def __call__(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None):
-        s = math.sin(2.0 * math.pi * self.frequency * float(t) + self.phase)
+        s = math.sin(2.0 * math.pi * self.frequency * check_call_time(self, t) + self.phase)
         return self.bias_force + self.force_amplitude * s, self.bias_torque + self.torque_amplitude * s
 
 
@@ -305,9 +308,9 @@ class TetherDrag:
     diameter : float
         Tether diameter ``d`` [m], ``> 0``.
     length : float
-        Paid-out length ``L`` [m], ``>= 0``.
+        Paid-out length ``L`` [m], ``> 0``.
     drag_coefficient : float, optional
-        ``C_d`` of a cylinder in cross flow [-], default 1.2.
+        ``C_d`` of a cylinder in cross flow [-], ``> 0``, default 1.2.
     rho : float, optional
         Water density [kg/m^3], default 1025.
     max_speed : float (keyword only)
@@ -336,11 +339,20 @@ class TetherDrag:
         set_ = object.__setattr__
         set_(self, "attachment_b", as_vector("disturbance.attachment_b", self.attachment_b))
         set_(self, "diameter", as_float("disturbance.diameter", self.diameter, positive=True))
-        set_(self, "length", as_float("disturbance.length", self.length, nonnegative=True))
-        set_(self, "drag_coefficient", as_float("disturbance.drag_coefficient", self.drag_coefficient, nonnegative=True))
+        # a tether of length 0 or drag coefficient 0 exerts nothing: its bound ratio would be 0/0
+        set_(self, "length", as_float("disturbance.length", self.length, positive=True))
+        set_(self, "drag_coefficient", as_float("disturbance.drag_coefficient", self.drag_coefficient, positive=True))
         set_(self, "rho", as_float("disturbance.rho", self.rho, positive=True))
         set_(self, "max_speed", as_float("disturbance.max_speed", self.max_speed, positive=True))
-        set_(self, "_k", 0.5 * self.rho * self.drag_coefficient * self.diameter * self.length)
+        k = 0.5 * self.rho * self.drag_coefficient * self.diameter * self.length
+        if not (math.isfinite(k * self.max_speed**2) and k * self.max_speed**2 > 0.0
+                and math.isfinite(_norm3(self.attachment_b) * k * self.max_speed**2)):
+            raise ParameterError(
+                f"disturbance.length: expected a tether whose declared force bound 0.5 rho C_d d L max_speed^2 "
+                f"is a positive finite number, got rho={self.rho!r}, drag_coefficient={self.drag_coefficient!r}, "
+                f"diameter={self.diameter!r}, length={self.length!r}, max_speed={self.max_speed!r}"
+            )
+        set_(self, "_k", k)
 
     @property
     def max_force(self) -> float:
@@ -353,6 +365,7 @@ class TetherDrag:
         return _norm3(self.attachment_b) * self.max_force
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b):
+        check_call_time(self, t)
         R = np.asarray(R_nb, dtype=float)
         v_b = np.asarray(nu_b, dtype=float) + cross(np.asarray(omega_b, dtype=float), self.attachment_b)
         v_n = R @ v_b
@@ -403,6 +416,11 @@ class SumOfWrenches:
         if not parts:
             raise ConfigError("disturbance.parts: expected at least one wrench disturbance, got []")
         for i, p in enumerate(parts):
+            if isinstance(p, (ConstantCurrent, GaussMarkovCurrent, DepthProfileCurrent, type)):
+                raise ConfigError(
+                    f"disturbance.parts[{i}]: expected a wrench disturbance (force and moment), got "
+                    f"{describe(p)} (a current or a class; currents go to simulate(current=...))"
+                )
             if not (callable(p) and hasattr(p, "declared_bound") and hasattr(p, "bound_ratio")):
                 raise ConfigError(
                     f"disturbance.parts[{i}]: expected a wrench disturbance with declared_bound() and "
@@ -411,6 +429,7 @@ class SumOfWrenches:
         object.__setattr__(self, "parts", parts)
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b):
+        check_call_time(self, t)
         force = np.zeros(3)
         torque = np.zeros(3)
         for p in self.parts:
