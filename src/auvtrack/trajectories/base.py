@@ -19,9 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, ParameterError, describe
-from ..validation import as_series
+from ..geometry.so3 import _has_bool
+from ..validation import as_series, real_array
 
-__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "MAX_TIME"]
+__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "real_values", "MAX_TIME"]
 
 MAX_TIME = 1e12
 """Largest accepted ``|t|`` [s] (~31 700 years): beyond it ``omega t`` keeps no digit of an
@@ -65,6 +66,19 @@ def check_sample_time(traj: object, t: object) -> object:
     finite = not (t != t or t == math.inf or t == -math.inf)  # math.isfinite(10**400) would overflow
     bound = f" with |t| <= {MAX_TIME:g}" if finite else ""
     raise ParameterError(f"{_owner(traj)}: t: expected a finite time in s{bound}, got {describe(t)}")
+
+
+def real_values(name: str, value: object, what: str) -> NDArray[np.float64]:
+    """``value`` as a new float array of real numbers, for the array arguments of the
+    trajectory constructors (shape checked by the caller): strings, booleans, complex
+    numbers, objects and ragged lists raise ConfigError ``"<name>: expected <what> (real
+    numbers), got <value>"`` (numpy would convert the first three silently)."""
+    try:
+        if _has_bool(value):  # np.asarray([True, 0.3]) is a float array: real_array cannot see the bool
+            raise TypeError("a boolean in the list")
+        return real_array(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(value)}") from None
 
 
 def _owner(traj: object) -> str:

@@ -37,8 +37,8 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, InputFileError, describe
 from ..geometry import cross, euler_zyx_to_matrix, is_rotation, project_so3, rotation_angle
-from ..validation import check_time, readonly, set_field
-from .base import ReferenceSample, Trajectory
+from ..validation import as_float, as_text, check_time, readonly, set_field
+from .base import ReferenceSample, Trajectory, real_values
 
 __all__ = ["CsvTrajectory", "CSV_COLUMNS", "SparseTrackWarning", "INTERPOLATIONS"]
 
@@ -116,7 +116,7 @@ class CsvTrajectory(Trajectory):
     _rot: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        t = np.array(self.t, dtype=float)
+        t = real_values("t", self.t, "knot times [s]")
         if t.ndim != 1 or t.size < _MIN_ROWS:
             raise DimensionError(f"t: expected at least {_MIN_ROWS} knot times in a 1-D array, got shape {t.shape}")
         if not np.all(np.isfinite(t)):
@@ -129,13 +129,13 @@ class CsvTrajectory(Trajectory):
                 f"after t[{i - 1}]={float(t[i - 1])!r}"
             )
         n = t.size
-        p = np.array(self.p_n, dtype=float)
+        p = real_values("p_n", self.p_n, "positions [m]")
         if p.shape != (n, 3):
             raise DimensionError(f"p_n: expected shape ({n}, 3) to match t, got {p.shape}")
         if not np.all(np.isfinite(p)):
             row = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
             raise ConfigError(f"p_n: expected finite positions, got {describe(p[row].tolist())} at row {row}")
-        R = np.array(self.R_nr, dtype=float)
+        R = real_values("R_nr", self.R_nr, "rotation matrices")
         if R.shape != (n, 3, 3):
             raise DimensionError(f"R_nr: expected shape ({n}, 3, 3) to match t, got {R.shape}")
         for i in range(n):
@@ -152,15 +152,16 @@ class CsvTrajectory(Trajectory):
         set_field(self, "t", readonly(t))
         set_field(self, "p_n", readonly(p))
         set_field(self, "R_nr", readonly(R))
-        set_field(self, "source", str(self.source))
-        if self.interpolation not in INTERPOLATIONS:
+        set_field(self, "source", as_text("source", self.source))
+        if not isinstance(self.interpolation, str) or self.interpolation not in INTERPOLATIONS:
             raise ConfigError(f"interpolation: expected one of {list(INTERPOLATIONS)}, "
                               f"got {describe(self.interpolation)}")
         if self.max_deviation is not None:
-            md = float(self.max_deviation) if isinstance(self.max_deviation, (int, float)) else math.nan
-            if not (md > 0 and math.isfinite(md)) or isinstance(self.max_deviation, bool):
+            try:
+                md = as_float("max_deviation", self.max_deviation, positive=True)
+            except ConfigError:
                 raise ConfigError(f"max_deviation: expected a positive number [m] or None, "
-                                  f"got {describe(self.max_deviation)}")
+                                  f"got {describe(self.max_deviation)}") from None
             set_field(self, "max_deviation", md)
         from scipy.interpolate import CubicSpline, PchipInterpolator  # lazily: scipy.interpolate ~0.4 s to import
         from scipy.spatial.transform import Rotation, RotationSpline

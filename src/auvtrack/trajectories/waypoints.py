@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ConfigError, DimensionError, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
-from .base import ReferenceSample, Trajectory
+from .base import ReferenceSample, Trajectory, real_values
 
 __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
@@ -301,7 +301,7 @@ class WaypointMission(Trajectory):
 
     # -- construction -------------------------------------------------------------------
     def __post_init__(self) -> None:
-        W = np.array(self.waypoints, dtype=float) if not isinstance(self.waypoints, str) else None
+        W = real_values("waypoints", self.waypoints, "positions (n, 3) [m]")
         if W is None or W.ndim != 2 or W.shape[1] != 3 or W.shape[0] < 2:
             raise DimensionError(f"waypoints: expected shape (n, 3) with n >= 2, got "
                                  f"{describe(self.waypoints) if W is None else W.shape}")
@@ -336,21 +336,21 @@ class WaypointMission(Trajectory):
         if self.speeds is None:
             v_leg = np.full(n - 1, vmax)
         else:
-            sp = np.array(self.speeds, dtype=float)
+            sp = real_values("speeds", self.speeds, "one speed per leg [m/s]")
             if sp.shape != (n - 1,):
                 raise DimensionError(f"speeds: expected one speed per leg, shape ({n - 1},), got {sp.shape}")
             if not np.all(np.isfinite(sp)) or np.any(sp < MIN_SPEED):
                 raise ConfigError(f"speeds: expected positive finite speeds >= {MIN_SPEED:g} [m/s], got "
                                   f"{describe(sp.tolist())}")
             v_leg = np.minimum(sp, vmax)
-        if self.heading not in HEADINGS:
+        if not isinstance(self.heading, str) or self.heading not in HEADINGS:
             raise ConfigError(f"heading: expected one of {list(HEADINGS)}, got {describe(self.heading)}")
         yaw = as_float("yaw", self.yaw)
         look = None
         if self.heading == "towards":
             if self.look_at is None:
                 raise ConfigError("look_at: heading = 'towards' needs the point to face (north, east) [m]")
-            look = np.array(self.look_at, dtype=float).reshape(-1)
+            look = real_values("look_at", self.look_at, "a point (north, east) [m]").reshape(-1)
             if look.shape not in ((2,), (3,)) or not np.all(np.isfinite(look)):
                 raise ConfigError(f"look_at: expected a finite point (north, east) [m], got {describe(self.look_at)}")
             look = look[:2]
@@ -360,7 +360,7 @@ class WaypointMission(Trajectory):
         if self.heading == "waypoints":
             if self.attitudes is None:
                 raise ConfigError("attitudes: heading = 'waypoints' needs one attitude per waypoint")
-            att = np.array(self.attitudes, dtype=float)
+            att = real_values("attitudes", self.attitudes, "rotation matrices (n, 3, 3)")
             if att.shape != (n, 3, 3):
                 raise DimensionError(f"attitudes: expected shape ({n}, 3, 3), one per waypoint, got {att.shape}")
             for i in range(n):
@@ -745,5 +745,7 @@ class WaypointMission(Trajectory):
 
 def attitudes_from_headings(headings: ArrayLike) -> NDArray[np.float64]:
     """(n, 3, 3) level attitudes ``Rz(psi_i)`` from headings [rad]."""
-    h = np.array(headings, dtype=float).reshape(-1)
+    h = real_values("headings", headings, "headings [rad]").reshape(-1)
+    if h.size == 0 or not np.all(np.isfinite(h)):
+        raise ConfigError(f"headings: expected at least one finite heading [rad], got {describe(h.tolist())}")
     return np.stack([rot_z(x) for x in h])
