@@ -347,12 +347,13 @@ class GaussMarkovCurrent:
         set_(self, "duration", as_float("current.duration", self.duration, positive=True))
         set_(self, "step", as_float("current.step", self.step, positive=True))
         set_(self, "seed", as_seed("current.seed", self.seed))
-        n = max(1, int(math.ceil(self.duration / self.step - 1e-9)))
-        if n > 50_000_000:
+        steps = self.duration / self.step  # may be inf (1e308 / 0.1): compared before int()
+        if not steps <= 50_000_000:
             raise ConfigError(
                 f"current.step: expected at most 5e7 grid steps over duration {self.duration} s, "
-                f"got step {self.step} s ({n} steps)"
+                f"got step {self.step} s ({steps:.3g} steps)"
             )
+        n = max(1, int(math.ceil(steps - 1e-9)))
         rng = np.random.default_rng(np.random.SeedSequence(self.seed))
         z = rng.standard_normal((n, 3))
         h = self.step

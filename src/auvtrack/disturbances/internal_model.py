@@ -71,7 +71,8 @@ class ConingChannel:
         set_(self, "_sqrtP", V @ np.diag(np.sqrt(w)) @ V.T)
         set_(self, "_sqrtP_inv", V @ np.diag(1.0 / np.sqrt(w)) @ V.T)
         set_(self, "estimate0", as_vector(f"{self.name}.estimate0", self.estimate0))
-        r0 = self.ellipsoid_ratio(self.estimate0)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is inf: refused below
+            r0 = self.ellipsoid_ratio(self.estimate0)
         if not r0 <= 1.0 + 1e-12:  # Section IV: the estimate satisfies (15) too; also rejects an overflow (nan)
             raise ParameterError(
                 f"{self.name}.estimate0: expected an estimate inside the bound set (15), "
@@ -176,6 +177,8 @@ class InternalModelDisturbance:
         """The model's signal rescaled so that at t = 0 its larger ellipsoid measure
         ``sqrt(phi' P phi)`` is ``1 + margin``: outside the declared bound (15) by ``margin``."""
         margin = as_float("disturbance.margin", margin, nonnegative=True)
+        if margin > 1e6:
+            raise ParameterError(f"disturbance.margin: expected at most 1e6 (1 + margin times the bound), got {margin!r}")
         base = cls(model, **kw)
         r0 = base._peak_ratio_at(0.0)
         if r0 <= 0:

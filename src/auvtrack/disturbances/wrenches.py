@@ -345,8 +345,8 @@ class TetherDrag:
         set_(self, "rho", as_float("disturbance.rho", self.rho, positive=True))
         set_(self, "max_speed", as_float("disturbance.max_speed", self.max_speed, positive=True))
         k = 0.5 * self.rho * self.drag_coefficient * self.diameter * self.length
-        if not (math.isfinite(k * self.max_speed**2) and k * self.max_speed**2 > 0.0
-                and math.isfinite(_norm3(self.attachment_b) * k * self.max_speed**2)):
+        f_max = k * self.max_speed * self.max_speed  # not ** 2: float ** raises OverflowError
+        if not (math.isfinite(f_max) and f_max > 0.0 and math.isfinite(_norm3(self.attachment_b) * f_max)):
             raise ParameterError(
                 f"disturbance.length: expected a tether whose declared force bound 0.5 rho C_d d L max_speed^2 "
                 f"is a positive finite number, got rho={self.rho!r}, drag_coefficient={self.drag_coefficient!r}, "

@@ -2,6 +2,8 @@
 
 A twist is given as two body-frame vectors, angular ``omega`` (rad/s) and linear ``v``
 (m/s), never packed, so that no (v, omega) versus (omega, v) ordering can be confused.
+Every argument must be real and finite (ConfigError / ParameterError naming it): these
+maps are not called inside the integrators, so NaN need not pass through.
 ``exp_se3(omega, v)`` is the group element reached after unit time at constant body
 twist from the identity: ``g' = g [[hat(omega), v], [0, 0]]`` (the paper's eq. (3)).
 """
@@ -31,8 +33,8 @@ def _left_jacobian_coefficients(theta_sq: NDArray) -> tuple[NDArray, NDArray]:
 
 def exp_se3(omega: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exponential of the twist (omega, v). Returns ``(R, p)`` of shapes (..., 3, 3), (..., 3)."""
-    omega = _as_vec(omega, "omega")
-    v = _as_vec(v, "v")
+    omega = _as_vec(omega, "omega", finite=True)
+    v = _as_vec(v, "v", finite=True)
     theta_sq = np.einsum("...i,...i->...", omega, omega)
     B, C = _left_jacobian_coefficients(theta_sq)
     W = hat(omega)
@@ -42,8 +44,8 @@ def exp_se3(omega: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArra
 
 def log_se3(R: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Inverse of :func:`exp_se3` for rotation angles below pi. Returns ``(omega, v)``."""
-    R = _as_mat(R, "R")
-    p = _as_vec(p, "p")
+    R = _as_mat(R, "R", finite=True)
+    p = _as_vec(p, "p", finite=True)
     omega = log_so3(R)
     theta_sq = np.einsum("...i,...i->...", omega, omega)
     B, C = _left_jacobian_coefficients(theta_sq)
@@ -54,8 +56,8 @@ def log_se3(R: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np
 
 def se3_matrix(R: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
     """Homogeneous 4x4 matrix ``[[R, p], [0, 1]]`` (the paper's g)."""
-    R = _as_mat(R, "R")
-    p = _as_vec(p, "p")
+    R = _as_mat(R, "R", finite=True)
+    p = _as_vec(p, "p", finite=True)
     g = np.zeros(np.broadcast_shapes(R.shape[:-2], p.shape[:-1]) + (4, 4))
     g[..., :3, :3] = R
     g[..., :3, 3] = p
@@ -65,7 +67,7 @@ def se3_matrix(R: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
 
 def se3_inverse(R: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Group inverse ``(R^T, -R^T p)``."""
-    R = _as_mat(R, "R")
-    p = _as_vec(p, "p")
+    R = _as_mat(R, "R", finite=True)
+    p = _as_vec(p, "p", finite=True)
     Rt = np.swapaxes(R, -1, -2)
     return Rt, -np.einsum("...ij,...j->...i", Rt, p)

@@ -114,8 +114,16 @@ def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]
     """Cross product of 3-vectors, ``a x b``; broadcasts over leading axes.
 
     ``numpy.cross`` costs ~20 us on a single pair; this costs ~1 us, which matters in the
-    plant and controller evaluated four times per integration step.
+    plant and controller evaluated four times per integration step. Anything but float
+    arrays (lists, strings) takes the checked path (ConfigError for non-real input).
     """
+    try:
+        return _cross(a, b)
+    except (AttributeError, TypeError):  # not float arrays: check, convert and retry
+        return _cross(_as_vec(a, "cross: a"), _as_vec(b, "cross: b"))
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     if a.ndim == 1 and b.ndim == 1:
         a0, a1, a2 = a.tolist()  # Python floats: 3x faster than numpy scalars here
         b0, b1, b2 = b.tolist()
@@ -253,7 +261,10 @@ def dexp_inv_so3(u: ArrayLike, w: ArrayLike) -> NDArray[np.float64]:
     u = _as_vec(u, "u")
     w = _as_vec(w, "w")
     if u.ndim == 1 and w.ndim == 1:
-        t2s = float(u @ u)
+        u0, u1, u2 = u.tolist()
+        t2s = u0 * u0 + u1 * u1 + u2 * u2  # Python floats: an overflow is inf, without a numpy warning
+        if t2s == math.inf:  # NaN passes on (divergence check); an overflowing angle is an error
+            raise ParameterError(f"u: expected a finite rotation vector, got {describe(u.tolist())} (its norm overflows)")
         if t2s < 1e-4:
             cs = 1.0 / 12.0 + t2s / 720.0 + t2s * t2s / 30240.0
         else:
@@ -306,8 +317,8 @@ def random_rotations(n: int, rng: np.random.Generator) -> NDArray[np.float64]:
     """
     from scipy.spatial.transform import Rotation
 
-    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ConfigError(f"n: expected a non-negative integer, got {describe(n)}")
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 10**7:
+        raise ConfigError(f"n: expected an integer in [0, 1e7], got {describe(n)}")
     if not isinstance(rng, np.random.Generator):
         raise ConfigError(f"rng: expected a numpy.random.Generator (numpy.random.default_rng(seed)), "
                           f"got {describe(rng)}")

@@ -390,7 +390,7 @@ def figure_eight(
     >>> figure_eight().kind
     'curve'
     """
-    curve = FigureEight(amplitude_x, amplitude_y, angular_rate, center_n, depth_amplitude)
+    curve = FigureEight(amplitude_x, amplitude_y, angular_rate, as_vector("center_n", center_n), depth_amplitude)
     return _tangent_yaw_with_oscillations(curve, roll_amplitude, roll_frequency, pitch_amplitude,
                                           pitch_frequency, yaw_offset)
 
@@ -450,7 +450,12 @@ def helix_with_attitude(
 def _tangent_yaw_with_oscillations(curve: PositionCurve, roll_amplitude: float, roll_frequency: float,
                                    pitch_amplitude: float, pitch_frequency: float,
                                    yaw_offset: float) -> CurveTrajectory:
-    """Yaw along the path tangent (plus an offset), sinusoidal roll and pitch."""
+    """Yaw along the path tangent (plus an offset), sinusoidal roll and pitch (the
+    factories' argument names in the messages, not Sinusoid's)."""
+    roll_amplitude = as_float("roll_amplitude", roll_amplitude)
+    pitch_amplitude = as_float("pitch_amplitude", pitch_amplitude)
+    roll_frequency = as_float("roll_frequency", roll_frequency, nonnegative=True)
+    pitch_frequency = as_float("pitch_frequency", pitch_frequency, nonnegative=True)
     return CurveTrajectory(
         curve,
         roll=Sinusoid(amplitude=roll_amplitude, frequency=roll_frequency),

@@ -20,13 +20,16 @@ from numpy.typing import NDArray
 
 from ..geometry import cross, exp_so3
 from ..validation import as_float, as_rotation, as_vector, set_field
-from .base import ReferenceSample, Trajectory
+from .base import ReferenceSample, Trajectory, check_sample_time
 
 __all__ = ["AttitudeFlip", "septic_profile"]
 
 
 def septic_profile(tau: float) -> tuple[float, float, float]:
-    """``(s, ds/dtau, d2s/dtau2)`` of the septic rest-to-rest profile, tau clipped to [0, 1]."""
+    """``(s, ds/dtau, d2s/dtau2)`` of the septic rest-to-rest profile, tau clipped to [0, 1]
+    (a real number, not NaN: ConfigError / ParameterError naming ``tau``)."""
+    if type(tau) is not float or not -math.inf < tau < math.inf:  # the sample path: a finite float
+        tau = as_float("septic_profile: tau", tau)
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
     if tau >= 1.0:
@@ -95,7 +98,7 @@ class AttitudeFlip(Trajectory):
     def angle(self, t: float) -> tuple[float, float, float]:
         """``(theta, theta', theta'')`` at ``t`` [rad, rad/s, rad/s^2]."""
         T = self.duration
-        s, ds, dds = septic_profile((float(t) - self.t_start) / T)
+        s, ds, dds = septic_profile((float(check_sample_time("AttitudeFlip.angle", t)) - self.t_start) / T)
         return self.theta_final * s, self.theta_final * ds / T, self.theta_final * dds / (T * T)
 
     def sample(self, t: float) -> ReferenceSample:

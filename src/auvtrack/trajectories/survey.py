@@ -67,7 +67,8 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
         raise ConfigError(f"side: expected 1 (starboard) or -1 (port), got {side!r}")
     along = np.array([math.cos(psi), math.sin(psi)])
     across = side * np.array([-math.sin(psi), math.cos(psi)])  # along rotated by +90 deg (NED: to starboard)
-    for name, value in (("length", length), ("width", width), ("origin", float(np.abs(o).max()))):
+    for name, value in (("length", length), ("width", width), ("origin", float(np.abs(o).max())),
+                        ("depth", abs(depth))):
         if value > MAX_COORDINATE:
             raise ConfigError(f"{name}: expected at most {MAX_COORDINATE:g} m, got {value:.3g} m")
     lines = int(math.floor(width / spacing + 1e-9)) + 1

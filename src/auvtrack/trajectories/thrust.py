@@ -25,6 +25,9 @@ from .base import ReferenceSample, Trajectory
 
 __all__ = ["ThrustSchedule"]
 
+MAX_DURATION = 1e5
+"""Longest schedule [s] (27.8 h): the whole reference is integrated at construction."""
+
 _RTOL = 1e-11
 _ATOL = 1e-12
 
@@ -59,7 +62,8 @@ class ThrustSchedule(Trajectory):
         ``duration``), applied body force (3,) [N] and torque (3,) [N m] - the control
         wrench ``phi_c, tau_c`` of eq. (2), on top of the restoring and drag terms.
     duration : float
-        End time [s], positive; queries outside ``[0, duration]`` raise ConfigError.
+        End time [s], positive, at most :data:`MAX_DURATION` (1e5 s); queries outside
+        ``[0, duration]`` raise ConfigError.
 
     Examples
     --------
@@ -95,6 +99,8 @@ class ThrustSchedule(Trajectory):
         set_field(self, "nu0", as_vector("nu0", self.nu0))
         set_field(self, "omega0", as_vector("omega0", self.omega0))
         T = as_float("duration", self.duration, positive=True)
+        if T > MAX_DURATION:  # DOP853 with rtol 1e-11 over 1e308 s never ends
+            raise ConfigError(f"duration: expected at most {MAX_DURATION:g} s (integrated at construction), got {T!r}")
         set_field(self, "duration", T)
         times, wrenches, clean = self._check_schedule(self.schedule, T)
         set_field(self, "schedule", clean)

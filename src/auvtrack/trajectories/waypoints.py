@@ -73,6 +73,9 @@ MAX_WAYPOINTS = 10_000
 MAX_COORDINATE = 1e7
 """Largest |coordinate| of a waypoint [m] (and of a survey's extent): keeps every product finite."""
 MIN_SPEED = 1e-6
+MAX_RATE = 1e6
+"""Largest accepted max_speed [m/s], max_acceleration / max_lateral_acceleration [m/s^2]
+and max_yaw_rate [rad/s] (limits far beyond any vehicle; 1e308 overflowed the timing)."""
 """Smallest speed limit [m/s]; below it the mission's duration is not representable in practice."""
 _MAX_FEASIBILITY_SAMPLES = 100_000
 MAX_TURN_DEG = 170.0
@@ -333,6 +336,12 @@ class WaypointMission(Trajectory):
         alat = amax if self.max_lateral_acceleration is None else as_float(
             "max_lateral_acceleration", self.max_lateral_acceleration, positive=True)
         wmax = None if self.max_yaw_rate is None else as_float("max_yaw_rate", self.max_yaw_rate, positive=True)
+        for name, value, ceiling, unit in (("max_speed", vmax, MAX_RATE, "m/s"), ("max_acceleration", amax, MAX_RATE, "m/s^2"),
+                                           ("max_lateral_acceleration", alat, MAX_RATE, "m/s^2"),
+                                           ("max_yaw_rate", wmax, MAX_RATE, "rad/s"), ("tolerance", tol, MAX_COORDINATE, "m"),
+                                           ("turn_radius", radius, MAX_COORDINATE, "m")):
+            if value is not None and value > ceiling:  # beyond: the timing's squares and products overflow
+                raise ConfigError(f"{name}: expected at most {ceiling:g} {unit}, got {value!r}")
         if self.speeds is None:
             v_leg = np.full(n - 1, vmax)
         else:
