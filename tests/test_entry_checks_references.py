@@ -432,6 +432,10 @@ def test_boundary_values_stay_accepted():
     assert T.StationKeeping([0, 0, 0]).sample(-1e12).p_n.tolist() == [0.0, 0.0, 0.0]
     assert T.septic_profile(np.float64(0.5)) == T.septic_profile(0.5) == T.septic_profile(1 / 2)
     assert T.septic_profile(1) == (1.0, 0.0, 0.0)
+    # a 0-d real array is a number (np.array([1.0]) of shape (1,) is not; see _BAD_T)
+    assert np.array_equal(T.helix_with_attitude().sample(np.array(1.5)).R_nr, T.helix_with_attitude().sample(1.5).R_nr)
+    with pytest.raises(ConfigError, match=r"^StationKeeping\.sample: t"):
+        T.StationKeeping([0, 0, 0]).sample(np.array("1"))
     assert LogShaping(2).scale == 2.0 and isinstance(LogShaping(2).scale, float)
     # numpy integer and float scalars, and a 0-d... no: plain lists of ints are real numbers
     assert G.hat([1, 2, 3]).tolist() == G.hat(np.array([1.0, 2.0, 3.0])).tolist()

@@ -51,7 +51,8 @@ class ReferenceSample(NamedTuple):
 
 
 def check_sample_time(traj: object, t: object) -> object:
-    """``t`` unchanged if it is a real number (int, float, numpy scalar; not a bool) with
+    """``t`` unchanged if it is a real number (int, float, numpy scalar or 0-d array - then
+    as a Python number; not a bool) with
     ``|t| <= MAX_TIME``; otherwise :class:`~auvtrack.errors.ConfigError` (not a number) or
     :class:`~auvtrack.errors.ParameterError` (NaN, inf, beyond 1e12 s) naming
     ``<Class>.sample: t``. ``traj`` may also be a name (a string)."""
@@ -61,6 +62,8 @@ def check_sample_time(traj: object, t: object) -> object:
     elif isinstance(t, numbers.Real) and not isinstance(t, (bool, np.bool_)):
         if -MAX_TIME <= t <= MAX_TIME:
             return t
+    elif isinstance(t, np.ndarray) and t.ndim == 0 and t.dtype.kind in "iuf":  # np.array(1.0): a number
+        return check_sample_time(traj, t.item())
     else:
         raise ConfigError(f"{_owner(traj)}: t: expected a finite time in s (a real number), got {describe(t)}")
     finite = not (t != t or t == math.inf or t == -math.inf)  # math.isfinite(10**400) would overflow
