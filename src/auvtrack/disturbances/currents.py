@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
-from ..validation import as_float, as_seed, as_vector, readonly
+from ..validation import as_float, as_seed, as_vector, readonly, real_array
+from .base import check_call_time
 
 __all__ = [
     "ConstantCurrent",
@@ -110,6 +111,7 @@ class ConstantCurrent:
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))
 
     def __call__(self, t, p_n=None, dp_n=None):
+        check_call_time(self, t)
         return self.v_c_n, self._zero  # type: ignore[attr-defined]
 
     def declared_bound(self) -> str:
@@ -345,12 +347,13 @@ class GaussMarkovCurrent:
         set_(self, "duration", as_float("current.duration", self.duration, positive=True))
         set_(self, "step", as_float("current.step", self.step, positive=True))
         set_(self, "seed", as_seed("current.seed", self.seed))
-        n = max(1, int(math.ceil(self.duration / self.step - 1e-9)))
-        if n > 50_000_000:
+        steps = self.duration / self.step  # may be inf (1e308 / 0.1): compared before int()
+        if not steps <= 50_000_000:
             raise ConfigError(
                 f"current.step: expected at most 5e7 grid steps over duration {self.duration} s, "
-                f"got step {self.step} s ({n} steps)"
+                f"got step {self.step} s ({steps:.3g} steps)"
             )
+        n = max(1, int(math.ceil(steps - 1e-9)))
         rng = np.random.default_rng(np.random.SeedSequence(self.seed))
         z = rng.standard_normal((n, 3))
         h = self.step
@@ -372,7 +375,7 @@ class GaussMarkovCurrent:
 
     # -- evaluation ---------------------------------------------------------------
     def _locate(self, t: float) -> tuple[int, float]:
-        t = float(t)
+        t = float(check_call_time(self, t))
         if not (-1e-12 <= t <= self._t_end):  # type: ignore[attr-defined]
             raise ConfigError(
                 f"current.duration: the Gauss-Markov path covers t in [0, {_g(float(self.times[-1]))}] s "
@@ -457,8 +460,8 @@ class DepthProfileCurrent:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         try:
-            d = np.array(self.depths, dtype=float)
-            V = np.array(self.velocities_n, dtype=float)
+            d = real_array(self.depths)  # not strings, booleans or complex numbers
+            V = real_array(self.velocities_n)
         except (TypeError, ValueError):
             raise ConfigError(
                 f"current.depths/current.velocities_n: expected numeric arrays, got "
@@ -511,6 +514,7 @@ class DepthProfileCurrent:
 
     def __call__(self, t, p_n, dp_n):
         """``(v_c_n, a_c_n)`` [m/s], [m/s^2] at position ``p_n`` moving at ``dp_n``."""
+        check_call_time(self, t)
         z = float(p_n[2])
         return self.velocity(z), self.gradient(z) * float(dp_n[2])
 
