@@ -193,10 +193,6 @@ _EDGE = {"-1": -1, "0": 0, "1e308": 1e308, "-1e308": -1e308, "empty": [], "len2"
 # the simulator's divergence check): for them NaN and inf are edge values, not nonsense.
 _HOT = {"geometry.hat", "geometry.exp_so3", "geometry.cross", "geometry.dexp_inv_so3", "geometry.vee",
         "geometry.log_so3", "geometry.rotation_angle", "geometry.matrix_to_quat_wxyz"}
-# validation.spd_matrix turns a scalar into a * I, and inf * 0 warns (an error under this
-# project's filterwarnings) before it refuses: a gap of the shared file, marked xfail.
-_SPD_GAP = {("ConingChannel", "P"), ("SaturatedPotential.for_force_bound", "N"), ("GeometricGains", "L_nu"),
-            ("GeometricGains", "L_omega"), ("GeometricGains", "N")}
 _NONFINITE = {"nan": NAN, "inf": INF, "nan entry": [NAN, 0, 0], "inf entry": [0, INF, 0]}
 
 
@@ -230,11 +226,7 @@ def _nonsense_params():
             if cid in _HOT:
                 values = {k: v for k, v in values.items() if k not in _NONFINITE}
             for vid, v in values.items():
-                marks = ()
-                if vid == "inf" and (cid, arg) in _SPD_GAP:
-                    marks = pytest.mark.xfail(strict=True, raises=RuntimeWarning,
-                                              reason="validation.spd_matrix: inf * I warns (shared file)")
-                out.append(pytest.param(fn, kw, arg, v, text, id=f"{cid}.{arg}={vid}", marks=marks))
+                out.append(pytest.param(fn, kw, arg, v, text, id=f"{cid}.{arg}={vid}"))
     return out
 
 
@@ -284,14 +276,12 @@ def test_edge_values_are_accepted_or_refused_cleanly(fn, kw, arg, value, text):
     assert not ours, [f"{w.filename}:{w.lineno}: {w.message}" for w in ours]
 
 
-@pytest.mark.xfail(strict=True, reason="validation.real_array: np.asarray([True, 0, 0]) is int (shared file)")
-def test_shared_validator_gap_mixed_bool():
+def test_shared_validator_mixed_bool():
     with pytest.raises(ConfigError, match="p_n"):
         T.StationKeeping([True, 0, 0])
 
 
-@pytest.mark.xfail(strict=True, reason="validation.as_float: float(10**400) raises OverflowError (shared file)")
-def test_shared_validator_gap_huge_int():
+def test_shared_validator_huge_int():
     with pytest.raises(ParameterError, match="speed"):
         T.ConstantTwist.line([0, 0, 0], E, 10**400)
 

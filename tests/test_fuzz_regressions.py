@@ -28,9 +28,11 @@ def _error(text, exc=ConfigError):
 
 
 def test_vbar_weight_that_overflows_is_refused_before_the_run(tmp_path, capsys):
-    """controller.L_nu = 5e-324 is positive, but c = 1/(4 eps lambda_min(L)) of (33) is not
-    finite: the run had failed with LinAlgError while writing its results (exit 1)."""
-    text = (BUNDLED / "internal_model_rejection.toml").read_text().replace("L_nu = 30.0", "L_nu = 5e-324")
+    """controller.L_nu = 5e-324 (now below the gains' range) had made the weight c of (33)
+    infinite and the run fail with LinAlgError while writing its results (exit 1). Gains,
+    eps and P within their ranges can still overflow c: P = 1e-300 (a bound of 1e150 N)."""
+    text = (BUNDLED / "internal_model_rejection.toml").read_text().replace("L_nu = 30.0", "L_nu = 1e-12")
+    text = text.replace("P = [0.01, 0.01, 0.01]", "P = [1e-300, 1e-300, 1e-300]")
     text = text.replace("duration = 60.0", "duration = 0.2")
     (tmp_path / "s.toml").write_text(text)
     for engine in ("compiled", "reference"):
@@ -56,7 +58,7 @@ def test_step_message_names_the_cause_gains_or_speed(tmp_path, capsys):
         assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
         return capsys.readouterr().err
 
-    gains = err(BASE.replace("L_nu = 30.0", "L_nu = 9e18"))
+    gains = err(BASE.replace("L_nu = 30.0", "L_nu = 1e9"))
     assert "simulation.dt" in gains and "from the controller gains" in gains, gains
     speed = err(BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "line"\nspeed = 1e308'))
     assert "speed scale" in speed and "expected dt <= 0 s" not in speed, speed
@@ -184,7 +186,7 @@ def _traj(t):
     (_traj('type = "circle"\nradius = 0.0\nspeed = 1.0'), "trajectory.radius:"),
     (_traj('type = "helix_attitude"\npitch_amplitude_deg = 100.0'), "trajectory.pitch_amplitude_deg:"),
     (_traj('type = "survey"\nlength = 10.0\nwidth = 10.0\nline_spacing = 5.0\ndepth = 1e308'),
-     "trajectory.origin / length / width / depth:"),
+     "trajectory.depth:"),
     (BASE.replace("[initial]\n", "[initial]\nquaternion_wxyz = [0.0, 0.0, 0.0, 0.0]\n"), "initial.quaternion_wxyz:"),
     (BASE + '[[disturbance]]\ntype = "constant"\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
             'frequency_hz = -0.1\n', "disturbance[1].frequency_hz:"),

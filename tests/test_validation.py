@@ -47,3 +47,19 @@ def test_series_are_finite_real_and_optionally_increasing():
         as_series("t", [0.0, np.nan])
     with pytest.raises(ParameterError, match=r"got 1\.0 then 1\.0 at index 2"):
         as_series("t", [0.0, 1.0, 1.0], increasing=True)
+
+
+def test_real_arrays_refuse_a_boolean_among_integers_and_huge_integers():
+    from auvtrack.validation import as_float, as_vector, check_time
+
+    with pytest.raises(ConfigError, match="p: expected 3 finite numbers"):
+        as_vector("p", [True, 0, 0])
+    with pytest.raises(ConfigError, match="p: expected 3 finite numbers"):
+        as_vector("p", [10**400, 0, 0])
+    assert as_vector("p", [1, 0, 0]).tolist() == [1.0, 0.0, 0.0]
+    with pytest.raises(ParameterError, match="speed: expected a finite number, got an integer beyond"):
+        as_float("speed", 10**400)
+    with pytest.raises(ConfigError, match="t: expected a finite number"):
+        check_time("t", "1", 0.0, 2.0)
+    with pytest.raises(ConfigError, match="x: expected"):
+        as_float("x", np.array(object()))

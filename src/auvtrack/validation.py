@@ -30,11 +30,22 @@ def real_array(value: Any) -> NDArray[np.float64]:
         raise TypeError(f"not a number: {type(value).__name__}")
     try:
         a = np.asarray(value)
-    except ValueError as exc:  # ragged nesting
+    except (ValueError, OverflowError) as exc:  # ragged nesting; an int beyond int64 and float
         raise TypeError(str(exc)) from None
     if a.dtype.kind not in "iuf":
         raise TypeError(f"not real numbers (dtype {a.dtype})")
-    return np.array(a, dtype=float)
+    if a.dtype.kind in "iu" and isinstance(value, (list, tuple)) and _holds_bool(value):
+        raise TypeError("not real numbers (a boolean among them)")  # numpy makes [True, 0, 0] ints
+    with np.errstate(over="raise"):
+        try:
+            return np.array(a, dtype=float)
+        except FloatingPointError:
+            raise TypeError("an integer beyond the float range") from None
+
+
+def _holds_bool(value) -> bool:
+    """A bool anywhere in nested lists/tuples (only int-typed nestings are scanned)."""
+    return any(isinstance(v, (bool, np.bool_)) or (isinstance(v, (list, tuple)) and _holds_bool(v)) for v in value)
 
 
 def set_field(obj: object, name: str, value: Any) -> None:
@@ -63,7 +74,11 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
     try:
         if isinstance(value, (bool, np.bool_, str, bytes)):  # "1.0" and True are not numbers here
             raise TypeError
+        if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf":  # a 0-d object array
+            raise TypeError
         x = float(value)
+    except OverflowError:  # float(10**400)
+        raise ParameterError(f"{name}: expected {what}, got an integer beyond the float range") from None
     except (TypeError, ValueError):
         raise ConfigError(f"{name}: expected {what}, got {describe(value)}") from None
     if (not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0)
@@ -109,7 +124,7 @@ def as_rotation(name: str, value: Any) -> NDArray[np.float64]:
 
 def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
     """``t`` as a float, rejecting values outside ``[t_min, t_max]`` (or non-finite)."""
-    x = float(t)
+    x = as_float(name, t) if not isinstance(t, float) else t  # "1" and True are no times
     if not (t_min <= x <= t_max):  # also rejects NaN
         raise ConfigError(f"{name}: expected a time in [{t_min:g}, {t_max:g}] s, got {describe(t)}")
     return x
@@ -178,6 +193,8 @@ def spd_matrix(name: str, value: Any, *, semi: bool = False, error: type = Param
         a = real_array(value)
     except (TypeError, ValueError):
         raise error(f"{name}: expected a number, 3 numbers or a 3x3 matrix, got {describe(value)}") from None
+    if a.shape == () and not np.isfinite(a):  # inf * I would warn on inf * 0 before the refusal
+        raise error(f"{name}: expected finite numbers, got {describe(value)}")
     if a.shape == ():
         a = a * np.eye(3)
     elif a.shape == (3,):

@@ -33,6 +33,9 @@ from ..geometry import cross, exp_so3, hat
 from ..validation import as_float, as_text, as_vector, spd_matrix
 from .base import check_call_time
 
+#: accepted decay rates eps [1/s] of the internal model (29), like the gains' range
+RATE_RANGE = (1e-12, 1e12)
+
 __all__ = ["ConingChannel", "InternalModel", "InternalModelDisturbance"]
 
 
@@ -82,6 +85,9 @@ class ConingChannel:
         set_(self, "Xi0", as_vector(f"{self.name}.Xi0", self.Xi0))
         set_(self, "zeta", as_vector(f"{self.name}.zeta", self.zeta))
         set_(self, "eps", as_float(f"{self.name}.eps", self.eps, positive=True))
+        if not RATE_RANGE[0] <= self.eps <= RATE_RANGE[1]:  # 1e-300: V_bar's weight c ~ 1/eps (33) overflows
+            raise ParameterError(f"{self.name}.eps: expected a decay rate in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] "
+                                 f"1/s, got {describe(self.eps)}")
         set_(self, "kappa", as_float(f"{self.name}.kappa", self.kappa, nonnegative=True))
         set_(self, "_resolvent", np.linalg.inv(self.eps * np.eye(3) + hat(self.zeta)))
 
@@ -208,8 +214,11 @@ class InternalModelDisturbance:
 
     def cone_half_angle(self, ch: ConingChannel) -> float:
         """``atan(max_t |Xi(t)|)`` (Section IV) with ``|Xi| <= |Xi_bar(0)| + |b| max_t |eta_bar(t)|``;
-        the maximum of ``|eta_bar|`` is taken on a grid over 20 decay times (it settles there)."""
-        grid = np.linspace(0.0, 20.0 / ch.eps, 2001)
+        the maximum of ``|eta_bar|`` is taken on a grid over 20 decay times (it settles there),
+        at most over the longest time a reference or disturbance is evaluated at."""
+        from ..trajectories.base import MAX_TIME
+
+        grid = np.linspace(0.0, min(20.0 / ch.eps, MAX_TIME), 2001)
         eta_max = max(float(np.linalg.norm(ch.closed_form(t)[0])) for t in grid)
         return math.atan(float(np.linalg.norm(ch.Xi0)) + abs(self.b_amplitude) * eta_max)
 

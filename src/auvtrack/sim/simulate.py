@@ -220,9 +220,9 @@ def check_vbar_weights(compensator, controller) -> None:
            if gains is not None and hasattr(gains, name)}
     raise GainError(
         f"controller.L_nu / controller.L_omega: the weights of V_bar (33, errata) for {compensator.kind} compensation "
-        f"are not finite (c_phi = {float(c_phi):.3g}, c_tau = {float(c_tau):.3g}); expected damping gains large "
-        f"enough that c = 1/(4 eps lambda_min(L)) is a finite number, got lambda_min = "
-        + ", ".join(f"{k} {v:.3g}" for k, v in lam.items()))
+        f"are not finite (c_phi = {float(c_phi):.3g}, c_tau = {float(c_tau):.3g}); expected damping gains, rates "
+        f"(eps, observer gains) and bound sets P for which the smallest c with c eps P >= L^-1/4 is a finite number, "
+        f"got lambda_min = " + ", ".join(f"{k} {v:.3g}" for k, v in lam.items()))
 
 
 def check_components(plant, controller, trajectory, initial=None, actuators=None, *, fn: str = "simulate") -> None:
