@@ -128,7 +128,7 @@ def test_a_trailing_slash_on_an_input_file_is_a_usage_error(tmp_path, capsys, cm
     assert "a trailing slash names a folder" in capsys.readouterr().err
 
 
-def test_study_run_counts_are_checked_and_invalid_draws_name_the_run(tmp_path, capsys):
+def test_study_run_counts_are_checked(tmp_path):
     from auvtrack.studies import load_study, run_study
 
     st = load_study("almost_global")
@@ -136,15 +136,7 @@ def test_study_run_counts_are_checked_and_invalid_draws_name_the_run(tmp_path, c
                     (dict(chunk_size=0), "--chunk-size"), (dict(runs=10**9), "--runs")]:
         with pytest.raises(ConfigError, match=re.escape(key) + ": expected an integer >= 1"):
             run_study(st, tmp_path, scheduler="serial", max_chunks=0, progress=False, **kw)
-    study = tmp_path / "bad.toml"
-    study.write_text('[study]\nname = "bad"\nruns = 8\nseed = 1\nchunk_size = 8\n'
-                     '[base.scenario]\nname = "b"\n[base.trajectory]\ntype = "station_keeping"\n'
-                     '[base.controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n'
-                     '[base.simulation]\nduration = 1.0\n[base.actuators]\ntype = "ideal"\n'
-                     '[[vary]]\nparameter = "controller.N"\ndistribution = "normal"\nmean = 15.0\nstd = 20.0\n')
-    assert main(["sweep", str(study), "--out", str(tmp_path), "--scheduler", "serial", "--no-figure"]) == EXIT_CONFIG
-    err = capsys.readouterr().err
-    assert re.search(r"run \d+ \(grid cell 0, seed \d+\): controller\.N", err), err
+    # an invalid draw names its run: tests/test_reliability.py::test_a_study_with_invalid_draws_leaves_no_store
 
 
 def test_a_large_study_store_is_created_quickly_with_its_run_index(tmp_path):

@@ -783,6 +783,7 @@ def test_a_study_with_invalid_draws_leaves_no_store(tmp_path, capsys):
     code = main(["sweep", str(study), "--out", str(tmp_path), "--scheduler", "serial", "--no-figure"])
     err = capsys.readouterr().err
     assert code == EXIT_CONFIG, err
+    assert re.search(r"run \d+ \(grid cell 0, seed \d+\): controller\.N", err), err  # which run drew it
     assert not (tmp_path / "bad.zarr").exists()
 
 

@@ -21,6 +21,8 @@ from .errors import (  # noqa: E402
 # The rest is imported on first use (PEP 562): ``import auvtrack.cli`` stays light, so the
 # command line installs its signal handlers before numpy and numba load (a Ctrl-C in the
 # first 0.4 s had printed an import traceback).
+from ._lazy import lazy_names  # noqa: E402
+
 _LAZY = {
     "VehicleParams": "models", "load_vehicle": "models", "bundled_vehicles": "models", "plant_rhs": "models",
     "GeometricController": "control", "GeometricGains": "control", "LinearShaping": "control",
@@ -29,20 +31,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'auvtrack' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value  # once: later lookups are ordinary attribute reads
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
-
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
 
 __all__ = [
     "__version__",

@@ -18,7 +18,7 @@ from .errors import ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
-           "real_array", "as_bool", "as_int", "as_text", "as_series"]
+           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array"]
 
 
 def real_array(value: Any) -> NDArray[np.float64]:
@@ -46,6 +46,25 @@ def real_array(value: Any) -> NDArray[np.float64]:
 def _holds_bool(value) -> bool:
     """A bool anywhere in nested lists/tuples (only int-typed nestings are scanned)."""
     return any(isinstance(v, (bool, np.bool_)) or (isinstance(v, (list, tuple)) and _holds_bool(v)) for v in value)
+
+
+def shaped_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool = False) -> NDArray[np.float64]:
+    """``value`` as a float array of ``shape`` from real numbers (ConfigError /
+    DimensionError / ParameterError naming ``name``); a float ndarray of that shape is
+    returned as it is (a per-step path: no copy). ``finite=False`` lets NaN through (a
+    diverging run is detected by the loop)."""
+    if type(value) is np.ndarray and value.shape == shape and value.dtype.kind == "f":
+        a = value
+    else:
+        try:
+            a = real_array(value)
+        except TypeError:
+            raise ConfigError(f"{name}: expected real numbers of shape {shape}, got {describe(value)}") from None
+        if a.shape != shape:
+            raise DimensionError(f"{name}: expected shape {shape}, got {describe(value)} of shape {a.shape}")
+    if finite and not np.all(np.isfinite(a)):
+        raise ParameterError(f"{name}: expected finite numbers, got {describe(a.tolist())}")
+    return a
 
 
 def set_field(obj: object, name: str, value: Any) -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .thrusters import _demand, _real6
+from ..validation import shaped_array
+from .thrusters import _demand
 
 __all__ = ["IdealActuation"]
 
@@ -47,7 +48,7 @@ class IdealActuation:
     def wrench(self, thrust) -> tuple[NDArray, NDArray]:
         """(6,) command -> ``(force_b, torque_b)``."""
         if not (type(thrust) is np.ndarray and thrust.shape == (6,) and thrust.dtype.kind == "f"):
-            thrust = _real6("IdealActuation.wrench: thrust", thrust, "shape (6,) (force_b, torque_b)")
+            thrust = shaped_array("IdealActuation.wrench: thrust", thrust, (6,))
         return thrust[:3], thrust[3:]
 
     def derivative(self, command, state) -> NDArray:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, describe
-from ..validation import real_array
+from ..validation import shaped_array
 from .allocation import PseudoInverseAllocator, SaturatingAllocator
 from .layout import ThrusterLayout
 
@@ -29,26 +29,13 @@ __all__ = ["ThrusterActuators"]
 _ALLOCATIONS = ("saturating", "pseudo_inverse")
 
 
-def _real6(name: str, a, what: str, shape: tuple[int, ...] = (6,)) -> NDArray[np.float64]:
-    """``a`` as a real array of ``shape``; a float ndarray of that shape passes as it is."""
-    if type(a) is np.ndarray and a.shape == shape and a.dtype.kind == "f":
-        return a
-    try:
-        w = real_array(a)
-    except TypeError:
-        raise ConfigError(f"{name}: expected real numbers, {what}, got {describe(a)}") from None
-    if w.shape != shape:
-        raise DimensionError(f"{name}: expected {what}, got {describe(a)} of shape {w.shape}")
-    return w
-
-
 def _demand(owner: str, force_b, torque_b) -> NDArray[np.float64]:
     """``[force_b, torque_b]`` (6,) from two (3,) real arrays (DimensionError/ConfigError
     naming ``owner`` otherwise). Per-step path: two attribute tests per float array."""
     if not (type(force_b) is np.ndarray and force_b.shape == (3,) and force_b.dtype.kind == "f"):
-        force_b = _real6(f"{owner}: force_b", force_b, "shape (3,) [N] or [N m]", (3,))
+        force_b = shaped_array(f"{owner}: force_b", force_b, (3,))
     if not (type(torque_b) is np.ndarray and torque_b.shape == (3,) and torque_b.dtype.kind == "f"):
-        torque_b = _real6(f"{owner}: torque_b", torque_b, "shape (3,) [N] or [N m]", (3,))
+        torque_b = shaped_array(f"{owner}: torque_b", torque_b, (3,))
     return np.concatenate((force_b, torque_b))
 
 
@@ -125,7 +112,7 @@ class ThrusterActuators:
     def wrench(self, thrust) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(n,) thrust [N] -> ``(force_b, torque_b)`` = ``(B u)[:3], (B u)[3:]``."""
         if not (type(thrust) is np.ndarray and thrust.shape == self._n_shape and thrust.dtype.kind == "f"):
-            thrust = _real6("ThrusterActuators.wrench: thrust", thrust, f"shape {self._n_shape}", self._n_shape)
+            thrust = shaped_array("ThrusterActuators.wrench: thrust", thrust, self._n_shape)
         w = self._B @ thrust
         return w[:3], w[3:]
 
@@ -151,7 +138,7 @@ class ThrusterActuators:
         demand).
         """
         w = _demand("ThrusterActuators.saturated", *demand) if isinstance(demand, tuple) and len(demand) == 2 \
-            else _real6("ThrusterActuators.saturated: demand", demand, "(force_b, torque_b) or shape (6,)")
-        command = _real6("ThrusterActuators.saturated: command", command, f"shape {self._n_shape}", self._n_shape)
+            else shaped_array("ThrusterActuators.saturated: demand", demand, (6,))
+        command = shaped_array("ThrusterActuators.saturated: command", command, self._n_shape)
         err = float(np.linalg.norm(self._B @ command - w))
         return err > 1e-9 * float(np.linalg.norm(w)) + 1e-12

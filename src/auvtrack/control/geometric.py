@@ -36,7 +36,7 @@ from ..models.plant import drag_force, drag_moment
 from ..trajectories.base import ReferenceSample
 from .errors import TrackingErrors, tracking_errors
 from .gains import GeometricGains, morse_gradient_max
-from ..validation import as_float, real_array
+from ..validation import as_float, shaped_array
 from .lyapunov import attitude_potential_argument, dissipation_rate, lyapunov_function, lyapunov_rate
 
 __all__ = ["morse_gradient", "geometric_control", "ControlOutput", "GeometricController", "GeometricCertificate",
@@ -269,17 +269,7 @@ class GeometricCertificate:
 
 def _state_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """A finite real array of ``shape`` for :meth:`GeometricController.__call__`."""
-    try:
-        a = real_array(value)
-    except TypeError:
-        raise ConfigError(f"GeometricController: {name}: expected real numbers of shape {shape}, "
-                          f"got {describe(value)}") from None
-    if a.shape != shape:
-        raise DimensionError(f"GeometricController: {name}: expected shape {shape}, got {describe(value)} "
-                             f"of shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"GeometricController: {name}: expected finite numbers, got {describe(a.tolist())}")
-    return a
+    return shaped_array(f"GeometricController: {name}", value, shape, finite=True)
 
 
 @dataclass(frozen=True, eq=False)

@@ -37,7 +37,7 @@ read-only installs).
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import lazy_names
 
 from .compiled import kernel_supports
 from .packing import (FULL_COLUMNS, FULL_FIXED, pack_actuators, pack_environment, pack_noise)
@@ -125,17 +125,10 @@ def available() -> Availability:
     return _AVAILABLE
 
 
-def __getattr__(name: str):
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'auvtrack.kernels' has no attribute {name!r}")
+def _require_numba(name: str) -> None:
     ok = available()
     if not ok:
         raise ImportError(f"auvtrack.kernels.{name}: {ok.reason}")
-    value = getattr(importlib.import_module(f".{mod}", __name__), name)
-    globals()[name] = value
-    return value
 
 
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals(), _require_numba)

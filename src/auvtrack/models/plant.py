@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..conventions import STATE_SIZE
 from ..errors import ConfigError, DimensionError, describe
 from ..geometry import cross, hat
-from ..validation import as_float, real_array
+from ..validation import as_float, real_array, shaped_array
 from .params import VehicleParams
 
 __all__ = [
@@ -57,19 +57,9 @@ def _check_params(fn: str, params) -> None:
 
 
 def _sample(fn: str, name: str, a, shape: tuple[int, ...]) -> NDArray:
-    """``a`` as a float array of ``shape`` (one sample); a float ndarray of that shape is
-    returned as it is (the per-step path: two attribute tests, no copy). NaN passes (a
-    diverging run is detected by the loop, not here)."""
-    if type(a) is np.ndarray and a.shape == shape and a.dtype.kind == "f":
-        return a
-    try:
-        arr = real_array(a)
-    except TypeError:
-        raise ConfigError(f"{fn}: {name}: expected an array of real numbers of shape {shape}, "
-                          f"got {describe(a)}") from None
-    if arr.shape != shape:
-        raise DimensionError(f"{fn}: {name}: expected shape {shape}, got {describe(a)} of shape {arr.shape}")
-    return arr
+    """``a`` as a float array of ``shape`` (one sample; a float ndarray of that shape as it
+    is, the per-step path). NaN passes (a diverging run is detected by the loop, not here)."""
+    return shaped_array(f"{fn}: {name}", a, shape)
 
 
 def _batch(fn: str, name: str, a, tail: tuple[int, ...]) -> NDArray:
