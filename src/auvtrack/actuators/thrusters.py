@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, describe
+from ..errors import ConfigError, describe
 from ..validation import shaped_array
 from .allocation import PseudoInverseAllocator, SaturatingAllocator
 from .layout import ThrusterLayout
