@@ -51,8 +51,8 @@ def _same_model(a, b) -> bool:
         return False
 
 
-def kernel_supports(run_components, *, control_rate: Any = "from-scenario", duration: float | None = None
-                    ) -> tuple[bool, str]:
+def kernel_supports(run_components, *, control_rate: Any = "from-scenario", duration: float | None = None,
+                    _packs: dict | None = None) -> tuple[bool, str]:
     """Whether the compiled loop can run these components; ``(True, "")`` or ``(False, reason)``.
 
     ``run_components``: a :class:`~auvtrack.sim.scenario.Run` (``build_run``) or a mapping
@@ -102,9 +102,11 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
               ("noise", lambda: pack_noise(_get(run_components, "noise"), 0)))
     for what, fn in checks:
         try:
-            fn()
+            packed = fn()
         except NotCompiledError as exc:
             return False, str(exc).removeprefix("kernels: ")
+        if _packs is not None:  # run_compiled_batch reuses them instead of packing twice (~0.2 ms a call)
+            _packs[what] = packed
     observer = getattr(_get(run_components, "compensator"), "observer", None)
     if observer is not None and not _same_model(observer.params, getattr(ctrl, "params", None)):
         # the compiled observer (and the paper's rejection with its estimates) uses the controller's model
@@ -514,23 +516,23 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     """
     from ._loop import run_full_batch
     from .api import KernelBatch, batch_buffers
-    from .packing import FULL_FIXED, pack_actuators, pack_environment, pack_noise, pack_params, pack_reference
-    from .rival_packing import pack_controller
+    from .packing import FULL_FIXED, pack_noise, pack_params
     from .api import _BATCH_UNCAPPED, _tolerances, loop_timing
     from ..sim.simulate import check_components
 
     check_components(plant, controller, trajectory, None, actuators, fn="run_compiled_batch")
+    packs: dict = {}
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
                                    current=current, disturbance=disturbance, compensator=compensator, noise=noise),
-                              control_rate=control_rate, duration=duration)
+                              control_rate=control_rate, duration=duration, _packs=packs)
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
     period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt,
                                                          max_samples=_BATCH_UNCAPPED)
-    Pp, Pc, G = pack_params(plant), pack_params(controller.params), pack_controller(controller)
+    Pp, Pc, G = pack_params(plant), pack_params(controller.params), packs["controller"]
     Ref, table = reference_arrays(trajectory, period, n_periods)
-    act = pack_actuators(actuators)
-    E, gm_vel, gm_slope, D = pack_environment(current, disturbance, compensator)
+    act = packs["actuators"]
+    E, gm_vel, gm_slope, D = packs["disturbances"]
     nz = pack_noise(noise, n_periods + 1)
     X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
     run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
