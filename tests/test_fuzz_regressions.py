@@ -60,8 +60,10 @@ def test_step_message_names_the_cause_gains_or_speed(tmp_path, capsys):
 
     gains = err(BASE.replace("L_nu = 30.0", "L_nu = 1e9"))
     assert "simulation.dt" in gains and "from the controller gains" in gains, gains
-    speed = err(BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "line"\nspeed = 1e308'))
-    assert "speed scale" in speed and "expected dt <= 0 s" not in speed, speed
+    speed = err(BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "line"\nspeed = 900.0'))
+    assert "speed scale" in speed and "at rest" in speed, speed
+    absurd = err(BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "line"\nspeed = 1e308'))
+    assert "trajectory.speed" in absurd and "1000" in absurd, absurd  # beyond SPEED_LIMIT, before any step check
 
 
 @pytest.mark.parametrize("extra, key", [

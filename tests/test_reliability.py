@@ -28,7 +28,9 @@ from scenario_text import station_keeping_text  # noqa: E402  (tests/scenario_te
 
 BASE = station_keeping_text(0.2)
 
-DIVERGING = BASE.replace("position = [1.0, 0.0, 2.0]", "position = [1e155, 0.0, 2.0]")  # V(0) = inf
+# a force of 1e100 N pushes the state out of the finite range within a step (positions of
+# 1e155 m, the old way to diverge, are now refused: beyond scenario.POSITION_LIMIT)
+DIVERGING = BASE + '[[disturbance]]\ntype = "constant"\nforce = [1e100, 0.0, 0.0]\n'
 
 
 def _env(**extra):

@@ -48,7 +48,7 @@ def test_reference_frame_initial_state_is_the_initial_error():
     # library errors name the constructor's parameter (GeometricGains.K); the scenario, its key
     ({"K = [1.0, 1.5, 2.0]": "K = [1.0, 1.0, 2.0]"}, r"^controller\.K: expected distinct k_i"),
     ({"N = 15.0": "N = 15.0\nshaping = { kind = \"log\", scale = -1.0 }"},
-     r"^controller\.shaping\.scale: expected a positive finite number, got -1\.0"),
+     r"^controller\.shaping\.scale: expected a positive finite number.*, got -1\.0"),
     ({"N = 15.0": "N = [15.0, -1.0, 15.0]\npotential = { kind = \"saturated\", force_bound = 50.0 }"},
      r"^controller\.N: expected a positive definite matrix"),
     ({"K = [1.0, 1.5, 2.0]": "K = [1.0, 1.5]"}, r"controller\.K"),

@@ -157,7 +157,17 @@ def _nonsense_cases():
         ["actuators.force_weight"], []
     yield "segments t = 0.1", {"s.toml": _with_traj('type = "thrust_schedule"\n[[trajectory.segments]]\nt = 0.1')
                                .encode()}, ["trajectory.segments[0].t"], []
-    yield "speed 1e308", {"s.toml": _with_traj('type = "line"\nspeed = 1e308').encode()}, ["speed scale"], []
+    yield "speed 1e308", {"s.toml": _with_traj('type = "line"\nspeed = 1e308').encode()}, ["trajectory.speed"], []
+    yield "position 1e308", {"s.toml": CLI_BASE.replace("position = [0.0, 0.0, 2.0]", "position = [1e308, 0.0, 2.0]")
+                             .encode()}, ["trajectory.position"], []
+    yield "rate 1e308 deg/s", {"s.toml": CLI_BASE.replace("[simulation]", "[initial]\nangular_velocity_deg_s = "
+                                                          "[1e308, 0, 0]\n[simulation]").encode()},\
+        ["initial.angular_velocity_deg_s"], []
+    yield "bound below the wrench", {"s.toml": (CLI_BASE + '[[disturbance]]\ntype = "constant"\nforce = [10.0, 0, 0]\n'
+                                                'max_force = 1.0\n').encode()}, ["max_force"], []
+    yield "noise seed only", {"s.toml": (CLI_BASE + "[noise]\nseed = 3\n").encode()}, ["noise"], []
+    yield "mismatch seed only", {"s.toml": (CLI_BASE + "[mismatch]\nseed = 3\n").encode()}, ["mismatch"], []
+    yield "results r.nc/", {"s.toml": CLI_BASE.encode()}, ["trailing slash"], ["--results", "{d}/r.nc/"]
     yield "scenario/", {"s.toml": CLI_BASE.encode()}, ["trailing slash"], ["{d}/../s.toml/"]
     yield "results not UTF-8", {"s.toml": CLI_BASE.encode()}, ["UTF-8"], ["--results", "{d}/\udcff.nc"]
 

@@ -63,6 +63,14 @@ def _input_arg(text: str) -> str:
     return text
 
 
+def _output_file_arg(text: str) -> Path:
+    """An output *file* option (``--results``, ``--figure``, plot's ``-o``): not empty, no
+    trailing slash (``r.nc/`` names a folder, yet ``Path`` drops the slash)."""
+    if text.endswith(("/", os.sep)) and text.strip("/" + os.sep):
+        raise argparse.ArgumentTypeError(f"{text!r}: a trailing slash names a folder; expected a file name")
+    return _path_arg(text)
+
+
 def _input_path_arg(text: str) -> Path:
     return Path(_input_arg(text))
 
@@ -83,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "default: helix_default")
     run.add_argument("-o", "--output-dir", type=_path_arg, default=Path("."),
                      help="folder for the results file and figure (default: current folder)")
-    run.add_argument("--results", type=_path_arg, default=None, help="results file path (overrides [output].results)")
-    run.add_argument("--figure", type=_path_arg, default=None, help="figure path (overrides [output].figure)")
+    run.add_argument("--results", type=_output_file_arg, default=None, help="results file path (overrides [output].results)")
+    run.add_argument("--figure", type=_output_file_arg, default=None, help="figure path (overrides [output].figure)")
     run.add_argument("--no-figure", action="store_true", help="do not draw the figure")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar, summary only")
     run.add_argument("--engine", choices=("auto", "compiled", "reference"), default="auto",
@@ -97,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Draw the tracking figure from a results file written by 'auvtrack run'.")
     plot.add_argument("result", type=_input_path_arg, help="results file (.nc)")
     plot.add_argument("more", type=_input_path_arg, nargs="*", metavar="MORE", help="further results files (with --overlay)")
-    plot.add_argument("-o", "--output", type=_path_arg, default=None,
+    plot.add_argument("-o", "--output", type=_output_file_arg, default=None,
                       help="figure path (default: RESULT with .png; RESULT_3d.png with --3d, "
                            "RESULT_overlay.png with --overlay)")
     plot.add_argument("--3d", dest="three_d", action="store_true",
@@ -727,7 +735,7 @@ def _add_animate_parser(sub) -> None:
                                     "2 bad option or format (.mp4 without ffmpeg), 4 file error, 130/143 "
                                     "interrupted (no partial file is left).")
     an.add_argument("result", type=_input_path_arg, help="results file (.nc)")
-    an.add_argument("-o", "--output", type=_path_arg, default=None,
+    an.add_argument("-o", "--output", type=_output_file_arg, default=None,
                     help="animation path, .gif or .mp4 (default: RESULT with .mp4 if ffmpeg is found, else .gif)")
     an.add_argument("--fps", type=int, default=20, help="frames per second (default: 20)")
     an.add_argument("--every", type=int, default=None, metavar="K",

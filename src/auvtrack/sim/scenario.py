@@ -43,6 +43,15 @@ Vec3 = Annotated[tuple[float, float, float], Strict(False)]
 #: that large is a multiple of 360 in floating point)
 AngleDeg = Annotated[float, Field(ge=-360.0, le=360.0)]
 Angles3Deg = Annotated[tuple[AngleDeg, AngleDeg, AngleDeg], Strict(False)]
+#: the scale of the world and of a vehicle's motion: beyond these a value is no vehicle's
+#: (1e308 m had reached the integrator and ended as "diverged", naming no key)
+POSITION_LIMIT, SPEED_LIMIT, RATE_LIMIT_DEG_S = 1e7, 1e3, 1e5  # m, m/s, deg/s
+Coordinate = Annotated[float, Field(ge=-POSITION_LIMIT, le=POSITION_LIMIT)]
+Speed = Annotated[float, Field(ge=-SPEED_LIMIT, le=SPEED_LIMIT)]
+RateDeg = Annotated[float, Field(ge=-RATE_LIMIT_DEG_S, le=RATE_LIMIT_DEG_S)]
+Position3 = Annotated[tuple[Coordinate, Coordinate, Coordinate], Strict(False)]
+Velocity3 = Annotated[tuple[Speed, Speed, Speed], Strict(False)]
+Rate3Deg = Annotated[tuple[RateDeg, RateDeg, RateDeg], Strict(False)]
 Matrix3 = Union[float, Vec3, Annotated[tuple[Vec3, Vec3, Vec3], Strict(False)]]
 
 
@@ -106,7 +115,7 @@ class VehicleSection(_Section):
 
 class StationKeepingSpec(_Attitude):
     type: Literal["station_keeping"]
-    position: Vec3 = (0.0, 0.0, 0.0)
+    position: Position3 = (0.0, 0.0, 0.0)
 
     def build(self, ctx):
         return StationKeeping(np.array(self.position), self.rotation())
@@ -114,8 +123,8 @@ class StationKeepingSpec(_Attitude):
 
 class LineSpec(_Attitude):
     type: Literal["line"]
-    start: Vec3 = (0.0, 0.0, 0.0)
-    speed: float
+    start: Position3 = (0.0, 0.0, 0.0)
+    speed: Speed
 
     def build(self, ctx):
         return ConstantTwist.line(np.array(self.start), self.rotation(), self.speed)
@@ -124,9 +133,9 @@ class LineSpec(_Attitude):
 class CircleSpec(_Section):
     type: Literal["circle"]
     _KEYS: ClassVar[dict[str, str]] = {"angular_rate": "speed / radius", "center_n": "center"}
-    center: Vec3 = (0.0, 0.0, 0.0)
-    radius: float
-    speed: float
+    center: Position3 = (0.0, 0.0, 0.0)
+    radius: Annotated[float, Field(le=POSITION_LIMIT)]
+    speed: Speed
     heading_deg: AngleDeg = 0.0
     clockwise: bool = True
 
@@ -146,9 +155,9 @@ class HelixSpec(CircleSpec):
 
 class ConstantTwistSpec(_Attitude):
     type: Literal["constant_twist"]
-    start: Vec3 = (0.0, 0.0, 0.0)
-    velocity: Vec3
-    angular_velocity_deg_s: Vec3
+    start: Position3 = (0.0, 0.0, 0.0)
+    velocity: Velocity3
+    angular_velocity_deg_s: Rate3Deg
 
     def build(self, ctx):
         return ConstantTwist(np.array(self.start), self.rotation(), np.array(self.velocity),
@@ -298,6 +307,7 @@ class _MissionSpec(_Section):
     check_feasibility: bool = True  # inverse-dynamics thrust demand against the vehicle's thrusters, before running
     thrust_margin: float = Field(default=0.8, ge=0.01, le=1)  # fraction of each thruster limit the reference may use
 
+
     # library parameter -> scenario key (errors name the key of the file)
     _KEYS: ClassVar[dict[str, str]] = {
         "waypoints": "positions", "max_yaw_rate": "max_yaw_rate_deg_s", "yaw": "heading_deg",
@@ -353,6 +363,17 @@ class WaypointsSpec(_MissionSpec):
     attitudes_rpy_deg: list[Angles3Deg] | None = None  # per waypoint
     quaternions_wxyz: list[Annotated[tuple[float, float, float, float], Strict(False)]] | None = None
     heading: Literal["path", "fixed", "towards", "waypoints"] | None = None  # default: "waypoints" with attitudes
+    _KEYS: ClassVar[dict[str, str]] = {**_MissionSpec._KEYS, "quaternion": "quaternions_wxyz",
+                                       "quaternions": "quaternions_wxyz"}
+
+    @model_validator(mode="after")
+    def _heading_offset_used(self):
+        per_waypoint = self.heading == "waypoints" or (self.heading is None and any(
+            getattr(self, k) is not None for k in ("headings_deg", "attitudes_rpy_deg", "quaternions_wxyz")))
+        if per_waypoint and "heading_deg" in self.model_fields_set:
+            raise ValueError("heading_deg: set, but the attitudes come from the waypoints (heading = 'waypoints'); "
+                             "expected no heading_deg")
+        return self
 
     def build(self, ctx):
         from ..trajectories import WaypointMission, attitudes_from_headings
@@ -488,9 +509,9 @@ class InitialSection(_Attitude):
     position offset x in the reference frame, attitude error Q, and velocity errors v, w."""
 
     frame: Literal["world", "reference"] = "world"
-    position: Vec3 = (0.0, 0.0, 0.0)
-    velocity: Vec3 = (0.0, 0.0, 0.0)
-    angular_velocity_deg_s: Vec3 = (0.0, 0.0, 0.0)
+    position: Position3 = (0.0, 0.0, 0.0)
+    velocity: Velocity3 = (0.0, 0.0, 0.0)
+    angular_velocity_deg_s: Rate3Deg = (0.0, 0.0, 0.0)
 
 
 class SimulationSection(_Section):
@@ -554,11 +575,27 @@ class _Limits(_Section):
     max_force: float | None = None  # N, declared bound (default: the largest the model produces)
     max_torque: float | None = None  # N m
 
+    def peaks(self) -> tuple[float, float]:
+        """The largest |force| [N] and |torque| [N m] this wrench takes (for the declared bound)."""
+        return 0.0, 0.0
+
+    @model_validator(mode="after")
+    def _bound_holds(self):
+        f, t = self.peaks()
+        for key, peak, bound in (("max_force", f, self.max_force), ("max_torque", t, self.max_torque)):
+            if bound is not None and peak > bound * (1 + 1e-12):
+                raise ValueError(f"{key}: the declared bound {bound:g} is below the wrench's own peak {peak:.6g}; "
+                                 f"expected a bound >= {peak:.6g} (a bound that does not hold certifies nothing)")
+        return self
+
 
 class ConstantWrenchSpec(_Limits):
     type: Literal["constant"]
     force: Vec3 = (0.0, 0.0, 0.0)  # N, body
     torque: Vec3 = (0.0, 0.0, 0.0)  # N m, body
+
+    def peaks(self):
+        return float(np.linalg.norm(self.force)), float(np.linalg.norm(self.torque))
 
     def build(self, ctx):
         from ..disturbances import ConstantWrench
@@ -571,6 +608,9 @@ class WorldForceSpec(_Limits):
     force_n: Vec3  # N, constant in NED
     torque: Vec3 = (0.0, 0.0, 0.0)  # N m, body
 
+    def peaks(self):
+        return float(np.linalg.norm(self.force_n)), float(np.linalg.norm(self.torque))
+
     def build(self, ctx):
         from ..disturbances import ConstantWorldForce
 
@@ -580,6 +620,10 @@ class WorldForceSpec(_Limits):
 class StepsSpec(_Limits):
     type: Literal["steps"]
     steps: list[ThrustSegment] = Field(min_length=1)
+
+    def peaks(self):
+        return (max(float(np.linalg.norm(st.force)) for st in self.steps),
+                max(float(np.linalg.norm(st.torque)) for st in self.steps))
 
     def build(self, ctx):
         from ..disturbances import StepWrench
@@ -597,6 +641,12 @@ class SinusoidSpec(_Limits):
     phase_deg: AngleDeg = 0.0
     bias_force: Vec3 = (0.0, 0.0, 0.0)
     bias_torque: Vec3 = (0.0, 0.0, 0.0)
+
+    def peaks(self):  # |bias + a sin| <= |bias| + |a|: the bound is safe, the peak at most this
+        lo_f = float(np.linalg.norm(self.bias_force))  # reached at the phase where sin = 0
+        lo_t = float(np.linalg.norm(self.bias_torque))
+        return (max(lo_f, float(np.linalg.norm(self.force_amplitude))),
+                max(lo_t, float(np.linalg.norm(self.torque_amplitude))))
 
     def time_scales(self) -> dict[str, float]:
         return {"frequency_hz": 1.0 / self.frequency_hz} if self.frequency_hz > 0 else {}
@@ -658,7 +708,7 @@ DISTURBANCE_TYPES = {"constant": ConstantWrenchSpec, "world_force": WorldForceSp
 
 class ConstantCurrentSpec(_Section):
     type: Literal["constant"]
-    velocity: Vec3  # m/s, NED
+    velocity: Velocity3  # m/s, NED
     max_speed: float | None = None
 
     def build(self, ctx):
@@ -674,6 +724,9 @@ class GMChannelSection(_Section):
     min: float
     max: float
 
+    def time_scales(self) -> dict[str, float]:
+        return {"mu": 1.0 / self.mu} if self.mu > 0 else {}
+
 
 class GaussMarkovSpec(_Section):
     type: Literal["gauss_markov"]
@@ -682,6 +735,26 @@ class GaussMarkovSpec(_Section):
     vertical_angle_deg: GMChannelSection | None = None  # positive: downward component
     step: float = Field(default=0.1, gt=0)
     seed: int
+
+    @model_validator(mode="after")
+    def _physical_channels(self):
+        for name in ("horizontal_angle_deg", "vertical_angle_deg"):
+            c = getattr(self, name)
+            if c is not None and not all(abs(v) <= 360.0 for v in (c.mean, c.min, c.max)):
+                raise ValueError(f"{name}: expected mean, min and max within +-360 degrees, got "
+                                 f"mean={c.mean:g}, min={c.min:g}, max={c.max:g}")
+        if not all(abs(v) <= SPEED_LIMIT for v in (self.speed.mean, self.speed.min, self.speed.max)):
+            raise ValueError(f"speed: expected mean, min and max within +-{SPEED_LIMIT:g} m/s, got "
+                             f"mean={self.speed.mean:g}, min={self.speed.min:g}, max={self.speed.max:g}")
+        return self
+
+    def time_scales(self) -> dict[str, float]:
+        out = {}
+        for name in ("speed", "horizontal_angle_deg", "vertical_angle_deg"):
+            c = getattr(self, name)
+            if c is not None:
+                out.update({f"{name}.{k}": v for k, v in c.time_scales().items()})
+        return out
 
     def build(self, ctx):
         from ..disturbances import GaussMarkovChannel, GaussMarkovCurrent
@@ -738,13 +811,28 @@ class MismatchSection(_Section):
     r_B: float = 0.0
     seed: int | None = None
 
+    @model_validator(mode="after")
+    def _some_mismatch(self):
+        if all(getattr(self, k) == 0.0 for k in ("M", "J", "damping", "W", "B", "r_B")):
+            raise ValueError("expected a non-zero fraction (M, J, damping, W, B or r_B), got none: the section "
+                             "would change nothing (leave it out)")
+        return self
+
 
 class NoiseSection(_Section):
-    position_std: float | Vec3 = 0.0  # m
-    attitude_std_deg: float | Vec3 = 0.0
-    velocity_std: float | Vec3 = 0.0  # m/s
-    angular_velocity_std_deg_s: float | Vec3 = 0.0
+    position_std: Coordinate | Position3 = 0.0  # m
+    attitude_std_deg: AngleDeg | Angles3Deg = 0.0
+    velocity_std: Speed | Velocity3 = 0.0  # m/s
+    angular_velocity_std_deg_s: RateDeg | Rate3Deg = 0.0
     seed: int
+
+    @model_validator(mode="after")
+    def _some_noise(self):
+        stds = ("position_std", "attitude_std_deg", "velocity_std", "angular_velocity_std_deg_s")
+        if all(np.all(np.asarray(getattr(self, k), dtype=float) == 0.0) for k in stds):  # only a seed: no noise
+            raise ValueError(f"expected a non-zero standard deviation ({', '.join(stds)}), got none: the section "
+                             f"would add no noise (leave it out)")
+        return self
 
 
 class RejectionSection(_Section):
@@ -803,6 +891,14 @@ class Scenario(_Section):
     actuators: ActuatorsSection = ActuatorsSection()
     folder: str = Field(default=".", exclude=True)  # where relative paths resolve
     text: str = Field(default="", exclude=True)  # the file as written
+
+    @model_validator(mode="after")
+    def _internal_model_used(self):
+        used = self.rejection.type == "paper" or any(d.type == "internal_model" for d in self.disturbance)
+        if self.internal_model is not None and not used:
+            raise ValueError("internal_model: set, but nothing uses it; expected rejection.type = 'paper' or a "
+                             "[[disturbance]] of type 'internal_model' (or no [internal_model] section)")
+        return self
 
 
 # -- loading ------------------------------------------------------------------------------
@@ -1141,10 +1237,17 @@ def _check_time_scales(sc: Scenario) -> None:
     spans at least :data:`MIN_STEPS_PER_TIME_SCALE` steps of ``simulation.dt``."""
     dt = sc.simulation.dt
     parts = [("trajectory", sc.trajectory)] + [(f"disturbance[{i}]", d) for i, d in enumerate(sc.disturbance)]
+    if sc.current is not None:
+        parts.append(("current", sc.current))
     for where, spec in parts:
         for key, T in spec.time_scales().items():
             if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
                 hz = key.endswith("_hz")
+                if key.endswith("mu"):  # a Gauss-Markov rate [1/s]: its time scale is 1/mu
+                    raise StabilityError(
+                        f"{where}.{key}: {1.0 / T:g} 1/s (time scale {T:.3g} s) is too fast for simulation.dt = "
+                        f"{dt:g} s; expected at least {MIN_STEPS_PER_TIME_SCALE} steps per time scale, i.e. "
+                        f"<= {1.0 / (MIN_STEPS_PER_TIME_SCALE * dt):.4g} 1/s (or a smaller dt)")
                 got = f"{1.0 / T:g} Hz (period {T:.3g} s)" if hz else f"{T:g} s"
                 want = (f"<= {1.0 / (MIN_STEPS_PER_TIME_SCALE * dt):.4g} Hz" if hz else
                         f">= {MIN_STEPS_PER_TIME_SCALE * dt:.4g} s")
