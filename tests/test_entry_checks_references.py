@@ -315,7 +315,6 @@ DEFECTS = [
     ("vee mixed bool", lambda: G.vee([[1, 0, 0], [0, 1, False], [0, 0, 1]]), ConfigError, r"^vee argument"),
     ("csv p_n mixed bool", lambda: T.CsvTrajectory(**{**_CSV, "p_n": [[True, 0, 0]] + _CSV["p_n"][1:].tolist()}),
      ConfigError, r"^p_n: expected positions"),
-    ("dexp overflow", lambda: G.dexp_inv_so3([1e300, 1e300, 0], [0, 0, 0]), ParameterError, r"^u: expected a finite"),
     ("exp_se3 inf", lambda: G.exp_se3([INF, 0, 0], [0, 0, 0]), ParameterError, r"^omega: expected"),
     ("thrust duration 1e308", lambda: T.ThrustSchedule(VEH, [0, 0, 0], E, [0, 0, 0], [0, 0, 0],
                                                        [(0.0, [1, 0, 0], [0, 0, 0])], 1e308), ConfigError,
@@ -350,8 +349,6 @@ DEFECTS = [
     ("SaturatedPotential(b'1')", lambda: SaturatedPotential(b"1"), GainError, r"^SaturatedPotential\.scale"),
     ("ConstantTwist.sample(1e300)", lambda: T.ConstantTwist.helix(np.zeros(3), 2.0, 0.3, 0.0).sample(1e300),
      ParameterError, r"^ConstantTwist\.sample: t: expected a finite time in s with \|t\| <= 1e\+12, got 1e\+300"),
-    ("exp_so3 overflow", lambda: G.exp_so3([1e300, 1e300, 0.0]), ParameterError,
-     r"^rotation vector: expected a finite rotation angle"),
     ("matrix_to_euler_zyx(nan)", lambda: G.matrix_to_euler_zyx(np.full((3, 3), NAN)), ParameterError,
      r"^rotation matrix: expected shape \(\.\.\., 3, 3\) of finite numbers"),
     ("matrix_to_euler_zyx(det -1)", lambda: G.matrix_to_euler_zyx(np.diag([1.0, 1, -1])), ParameterError,
@@ -551,3 +548,11 @@ def test_the_time_check_is_cheap():
     w = D.ConstantWrench([1.0, 0, 0])
     call = min(timeit.repeat(lambda: w(1.5, None, None, None, None), number=n, repeat=5)) / n
     assert call < 2e-6, call
+
+
+def test_overflowing_rotation_vectors_give_nan_for_the_divergence_check():
+    """The integrator's maps get diverging states: an angle whose norm overflows gives NaN
+    (which simulate reports as "diverged"), not an exception in the middle of a step (sin of
+    it had raised "math domain error")."""
+    assert np.all(np.isnan(G.exp_so3([1e300, 1e300, 0.0])))
+    assert np.all(np.isnan(G.dexp_inv_so3([1e300, 1e300, 0], [0, 0, 0])))

@@ -174,3 +174,39 @@ def test_the_command_line_loads_without_numpy():
             "print([m for m in ('numpy', 'scipy', 'netCDF4', 'numba', 'xarray') if m in sys.modules])")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert p.stdout.strip() == "[]", p.stdout + p.stderr
+
+
+@pytest.mark.parametrize("first, second, code", [(signal.SIGINT, signal.SIGTERM, 130),
+                                                 (signal.SIGTERM, signal.SIGINT, 143)])
+def test_a_second_signal_while_the_message_is_printed_changes_nothing(monkeypatch, capsys, first, second, code):
+    """Two signals 1 ms apart: the second arrived while ``_interrupted`` printed the first's
+    message, raised out of ``main`` (a traceback, exit 1). Signals are ignored once the exit
+    code is decided, and a signal within the burst of the first is only noted."""
+    printed = []
+
+    def command(args):
+        signal.raise_signal(first)
+
+    def err(msg):
+        printed.append(msg)
+        signal.raise_signal(second)  # arrives while the message is being printed
+
+    monkeypatch.setattr(cli, "_cmd_vehicles", command)
+    monkeypatch.setattr(cli, "_err", err)
+    assert cli.main(["vehicles"]) == code
+    assert len(printed) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # main restores the caller's handlers
+
+
+def test_a_signal_in_the_burst_of_the_first_is_noted_not_raised():
+    from auvtrack.io.atomic import SIGNAL_BURST_S, Terminated, raise_for_signal
+
+    SIGNALS.reset()
+    with pytest.raises(Terminated):
+        raise_for_signal(signal.SIGTERM, None)
+    raise_for_signal(signal.SIGINT, None)  # 1 ms later: noted only (the first one's cleanup goes on)
+    assert SIGNALS.first == signal.SIGTERM
+    SIGNALS.first_time -= 2 * SIGNAL_BURST_S  # a Ctrl-C long after: raised again
+    with pytest.raises(KeyboardInterrupt):
+        raise_for_signal(signal.SIGINT, None)
+    SIGNALS.reset()

@@ -37,7 +37,7 @@ def _short(name: str, duration: float) -> SimulationResult:
 def runs():
     """Thrusters saturating at the start (helix_default), compensation, bound ratios and a
     current (current_observer), ideal actuation (station keeping), and a diverged run."""
-    diverging = station_keeping_text(0.5).replace("position = [1.0, 0.0, 2.0]", "position = [1e155, 0.0, 2.0]")
+    diverging = station_keeping_text(0.5) + '[[disturbance]]\ntype = "constant"\nforce = [1e100, 0.0, 0.0]\n'
     return {"helix_default": _short("helix_default", 6.0), "current_observer": _short("current_observer", 3.0),
             "ideal": run_scenario(parse_scenario(station_keeping_text(2.0), "t.toml"), ideal_actuation=True),
             "diverged": run_scenario(parse_scenario(diverging, "d.toml"))}

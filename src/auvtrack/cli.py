@@ -429,7 +429,7 @@ def _draw_file(results: Path, path: Path, title: str | None) -> list[Path]:
         name, desc = res.metadata.get("scenario_name"), res.metadata.get("scenario_description")
         title = f"{name}: {desc}" if name and desc else name
         title = str(title) if title is not None else None
-    return _draw(res, path, title)
+    return _draw(res, path, None if title is None else _figure_title(title))  # a 1 MB description took minutes
 
 
 def _draw(result, path: Path, title: str | None) -> list[Path]:
@@ -598,6 +598,9 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def _interrupted(signum: int) -> int:
+    if threading.current_thread() is threading.main_thread():  # the code is decided: a late signal changes nothing
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
     if signum == signal.SIGINT:
         _err("interrupted")
         return EXIT_SIGINT

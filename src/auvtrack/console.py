@@ -15,6 +15,11 @@ _MESSAGES = {signal.SIGINT: b"auvtrack: error: interrupted\n", signal.SIGTERM: b
 
 
 def _end_at_once(signum, frame):  # pragma: no cover - runs in the signalled process
+    import sys
+
+    atomic = sys.modules.get("auvtrack.io.atomic")
+    if atomic is not None and atomic.SIGNALS.first is not None:
+        return  # the command has ended on an earlier signal: its exit code stands (a late one changes nothing)
     os.write(2, _MESSAGES.get(signum, b""))
     os._exit(128 + signum)
 

@@ -177,9 +177,8 @@ def _exp_so3_single(w: NDArray[np.float64]) -> NDArray[np.float64]:
         A = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
         B = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
     else:
-        if t2 == math.inf:  # NaN passes on (divergence check); an overflowing angle is an error
-            raise ParameterError(f"rotation vector: expected a finite rotation angle, got {describe(w.tolist())} "
-                                 f"(its norm overflows)")
+        if t2 == math.inf:  # a diverging state: NaN, which the loop's divergence check reports
+            return np.full((3, 3), math.nan)  # (sin of an overflowing angle had raised "math domain error")
         t = math.sqrt(t2)
         A = math.sin(t) / t
         B = 2.0 * math.sin(0.5 * t) ** 2 / t2
@@ -263,8 +262,8 @@ def dexp_inv_so3(u: ArrayLike, w: ArrayLike) -> NDArray[np.float64]:
     if u.ndim == 1 and w.ndim == 1:
         u0, u1, u2 = u.tolist()
         t2s = u0 * u0 + u1 * u1 + u2 * u2  # Python floats: an overflow is inf, without a numpy warning
-        if t2s == math.inf:  # NaN passes on (divergence check); an overflowing angle is an error
-            raise ParameterError(f"u: expected a finite rotation vector, got {describe(u.tolist())} (its norm overflows)")
+        if t2s == math.inf:  # a diverging state: NaN, which the loop's divergence check reports
+            return np.full(3, math.nan)
         if t2s < 1e-4:
             cs = 1.0 / 12.0 + t2s / 720.0 + t2s * t2s / 30240.0
         else:

@@ -49,27 +49,40 @@ class _SignalLedger:
     signal anyway, so that :func:`check_interrupted` can stop at the next safe point and
     the exit code is the *first* signal's, whatever a later signal raised during cleanup."""
 
-    __slots__ = ("first",)
+    __slots__ = ("first", "first_time")
 
     def __init__(self) -> None:
         self.first: int | None = None
+        self.first_time = 0.0
 
     def note(self, signum: int) -> None:
         if self.first is None:
             self.first = int(signum)
+            self.first_time = time.monotonic()
 
     def reset(self) -> None:
         self.first = None
+        self.first_time = 0.0
 
 
 #: the process's ledger of received signals (see :class:`_SignalLedger`)
 SIGNALS = _SignalLedger()
 
 
+#: a signal this soon [s] after the first is part of the same burst (two signals 1 ms apart,
+#: a Ctrl-C reaching every process of the group): noted, not raised, so that the first
+#: one's cleanup (removing a temporary file, printing the message) is not cut short
+SIGNAL_BURST_S = 0.5
+
+
 def raise_for_signal(signum, frame) -> None:
     """A SIGINT / SIGTERM handler: note the signal (:data:`SIGNALS`), then raise
-    ``KeyboardInterrupt`` (SIGINT) or :class:`Terminated` (SIGTERM)."""
+    ``KeyboardInterrupt`` (SIGINT) or :class:`Terminated` (SIGTERM); a second signal
+    within :data:`SIGNAL_BURST_S` of the first is only noted."""
+    again = SIGNALS.first is not None
     SIGNALS.note(signum)
+    if again and time.monotonic() - SIGNALS.first_time < SIGNAL_BURST_S:
+        return
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated(signum)
