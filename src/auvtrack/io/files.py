@@ -23,7 +23,7 @@ from pathlib import Path
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
 
 __all__ = ["MAX_SCENARIO_BYTES", "MAX_VEHICLE_BYTES", "MAX_CSV_BYTES", "MAX_CSV_ROWS", "check_input_file",
-           "read_text", "check_output_path", "figure_formats", "COMMON_FIGURE_FORMATS", "csv_number"]
+           "read_text", "as_path", "check_output_path", "figure_formats", "COMMON_FIGURE_FORMATS", "csv_number"]
 
 MAX_SCENARIO_BYTES = 1 << 20
 """Largest scenario file read (1 MiB); the text is stored in every results file."""
@@ -124,6 +124,27 @@ def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> Non
                     f"need one), got undecodable bytes") from None
 
 
+def as_path(what: str, value: object, *, error: type = ResultFileError, kind: str = "file") -> Path:
+    """``value`` as a Path if it is a path a library call can take: a non-empty ``str`` or
+    ``os.PathLike`` giving a ``str`` (not bytes, None or a number), spelled in UTF-8
+    (:func:`check_utf8_name`). Otherwise ``error`` (:class:`ResultFileError` for an output,
+    :class:`InputFileError` for an input) naming ``what``; ``kind`` is ``"file"`` or
+    ``"folder"``."""
+    raw = value
+    if isinstance(value, PathLike):
+        try:
+            raw = os.fspath(value)
+        except TypeError:
+            raw = None
+    if not isinstance(raw, str):
+        raise error(f"{what}: expected a {kind} path (a str or os.PathLike), got {describe(value)}")
+    if raw == "":
+        raise error(f"{what}: expected a {kind} path, got an empty string")
+    p = Path(raw)
+    check_utf8_name(p, what, error)
+    return p
+
+
 def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, str] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written: its folder exists, is a folder
     and is writable (a probe file is created and removed), and ``path`` is not a folder or
@@ -131,9 +152,9 @@ def check_output_path(path: str | PathLike[str], what: str, formats: dict[str, s
 
     Raises :class:`ResultFileError` (exit code 4) for the file system and
     :class:`ConfigError` (exit code 2) for an unsupported format."""
-    p = Path(path)
-    if str(path) == "":
+    if isinstance(path, str) and path == "":  # a ConfigError (exit code 2), as the CLI always gave
         raise ConfigError(f"{what}: expected a file path, got an empty string")
+    p = as_path(what, path)
     if formats is not None:
         suffix = p.suffix.lower().lstrip(".")
         if suffix not in formats:

@@ -32,6 +32,10 @@ def result_to_dataset(result):
     (over ``time``) and of :data:`~auvtrack.schema.RUN_VARIABLES` (over ``thruster``; only with
     thrusters). ``result`` is a :class:`~auvtrack.sim.SimulationResult` (read by attribute).
     The same variables and attributes as the files :func:`save_result` writes."""
+    from ..sim.result import SimulationResult
+
+    if not isinstance(result, SimulationResult):
+        raise ConfigError(f"result: expected a SimulationResult, got {describe(result)}")
     import xarray as xr
 
     names = tuple(result.thrusters["names"])
@@ -84,6 +88,9 @@ def thin_indices(n: int, max_points: int | None) -> tuple[int, bool]:
     """Decimation of ``n`` samples to at most ``max_points`` (about): every ``step``-th
     sample from the first, and the last one (``include_last``) when the step misses it.
     Returns ``(step, include_last)``; ``(1, False)`` keeps every sample."""
+    from ..validation import as_int
+
+    n = as_int("n", n, minimum=0)
     if max_points is not None and (isinstance(max_points, (bool, np.bool_)) or not isinstance(
             max_points, (int, np.integer)) or max_points < 1):
         raise ConfigError(f"max_points: expected a positive integer or None, got {describe(max_points)}")

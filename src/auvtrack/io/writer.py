@@ -30,7 +30,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from ..errors import ResultFileError, describe
+from ..errors import AuvtrackError, ConfigError, ResultFileError, describe
 from ..schema import DIM_SIZES, RESULT_VARIABLES, RUN_VARIABLES
 
 __all__ = ["ResultWriter", "write_pieces", "global_attributes", "variable_attributes", "FORMAT",
@@ -58,9 +58,27 @@ _FIXED_ATTRS = {
 def global_attributes(status: str, message: str, metadata: Mapping[str, Any]) -> dict[str, Any]:
     """The global attributes of a results file: the fixed ones, ``status``, ``message``,
     ``metadata_json`` (the whole metadata as JSON) and ``run_<key>`` for each metadata value
-    that is a str, int or float (not a bool)."""
+    that is a str, int or float (not a bool).
+
+    ``status`` must be one of :data:`auvtrack.sim.result.STATUSES` (what the reader
+    accepts), ``message`` a str without NUL (netCDF drops it silently) and ``metadata`` a
+    mapping; otherwise :class:`~auvtrack.errors.ConfigError` naming the argument."""
+    from ..sim.result import STATUSES
+
+    if not isinstance(status, str) or status not in STATUSES:
+        raise ConfigError(f"status: expected one of {STATUSES}, got {describe(status)}")
+    if not isinstance(message, str):
+        raise ConfigError(f"message: expected a string, got {describe(message)}")
+    if "\0" in message:
+        raise ConfigError(f"message: expected text without NUL characters (netCDF drops them), got {describe(message)}")
+    if not isinstance(metadata, Mapping):
+        raise ConfigError(f"metadata: expected a mapping (dict) of run metadata, got {describe(metadata)}")
+    try:
+        metadata_json = json.dumps(dict(metadata), default=str)
+    except (TypeError, ValueError) as exc:  # a key that is not a str, int, float, bool or None; a cycle
+        raise ConfigError(f"metadata: expected a mapping JSON can store, got {describe(metadata)} ({exc})") from None
     attrs: dict[str, Any] = dict(_FIXED_ATTRS)
-    attrs.update(status=str(status), message=str(message), metadata_json=json.dumps(dict(metadata), default=str))
+    attrs.update(status=status, message=message, metadata_json=metadata_json)
     for k, v in metadata.items():
         if isinstance(v, (str, int, float)) and not isinstance(v, bool):
             attrs[f"run_{k}"] = v
@@ -116,7 +134,9 @@ class ResultWriter:
 
     def __init__(self, path: str | Path, *, compress: bool | int = False,
                  expected_samples: int | None = None) -> None:
-        self.path = Path(path)
+        from .files import as_path
+
+        self.path = as_path("results file", path)
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
             raise ResultFileError(f"{_label(self.path)}: folder {str(folder)!r} does not exist")
@@ -243,11 +263,19 @@ class ResultWriter:
         if self._ds is None:
             self.abort()
             raise ResultFileError(f"{_label(self.path)}: nothing to write (no piece was appended)")
-        attrs = global_attributes(self._status if status is None else status,
-                                  self._message if message is None else message,
-                                  self._metadata if metadata is None else metadata)
-        attrs.pop("run_scenario_toml", None)  # already in metadata_json: store the text once
         ds = self._ds
+        try:
+            if self.n == 0:  # every reader refuses such a file (read_result: "has no samples")
+                raise ResultFileError(f"{_label(self.path)}: has no samples; a results file holds at least one")
+            attrs = global_attributes(self._status if status is None else status,
+                                      self._message if message is None else message,
+                                      self._metadata if metadata is None else metadata)
+        except BaseException as exc:
+            self.abort(ds)  # the hidden temporary file goes on every error
+            if isinstance(exc, AuvtrackError) or not isinstance(exc, Exception):
+                raise
+            raise ResultFileError(f"{_label(self.path)}: could not be written: {exc}") from exc
+        attrs.pop("run_scenario_toml", None)  # already in metadata_json: store the text once
 
         def finish():
             ds.setncatts(attrs)
@@ -303,6 +331,9 @@ def write_pieces(pieces: Iterable, path: str | Path, *, compress: bool | int = F
     Without ``expected_samples`` the second piece is asked for before the first is
     written (two pieces in memory at most): a run of one piece (a whole result) is then
     written as exactly one chunk."""
+    for name, fn in (("observe", observe), ("metadata", metadata)):
+        if fn is not None and not callable(fn):
+            raise ConfigError(f"{name}: expected a callable or None, got {describe(fn)}")
     it = iter(pieces)
     with ResultWriter(path, compress=compress, expected_samples=expected_samples) as w:
         head = [next(it, None)]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .checks import check_results, check_title
 from .figures import _pyplot
 
 __all__ = ["comparison_figure"]
@@ -12,6 +13,8 @@ __all__ = ["comparison_figure"]
 def comparison_figure(results: dict, title: str | None = None):
     """Position error, attitude error, peak thrust use (or ``|force|``) and ``|torque|`` over time,
     one line per controller. ``results`` maps a label to a SimulationResult."""
+    check_results("results", results)
+    check_title(title)
     plt = _pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8), constrained_layout=True, sharex=True)
     for i, (name, res) in enumerate(results.items()):

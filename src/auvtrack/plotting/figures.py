@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import AuvtrackError, ResultFileError
+from ..errors import AuvtrackError, ConfigError, ResultFileError, describe
 
 __all__ = ["tracking_figure", "disturbance_figure", "save_figure", "FIGURE_VARIABLES", "MAX_POINTS"]
 
@@ -105,6 +105,10 @@ def thinned(result, max_points: int = MAX_POINTS):
 def tracking_figure(result, title: str | None = None):
     """Position against reference, attitude error, V(t), forces and torques; with thrusters
     also each thruster against its limits and the demanded against the applied wrench."""
+    from .checks import check_result, check_title
+
+    check_result("result", result)
+    check_title(title)
     result = thinned(result)
     t = result.t
     names = tuple(getattr(result, "thrusters", {}).get("names", ()))
@@ -203,6 +207,10 @@ def _thrust_panel(ax, result, names) -> None:
 def disturbance_figure(result, title: str | None = None):
     """Uncertain inputs against their compensation: phi_u vs phi_u^c, tau_u vs tau_u^c,
     the compensation errors, and V with V_bar (eq. (33), errata)."""
+    from .checks import check_result, check_title
+
+    check_result("result", result)
+    check_title(title)
     result = thinned(result)
     t = result.t
     fig, axes = _subplots(2, 2, (12, 8))
@@ -253,20 +261,22 @@ def _finite(a):
 def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     """Save atomically (temporary file then rename, SIGINT / SIGTERM deferred; see
     :mod:`auvtrack.io.atomic`) and close the figure. The format is the path's suffix
-    (``.png`` when there is none); failures raise :class:`ResultFileError` naming the figure."""
+    (it must have one of the canvas's formats, as the CLI requires: :class:`ConfigError`
+    otherwise); a path that cannot be written (a folder, a FIFO, a missing folder, not a
+    str or path) raises :class:`ResultFileError` naming the figure. Returns ``path``."""
     import sys
 
     from ..io.atomic import atomic_write
+    from ..io.files import check_output_path
 
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fmt = path.suffix.lower().lstrip(".") or "png"
+    if not (hasattr(fig, "savefig") and hasattr(fig, "canvas")):  # before the finally: close(None) closes
+        raise ConfigError(f"fig: expected a matplotlib Figure, got {describe(fig)}")  # the current figure
     try:
-        if not folder.is_dir():
-            raise ResultFileError(f"figure {str(path)!r}: folder {str(folder)!r} does not exist")
-        if fmt not in fig.canvas.get_supported_filetypes():
-            raise ResultFileError(f"figure {str(path)!r}: expected a figure format "
-                                  f"{sorted(fig.canvas.get_supported_filetypes())}, got {fmt!r}")
+        from ..validation import as_int
+
+        as_int("dpi", dpi, minimum=1)
+        path = check_output_path(path, "figure", dict(fig.canvas.get_supported_filetypes()))
+        fmt = path.suffix.lower().lstrip(".")
         try:
             # PNG: zlib level 1 (the default 6 spends 0.1 s more for files ~8 % smaller)
             extra = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}

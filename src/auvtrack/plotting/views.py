@@ -21,6 +21,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from ..errors import ConfigError, ResultFileError
+from .checks import check_result, check_results, check_title, positive_int
 from .figures import _finite, _pyplot
 
 __all__ = ["path_3d_figure", "overlay_figure", "VIEW_VARIABLES", "animate", "animation_formats", "default_animation_suffix",
@@ -133,6 +134,14 @@ def path_3d_figure(result, frames_every: int | None = None, *, n_frames: int = 1
         ``"reference"``), the body axes three quiver collections (gids ``"body_x"``,
         ``"body_y"``, ``"body_z"``; red, green, blue).
     """
+    from ..validation import as_float
+
+    check_result("result", result)
+    positive_int("frames_every", frames_every, optional=True)
+    positive_int("n_frames", n_frames)
+    check_title(title)
+    if frame_length is not None:
+        as_float("frame_length", frame_length, positive=True)
     plt = _pyplot()
     fig = plt.figure(figsize=(8, 7), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
@@ -177,8 +186,11 @@ def overlay_figure(results: Mapping[str, object], title: str | None = None, fram
         to an earlier one is drawn once, grey when all runs share it) and two time axes: ``|x|`` [m] (log) and the
         attitude error [deg].
     """
-    if not results:
+    if isinstance(results, Mapping) and not results:
         raise ConfigError("overlay_figure: expected at least one result")
+    check_results("results", results)
+    check_title(title)
+    positive_int("frames_every", frames_every, optional=True)
     plt = _pyplot()
     fig = plt.figure(figsize=(14, 7), constrained_layout=True)
     gs = fig.add_gridspec(2, 2, width_ratios=(1.15, 1.0))
@@ -328,8 +340,16 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
         The output folder does not exist, or the file could not be written.
     """
     from ..io.atomic import atomic_write, sweep_stale_temp_files
+    from ..io.files import as_path
+    from ..validation import as_bool
 
-    path = Path(path)
+    check_result("result", result)
+    path = as_path("animation", path)
+    if progress is not None and not callable(progress):
+        as_bool("progress", progress)
+    check_title(title)
+    positive_int("max_frames", max_frames)
+    positive_int("dpi", dpi)
     fmt = path.suffix.lower().lstrip(".")
     formats = animation_formats()
     if fmt not in ("gif", "mp4"):
@@ -338,10 +358,8 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
     if fmt not in formats:
         raise ConfigError(f"animation {str(path)!r}: MP4 needs ffmpeg, which was not found on the PATH; "
                           f"install ffmpeg or write a .gif")
-    if int(fps) != fps or fps < 1:
-        raise ConfigError(f"fps: expected a positive integer, got {fps}")
-    if every is not None and (int(every) != every or every < 1):
-        raise ConfigError(f"every: expected a positive integer, got {every}")
+    positive_int("fps", fps)
+    positive_int("every", every, optional=True)
     if len(result.t) == 0:
         raise ConfigError("animate: the result has no samples")
     folder = path.parent if str(path.parent) else Path(".")

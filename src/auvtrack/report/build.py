@@ -91,9 +91,11 @@ def check_output_folder(out: str | os.PathLike) -> Path:
     previous report (it holds :data:`MARKER`), and must be writable. Raises
     :class:`~auvtrack.errors.ResultFileError` (CLI exit code 4) naming the problem.
     """
-    p = Path(out)
-    if str(out) == "":
+    from ..io.files import as_path
+
+    if isinstance(out, str) and out == "":
         raise ConfigError("--out: expected a folder path, got an empty string")
+    p = as_path("--out", out, kind="folder")  # not bytes, None or a number; a name in UTF-8
     parent = p.parent if str(p.parent) else Path(".")
     if p.exists() or p.is_symlink():
         if not p.is_dir():

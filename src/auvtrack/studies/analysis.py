@@ -8,7 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError, describe
+
 __all__ = ["summarize", "report", "figure"]
+
+
+def _check_dataset(name: str, ds, needs: str = "done") -> None:
+    """ConfigError unless ``ds`` is a study dataset (``open_results``) holding ``needs``."""
+    if not (hasattr(ds, "data_vars") and hasattr(ds, "sizes")) or needs not in ds.data_vars:
+        raise ConfigError(f"{name}: expected a study dataset (auvtrack.studies.open_results) with a {needs!r} "
+                          f"variable, got {describe(ds)}")
 
 
 def _cell_labels(ds) -> list[str]:
@@ -29,7 +38,13 @@ def _cell_labels(ds) -> list[str]:
 def summarize(ds, saddles=None, slowest: int = 5) -> dict:
     """Per grid cell: runs, fraction converged, settling-time percentiles, the slowest runs,
     thruster use (cells with thrusters: peak use, runs and time saturated); and the saddle
-    runs (when given)."""
+    runs (when given). ``slowest``: how many of the slowest runs per cell are listed (>= 0)."""
+    from ..validation import as_int
+
+    _check_dataset("ds", ds)
+    if saddles is not None:
+        _check_dataset("saddles", saddles)
+    slowest = as_int("slowest", slowest, minimum=0)
     done = ds["done"].values == 1
     cells = ds["cell"].values
     labels = _cell_labels(ds)
@@ -86,6 +101,8 @@ _SADDLE_NAMES = {1: "diag(1,-1,-1)", 2: "diag(-1,1,-1)", 3: "diag(-1,-1,1)"}
 
 def report(summary: dict) -> str:
     """The summary as text (printed by ``auvtrack sweep``)."""
+    if not isinstance(summary, dict) or not {"runs", "of", "cells"} <= summary.keys():
+        raise ConfigError(f"summary: expected the dict summarize() returns, got {describe(summary)}")
     lines = [f"runs       {summary['runs']} of {summary['of']} finished"]
     for c in summary["cells"]:
         p = c["settling_percentiles"]
@@ -117,7 +134,21 @@ def report(summary: dict) -> str:
 
 def figure(ds, path: str | Path, title: str | None = None) -> Path:
     """Convergence time over the initial rotation axis (azimuth/elevation) and angle, one
-    row per grid cell; runs that did not converge are drawn as black crosses."""
+    row per grid cell; runs that did not converge are drawn as black crosses.
+
+    ``path`` is checked before drawing (:func:`auvtrack.io.files.check_output_path`): a
+    figure suffix (``.png``, ``.pdf``, ...; :class:`~auvtrack.errors.ConfigError` without
+    one), an existing writable folder, not a folder or a FIFO
+    (:class:`~auvtrack.errors.ResultFileError`). Returns the path written."""
+    from ..io.files import as_path, check_output_path, figure_formats
+    from ..plotting.checks import check_title
+    from ..plotting.figures import save_figure
+
+    _check_dataset("ds", ds)
+    check_title(title)
+    if isinstance(path, str) and path == "":
+        raise ConfigError("figure: expected a file path, got an empty string")
+    p = check_output_path(path, "figure", figure_formats(as_path("figure", path).suffix))
     import matplotlib
 
     matplotlib.use("Agg")
@@ -153,7 +184,4 @@ def figure(ds, path: str | Path, title: str | None = None) -> Path:
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    p = Path(path)
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return save_figure(fig, p, dpi=110)

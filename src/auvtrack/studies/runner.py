@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AuvtrackError, ConfigError, NotCompiledError, ResultFileError
+from ..errors import AuvtrackError, ConfigError, NotCompiledError, ResultFileError, describe
 from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices, initial_errors, initial_states,
                        parameter_variable, sample_run, saddle_states)
 from .store import StudyStore, Var
@@ -366,12 +366,23 @@ def _quiet():
 
 # -- a chunk ------------------------------------------------------------------------------
 
+def _check_engine(engine) -> None:
+    if not isinstance(engine, str) or engine not in ("auto", "compiled", "reference"):
+        raise ConfigError(f"engine: expected 'auto', 'compiled' or 'reference', got {describe(engine)}")
+
+
 def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads: int | None = None) -> dict:
     """Compute runs ``start..stop-1``; returns ``{variable: array}`` (rows in run order)
     and ``_messages`` (failures, one per configuration). Pure: the same arrays for the same
     study and indices, whatever the chunking, the process or the thread count."""
     from ..sim.scenario import build_run
+    from ..validation import as_int
 
+    if not isinstance(study, Study):
+        raise ConfigError(f"run_chunk: study: expected a Study (auvtrack.studies.load_study), got {describe(study)}")
+    _check_engine(engine)
+    if threads is not None:
+        as_int("threads", threads, minimum=1)
     for what, value in (("start", start), ("stop", stop)):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
             raise ConfigError(f"run_chunk: {what}: expected a run index (an integer), got {value!r}")
@@ -670,15 +681,25 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
     Finished chunks of an existing store of the same study are kept (resume); SIGINT /
     SIGTERM (KeyboardInterrupt / Terminated) stop after cancelling pending work, the
     chunks written so far stay valid. ``max_chunks`` stops after that many new chunks."""
-    if engine not in ("auto", "compiled", "reference"):
-        raise ConfigError(f"engine: expected 'auto', 'compiled' or 'reference', got {engine!r}")
+    from ..io.files import as_path
+    from ..validation import as_bool, as_int
+
+    if not isinstance(study, Study):
+        raise ConfigError(f"study: expected a Study (auvtrack.studies.load_study), got {describe(study)}")
+    _check_engine(engine)
+    if progress is not None:
+        as_bool("progress", progress)
+    if max_chunks is not None:
+        as_int("max_chunks", max_chunks, minimum=0)
+    out_path = as_path("out", out, kind="folder")
     study = study.with_overrides(runs, chunk_size)
     meta = study.study
-    path = Path(store) if store is not None else Path(out) / f"{meta.name}.zarr"
+    what = "store" if store is not None else "out"
+    path = as_path("store", store, kind="folder") if store is not None else out_path / f"{meta.name}.zarr"
     if not path.parent.is_dir():
-        raise ResultFileError(f"--out: folder {str(path.parent)!r} does not exist")
+        raise ResultFileError(f"{what}: folder {str(path.parent)!r} does not exist")
     if not os.access(path.parent, os.W_OK):
-        raise ResultFileError(f"--out: folder {str(path.parent)!r} is not writable")
+        raise ResultFileError(f"{what}: folder {str(path.parent)!r} is not writable")
     st = StudyStore(path)
     fp, fpn = study.fingerprint(), study.fingerprint(include_chunking=False)
     early = None

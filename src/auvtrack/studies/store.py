@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, ResultFileError
+from ..errors import ConfigError, ResultFileError, describe
 
 __all__ = ["Var", "StudyStore", "open_results", "FORMAT_VERSION"]
 
@@ -248,14 +248,27 @@ def _layout_from_json(d):
     return out
 
 
+GROUPS = ("saddles",)
+"""The groups of a store besides its root (``open_results(path, group=...)``)."""
+
+
 def open_results(path: str | Path, group: str | None = None, completed_only: bool = False):
     """The store as an :class:`xarray.Dataset` (``group="saddles"`` for the saddle runs);
     ``completed_only`` keeps the runs of finished chunks."""
     import xarray as xr
 
-    p = Path(path)
+    from ..errors import InputFileError
+    from ..io.files import as_path
+    from ..validation import as_bool
+
+    p = as_path("store", path, error=InputFileError, kind="folder")
+    completed_only = as_bool("completed_only", completed_only)
+    if group is not None and group not in GROUPS:
+        raise ConfigError(f"group: expected None or one of {GROUPS}, got {describe(group)}")
     if not (p / ".zattrs").is_file():
         raise ResultFileError(f"store {str(p)!r}: not a study store (no .zattrs)")
+    if group is not None and not (p / group / ".zgroup").is_file():
+        raise ResultFileError(f"store {str(p)!r}: has no {group!r} group (the study has no saddle runs)")
     ds = xr.open_zarr(str(p), group=group, consolidated=True)
     if completed_only and group is None:
         ds = ds.isel(run=np.flatnonzero(ds["done"].values == 1))

@@ -128,6 +128,9 @@ class Study(_Section):
 
     def fingerprint(self, include_chunking: bool = True) -> str:
         """A hash of everything that determines the numbers (and, by default, the store layout)."""
+        from ..validation import as_bool
+
+        include_chunking = as_bool("include_chunking", include_chunking)
         meta = self.study.model_dump()
         meta.pop("description")
         if not include_chunking:
@@ -213,6 +216,10 @@ def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".
     for reserved in ("folder", "text"):
         if reserved in data:
             raise ConfigError(f"{origin}: {reserved}: unknown key")
+    from ..errors import InputFileError
+    from ..io.files import as_path
+
+    as_path("folder", folder, error=InputFileError, kind="folder")  # not NaN, None or bytes (str() of anything)
     try:
         st = Study.model_validate({**data, "folder": str(folder), "text": text})
     except ValidationError as exc:

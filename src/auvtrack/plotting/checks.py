@@ -1,0 +1,49 @@
+"""Entry checks of the public figure functions: the run(s) drawn, the title and the
+frame counts, checked before matplotlib is imported, so that ``None`` or a wrong object
+gives a :class:`~auvtrack.errors.ConfigError` naming the argument instead of an
+AttributeError deep inside a drawing call."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ..errors import ConfigError, describe
+from ..validation import as_int
+
+__all__ = ["check_result", "check_results", "check_title", "positive_int"]
+
+
+def check_result(name: str, value: Any):
+    """``value`` if it is a :class:`~auvtrack.sim.SimulationResult`, else ConfigError naming ``name``."""
+    from ..sim.result import SimulationResult
+
+    if not isinstance(value, SimulationResult):
+        raise ConfigError(f"{name}: expected a SimulationResult, got {describe(value)}")
+    return value
+
+
+def check_results(name: str, value: Any) -> Mapping[str, Any]:
+    """``value`` if it is a non-empty mapping of str labels to SimulationResult objects."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name}: expected a mapping of labels to SimulationResult objects, got {describe(value)}")
+    if not value:
+        raise ConfigError(f"{name}: expected at least one result")
+    for label, res in value.items():
+        if not isinstance(label, str):
+            raise ConfigError(f"{name}: expected str labels, got {describe(label)}")
+        check_result(f"{name}[{label!r}]", res)
+    return value
+
+
+def check_title(title: Any, name: str = "title") -> str | None:
+    """``title`` if it is None or a str."""
+    if title is not None and not isinstance(title, str):
+        raise ConfigError(f"{name}: expected a string or None, got {describe(title)}")
+    return title
+
+
+def positive_int(name: str, value: Any, *, optional: bool = False) -> int | None:
+    """A positive int (None allowed with ``optional``)."""
+    if optional and value is None:
+        return None
+    return as_int(name, value, minimum=1)
