@@ -200,3 +200,37 @@ def test_keyed_message_leaves_other_messages_alone():
     assert keyed_message("trajectory", spec, "unknown_name: bad") == "unknown_name: bad"
     assert keyed_message("trajectory", spec, "trajectory.radius: bad") == "trajectory.radius: bad"
     assert keyed_message("trajectory", spec, "a sentence: with a colon") == "a sentence: with a colon"
+
+
+def test_a_damaged_study_store_is_repaired_or_refused(tmp_path, capsys):
+    """A chunk file removed from a finished store had been 'resumed' as done, its runs NaN;
+    now the chunk is computed again, to the same numbers. A .zattrs holding a list, or a
+    missing .progress folder, are exit 4 naming the store; a creation folder a killed sweep
+    left is removed."""
+    import os
+    import shutil
+
+    import xarray as xr
+
+    argv = ["sweep", "almost_global", "--runs", "20", "--chunk-size", "10", "--scheduler", "serial",
+            "--out", str(tmp_path), "-q", "--no-figure"]
+    assert main(argv) == 0
+    store = tmp_path / "almost_global.zarr"
+    with xr.open_zarr(store) as ds:
+        before = ds["V_final"].values.copy()
+    (store / "V_final" / "1").unlink()
+    dead = tmp_path / ".almost_global.zarr.creating.999999999"  # no such process
+    dead.mkdir()
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "chunk 1 is marked done but V_final/1 is missing; it is computed again" in capsys.readouterr().err
+    with xr.open_zarr(store) as ds:
+        assert np.array_equal(ds["V_final"].values, before)
+    assert not dead.exists()
+    capsys.readouterr()
+    shutil.move(store / ".progress", tmp_path / "progress")
+    assert main(argv) == 4 and ".progress folder is missing" in capsys.readouterr().err
+    shutil.move(tmp_path / "progress", store / ".progress")
+    (store / ".zattrs").write_text("[1, 2]")
+    assert main(argv) == 4 and "holds a list" in capsys.readouterr().err
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]

@@ -710,6 +710,13 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
             raise ResultFileError(f"store {str(path)!r}: exists and is not a folder")
         st.check_compatible(fp, fpn, meta.chunk_size)
         st.clean_temporaries()
+        if not (path / ".progress").is_dir():
+            raise ResultFileError(f"store {str(path)!r}: its .progress folder is missing (the record of finished "
+                                  f"chunks); remove the store and run the study again")
+        for k, what in sorted(st.incomplete_chunks(st.done_chunks()).items()):  # damaged: computed again
+            warnings.warn(f"store {str(path)!r}: chunk {k} is marked done but {what} is missing; it is computed "
+                          f"again", stacklevel=2)
+            st.forget(k)
     else:
         try:
             _create_store(st, study, meta, fp, fpn)

@@ -19,6 +19,7 @@ resume (its numbers are the same, so a file moved before the kill is rewritten u
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -84,9 +85,13 @@ class StudyStore:
 
     def attrs(self) -> dict:
         try:
-            return json.loads((self.path / ".zattrs").read_text())
+            a = json.loads((self.path / ".zattrs").read_text())
         except (OSError, ValueError) as exc:
             raise ResultFileError(f"store {str(self.path)!r}: not a study store ({exc})") from None
+        if not isinstance(a, dict):
+            raise ResultFileError(f"store {str(self.path)!r}: not a study store (.zattrs holds a "
+                                  f"{type(a).__name__}, expected a table)")
+        return a
 
     def check_compatible(self, fingerprint: str, numbers: str, chunk_size: int) -> None:
         """The store holds this very study (same numbers and chunking), else an error."""
@@ -112,6 +117,7 @@ class StudyStore:
         if self.path.exists():
             raise ResultFileError(f"store {str(self.path)!r}: already exists")
         tmp = self.path.with_name(f".{self.path.name}.creating.{os.getpid()}")
+        self.clean_temporaries()  # also a creating folder a killed sweep left
         shutil.rmtree(tmp, ignore_errors=True)
         try:
             _create_arrays(tmp, groups, {**attrs, "auvtrack_study_format": FORMAT_VERSION})
@@ -123,11 +129,44 @@ class StudyStore:
             (tmp / ".layout.json").write_text(json.dumps(_layout_to_json(groups)))
             os.rename(tmp, self.path)
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
+            from ..io.atomic import deferred_signals
+
+            with deferred_signals():  # a second signal may not cut the removal short (it left the folder)
+                shutil.rmtree(tmp, ignore_errors=True)
             raise
 
     def layout(self) -> dict:
-        return _layout_from_json(json.loads((self.path / ".layout.json").read_text()))
+        try:
+            return _layout_from_json(json.loads((self.path / ".layout.json").read_text()))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise ResultFileError(f"store {str(self.path)!r}: damaged .layout.json ({exc}); remove the store "
+                                  f"and run the study again") from None
+
+    def incomplete_chunks(self, done: set[int]) -> dict[int, str]:
+        """The chunks marked done whose files are not all there (a file removed or replaced by
+        a folder): ``{chunk: first missing file}``. An array no done chunk has written (one
+        written only at creation) is not asked for; a missing array folder is an error."""
+        if not done:
+            return {}
+        n, chunk, variables, _ = self.layout()[""]
+        missing: dict[int, str] = {}
+        for v in variables:
+            folder = self.path / v.name
+            if not folder.is_dir():
+                raise ResultFileError(f"store {str(self.path)!r}: array {v.name!r} is missing; remove the store "
+                                      f"and run the study again")
+            tail = ".0" * len(v.tail)
+            have = {k for k in done if (folder / f"{k}{tail}").is_file()}
+            if not have:  # not one of the chunks' arrays
+                continue
+            for k in done - have:
+                missing.setdefault(k, f"{v.name}/{k}{tail}")
+        return missing
+
+    def forget(self, chunk: int) -> None:
+        """Remove a chunk's marker, so that the chunk is computed again."""
+        with contextlib.suppress(FileNotFoundError):
+            self._marker(f"chunk-{chunk:06d}").unlink()
 
     # -- progress ---------------------------------------------------------------------
     def _marker(self, key: str) -> Path:
@@ -146,8 +185,15 @@ class StudyStore:
         return out
 
     def clean_temporaries(self) -> None:
+        """Remove the temporary folders of killed sweeps of this store: chunk folders
+        (``.NAME.chunk-K.PID.tmp``) and creation folders (``.NAME.creating.PID``) of
+        processes that no longer run."""
         for p in self.path.parent.glob(f".{self.path.name}.*.tmp"):
             shutil.rmtree(p, ignore_errors=True)
+        for p in self.path.parent.glob(f".{self.path.name}.creating.*"):
+            pid = p.name.rsplit(".", 1)[-1]
+            if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+                shutil.rmtree(p, ignore_errors=True)
 
     # -- writing ----------------------------------------------------------------------
     def _array_meta(self, group: str, name: str):
@@ -233,6 +279,16 @@ def _encoded_chunks(name: str, meta, start: int, data):
         yield ".".join([str(k)] + ["0"] * (len(chunks) - 1)), (codec.encode(raw) if codec is not None else raw)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
 def _layout_to_json(groups):
     return {g: [n, c, [dict(name=v.name, dtype=v.dtype, dims=list(v.dims), tail=list(v.tail),
                             fill=(None if v.fill is None else (v.fill if not isinstance(v.fill, float) or np.isfinite(v.fill) else "nan")),
@@ -269,7 +325,10 @@ def open_results(path: str | Path, group: str | None = None, completed_only: boo
         raise ResultFileError(f"store {str(p)!r}: not a study store (no .zattrs)")
     if group is not None and not (p / group / ".zgroup").is_file():
         raise ResultFileError(f"store {str(p)!r}: has no {group!r} group (the study has no saddle runs)")
-    ds = xr.open_zarr(str(p), group=group, consolidated=True)
+    try:
+        ds = xr.open_zarr(str(p), group=group, consolidated=True)
+    except Exception as exc:  # noqa: BLE001 - a damaged store: zarr and xarray raise many kinds
+        raise ResultFileError(f"store {str(p)!r}: cannot be read ({type(exc).__name__}: {exc})") from None
     if completed_only and group is None:
         ds = ds.isel(run=np.flatnonzero(ds["done"].values == 1))
     return ds
