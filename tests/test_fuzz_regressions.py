@@ -234,3 +234,41 @@ def test_a_damaged_study_store_is_repaired_or_refused(tmp_path, capsys):
     (store / ".zattrs").write_text("[1, 2]")
     assert main(argv) == 4 and "holds a list" in capsys.readouterr().err
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]
+
+
+@pytest.mark.parametrize("text, key", [
+    (_traj('type = "thrust_schedule"\n[[trajectory.segments]]\nt = 0.0\ntorque = [1e30, 1e30, 1e30]'),
+     "trajectory.segments[0].torque"),  # integrated for ever before
+    (BASE + '[[disturbance]]\ntype = "tether"\nattachment = [1e308, 0, 0]\ndiameter = 0.01\nlength = 10.0\n'
+            'max_speed = 1.0\n', "attachment"),  # had said "a value is out of the representable range"
+    (BASE + "[noise]\nseed = 1\nattitude_std_deg = -1.3\n", "attitude_std_deg"),  # had said attitude_std, in rad
+    (BASE.replace("N = 15.0", 'N = 15.0\n[controller.potential]\nkind = "saturated"\nforce_bound = 5e-324'),
+     "controller.potential.force_bound"),  # had blamed scale, which the file does not set
+])
+def test_more_keys_named_and_absurd_schedules_refused(text, key):
+    with pytest.raises(ConfigError) as info:
+        _build(text)
+    assert key in str(info.value), str(info.value)
+
+
+def test_read_result_refuses_integer_variables_and_bad_times(tmp_path, capsys):
+    import netCDF4
+
+    from auvtrack.errors import ResultFileError
+    from auvtrack.io import read_result
+
+    (tmp_path / "s.toml").write_text(BASE)
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == 0
+    good = tmp_path / "t.nc"
+    read_result(good)
+    for label, change in [("int V", lambda ds: ds.renameVariable("V", "V_old") or
+                           ds.createVariable("V", "i4", ("time",)).__setitem__(slice(None), 1)),
+                          ("decreasing time", lambda ds: ds["time"].__setitem__(slice(None), ds["time"][::-1]))]:
+        bad = tmp_path / f"{label.replace(' ', '_')}.nc"
+        bad.write_bytes(good.read_bytes())
+        with netCDF4.Dataset(bad, "a") as ds:
+            change(ds)
+        with pytest.raises(ResultFileError, match="not a complete auvtrack result|time: expected"):
+            read_result(bad)
+        assert main(["plot", str(bad), "-o", str(tmp_path / "x.png")]) == 4
+    assert not (tmp_path / "x.png").exists()

@@ -124,8 +124,8 @@ def _check_shapes(ds, label: str, n: int) -> None:
             continue
         want = (n, *sample_shape(var, n_thr))
         v = ds[name]
-        if tuple(v.shape) != want or np.dtype(v.dtype).kind not in "fiu":
-            bad.append(f"{name} {tuple(v.shape)} {v.dtype} (expected {want} numbers)")
+        if tuple(v.shape) != want or np.dtype(v.dtype).kind != "f":  # auvtrack writes float64 only
+            bad.append(f"{name} {tuple(v.shape)} {v.dtype} (expected {want} floating-point numbers)")
     for name, var in RUN_VARIABLES.items():
         if n_thr and (name not in ds.variables or tuple(ds[name].shape) != (n_thr,)):
             bad.append(f"{name}: expected {n_thr} values, one per thruster")
@@ -197,7 +197,11 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
             raise ResultFileError(f"{label}: has no samples; not a complete auvtrack result")
         _check_shapes(ds, label, n)
         step, last = thin_indices(n, max_points)
+        if np.dtype(ds["time"].dtype).kind != "f":
+            raise ResultFileError(f"{label}: time: expected floating-point seconds, got {ds['time'].dtype}")
         t = _read(ds["time"], n, step, last)
+        if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
+            raise ResultFileError(f"{label}: time: expected finite, strictly increasing sample times")
         arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
         thrusters = {}
         if "thruster" in ds.variables:

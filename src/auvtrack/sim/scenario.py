@@ -248,6 +248,11 @@ class ThrustSegment(_Section):
     torque: Vec3 = (0.0, 0.0, 0.0)
 
 
+#: turns a thrust schedule's body may make at most (bounded from its torques before it is integrated:
+#: a torque of 1e30 N m made the integration run for ever)
+MAX_SCHEDULE_TURNS = 1e4
+
+
 class ThrustScheduleSpec(_Attitude):
     type: Literal["thrust_schedule"]
     vehicle: str | None = None  # default: the scenario's vehicle
@@ -264,6 +269,18 @@ class ThrustScheduleSpec(_Attitude):
                                   f"{duration:g} s, got {seg.t!r} (the segment would start after the run ends)")
         params = ctx["vehicle"] if self.vehicle is None else _load_vehicle(self.vehicle, ctx["folder"],
                                                                              "trajectory.vehicle")
+        # the schedule is integrated (DOP853, rtol 1e-11) at construction: its cost grows with the turns the
+        # body makes; |omega| <= |omega0| + max|tau| T / lambda_min(J) (Euler's equations, drag only slows it)
+        T = float(ctx["duration"])
+        lam = float(np.linalg.eigvalsh(params.J).min())
+        tau = max(float(np.linalg.norm(seg.torque)) for seg in self.segments)
+        turns = (float(np.linalg.norm(np.radians(self.angular_velocity_deg_s))) + tau * T / lam) * T / (2 * math.pi)
+        if not turns <= MAX_SCHEDULE_TURNS:
+            i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].torque)))
+            raise ConfigError(
+                f"trajectory.segments[{i}].torque: {list(self.segments[i].torque)} N m would spin the vehicle up to "
+                f"{turns:.3g} turns in {T:g} s (bound from lambda_min(J) = {lam:.3g} kg m^2); expected at most "
+                f"{MAX_SCHEDULE_TURNS:g} turns (smaller torques, angular_velocity_deg_s or a shorter run)")
         try:
             return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
                                   np.radians(self.angular_velocity_deg_s),
@@ -475,7 +492,11 @@ class PotentialSection(_Section):
             raise ConfigError("controller.potential: kind = 'saturated' needs exactly one of force_bound [N] "
                               "or scale [sqrt(N m)]")
         if self.force_bound is not None:
-            return SaturatedPotential.for_force_bound(self.force_bound, N)
+            try:
+                return SaturatedPotential.for_force_bound(self.force_bound, N)
+            except ConfigError as exc:  # the derived scale is refused: say which key of the file made it
+                raise type(exc)(f"controller.potential.force_bound: {self.force_bound!r} N gives no usable "
+                                f"saturation scale ({exc})") from None
         return SaturatedPotential(self.scale)
 
 
@@ -661,7 +682,7 @@ class SinusoidSpec(_Limits):
 
 class TetherSpec(_Section):
     type: Literal["tether"]
-    attachment: Vec3 = (0.0, 0.0, 0.0)  # m, body
+    attachment: Position3 = (0.0, 0.0, 0.0)  # m, body
     diameter: float  # m
     length: float  # m
     drag_coefficient: float = 1.2
@@ -829,6 +850,10 @@ class NoiseSection(_Section):
     @model_validator(mode="after")
     def _some_noise(self):
         stds = ("position_std", "attitude_std_deg", "velocity_std", "angular_velocity_std_deg_s")
+        for k in stds:  # here, in the file's units (the library would say attitude_std, in radians)
+            v = getattr(self, k)
+            if np.any(np.asarray(v, dtype=float) < 0.0):
+                raise ValueError(f"{k}: expected non-negative standard deviations, got {v}")
         if all(np.all(np.asarray(getattr(self, k), dtype=float) == 0.0) for k in stds):  # only a seed: no noise
             raise ValueError(f"expected a non-zero standard deviation ({', '.join(stds)}), got none: the section "
                              f"would add no noise (leave it out)")
