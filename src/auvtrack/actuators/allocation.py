@@ -60,6 +60,9 @@ from ..validation import as_bool, as_float, as_int, real_array
 __all__ = ["PseudoInverseAllocator", "SaturatingAllocator", "weighted_error"]
 
 _TABLE_MAX_N = 10  # precompute the 2^n subproblem inverses up to this many thrusters
+MIN_REGULARIZATION = 1e-14
+"""Smallest relative Tikhonov weight: eps = 1e-14 ||W B||^2 is still ~100 ulps of the Hessian's
+largest eigenvalue, so H = B^T W^2 B + eps I stays invertible for a rank-deficient B."""
 
 
 def _real(name: str, value) -> NDArray[np.float64]:
@@ -198,9 +201,9 @@ class SaturatingAllocator:
         if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
             raise ParameterError(f"SaturatingAllocator.weights: expected {what}, got {describe(weights)}")
         regularization = as_float("SaturatingAllocator.regularization", regularization, positive=True)
-        if not regularization < 1e-3:
-            raise ParameterError(f"SaturatingAllocator.regularization: expected a number in (0, 1e-3), "
-                                 f"got {describe(regularization)}")
+        if not MIN_REGULARIZATION <= regularization < 1e-3:  # below: eps vanishes against ||W B||^2 (singular H)
+            raise ParameterError(f"SaturatingAllocator.regularization: expected a number in "
+                                 f"[{MIN_REGULARIZATION:g}, 1e-3), got {describe(regularization)}")
         self.weights = w
         self.weights.setflags(write=False)
         self.n = n

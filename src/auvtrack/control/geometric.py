@@ -189,9 +189,11 @@ def linearised_rate(Minv: NDArray, Jinv: NDArray, gains: GeometricGains) -> floa
 
 def _bound(name: str, value: Any) -> float:
     try:
-        if isinstance(value, (bool, str)):
+        if isinstance(value, (bool, np.bool_, str, bytes)):  # float(b"1") is 1.0: bytes are no bound
             raise TypeError
         x = float(value)
+    except OverflowError:  # float(10**400): beyond the float range, but a bound all the same (inf)
+        x = math.inf if value > 0 else math.nan
     except (TypeError, ValueError):
         x = math.nan
     if not (x >= 0 and not math.isnan(x)):

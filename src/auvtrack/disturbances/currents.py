@@ -102,12 +102,12 @@ class ConstantCurrent:
     max_speed: float | None = None
 
     def __post_init__(self) -> None:
-        v = as_vector("current.velocity_n", self.v_c_n)
+        v = as_vector("ConstantCurrent.v_c_n", self.v_c_n)
         object.__setattr__(self, "v_c_n", v)
         if self.max_speed is None:
             object.__setattr__(self, "max_speed", _norm3(v))
         else:
-            object.__setattr__(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
+            object.__setattr__(self, "max_speed", as_float("ConstantCurrent.max_speed", self.max_speed, nonnegative=True))
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))
 
     def __call__(self, t, p_n=None, dp_n=None):
@@ -186,7 +186,7 @@ class GaussMarkovChannel:
     @classmethod
     def constant(cls, value: float) -> "GaussMarkovChannel":
         """A channel frozen at ``value`` (``sigma = 0``, ``min = max = value``)."""
-        v = as_float("GaussMarkovChannel.mean", value)
+        v = as_float("GaussMarkovChannel.constant: value", value)
         return cls(mean=v, sigma=0.0, mu=0.0, min=v, max=v)
 
     @property
@@ -200,8 +200,9 @@ class GaussMarkovChannel:
         """``(a, b)`` of the exact step ``x' = mean + a (x - mean) + b N(0, 1)``.
 
         ``a = exp(-mu h)`` and ``b = sigma sqrt((1 - exp(-2 mu h)) / (2 mu))``
-        (``b = sigma sqrt(h)`` for ``mu = 0``).
+        (``b = sigma sqrt(h)`` for ``mu = 0``); ``h`` [s] a finite non-negative step.
         """
+        h = as_float("GaussMarkovChannel.coefficients: h", h, nonnegative=True)
         if self.mu == 0.0:
             return 1.0, self.sigma * math.sqrt(h)
         return math.exp(-self.mu * h), self.sigma * math.sqrt(-math.expm1(-2.0 * self.mu * h) / (2.0 * self.mu))
@@ -490,7 +491,7 @@ class DepthProfileCurrent:
         if self.max_speed is None:
             set_(self, "max_speed", table_max)
         else:
-            set_(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
+            set_(self, "max_speed", as_float("ConstantCurrent.max_speed", self.max_speed, nonnegative=True))
 
     def _segment(self, z: float) -> int:
         """Index ``k`` with ``depths[k] <= z < depths[k+1]``; -1 above, N-1 at/below the end."""

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross
-from ..validation import as_float, as_vector, readonly
+from ..validation import as_float, as_vector, readonly, shaped_array
 from .base import check_call_time
 from .currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent, _g, _norm3, _ratio
 
@@ -366,8 +366,9 @@ class TetherDrag:
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b):
         check_call_time(self, t)
-        R = np.asarray(R_nb, dtype=float)
-        v_b = np.asarray(nu_b, dtype=float) + cross(np.asarray(omega_b, dtype=float), self.attachment_b)
+        R = shaped_array("TetherDrag: R_nb", R_nb, (3, 3))  # None became a NaN array (a NaN wrench)
+        v_b = (shaped_array("TetherDrag: nu_b", nu_b, (3,))
+               + cross(shaped_array("TetherDrag: omega_b", omega_b, (3,)), self.attachment_b))
         v_n = R @ v_b
         F_n = -self._k * _norm3(v_n) * v_n  # type: ignore[attr-defined]
         force_b = R.T @ F_n

@@ -106,12 +106,9 @@ loop_timing = _timing
 
 def _initial(fn: str, initial):
     """A VehicleState from a VehicleState or a 4-sequence (checked by VehicleState.make)."""
-    from ..errors import ConfigError, describe
-    from ..sim.state import VehicleState
+    from ..sim.simulate import check_initial
 
-    if isinstance(initial, (str, bytes)) or not hasattr(initial, "__len__") or len(initial) != 4:
-        raise ConfigError(f"{fn}: initial: expected a VehicleState or (p_n, R_nb, nu_b, omega_b), got {describe(initial)}")
-    return VehicleState.make(*initial)
+    return check_initial(fn, initial)
 
 
 def _ideal_loop_arrays(plant, controller, trajectory, current, period, n_periods):
@@ -220,11 +217,14 @@ def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None
     N = X0.shape[0]
     if decimate is None:
         return X0, np.empty((N, 0, width)), 1, np.zeros((N, SUMMARY_SIZE))
-    from ..errors import ParameterError
+    from ..errors import ConfigError, ParameterError
+    from ..sim.simulate import _MAX_STEPS
+    from ..validation import as_int
 
-    if isinstance(decimate, (bool, np.bool_)) or not isinstance(decimate, (int, np.integer)) or decimate < 1:
-        raise ParameterError(f"kernels: decimate: expected a positive integer, got {decimate!r}")
-    d = int(decimate)
+    try:  # 10**400 overflowed numba's int64 typing; a run has at most _MAX_STEPS samples to thin
+        d = as_int("kernels: decimate", decimate, minimum=1, maximum=_MAX_STEPS)
+    except ConfigError as exc:
+        raise ParameterError(str(exc)) from None
     n_rec = n_periods // rec_every + 1
     if N * ((n_rec - 1) // d + 1) > _MAX_SAMPLES:
         raise ParameterError(f"kernels: decimate = {d}: {N} vehicles x {(n_rec - 1) // d + 1} rows is more than "

@@ -85,8 +85,14 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
         if sc is not None:
             r = sc.simulation.control_rate_hz
             control_rate = None if r == "continuous" else r
+    from ..validation import as_float
+
     if duration is None and sc is not None:
         duration = float(sc.simulation.duration)
+    if duration is not None:  # "ten" answered (True, "") before
+        duration = as_float("kernel_supports: duration", duration, positive=True)
+    if control_rate is not None:
+        control_rate = as_float("kernel_supports: control_rate", control_rate, positive=True)
     if control_rate is None:
         return False, "continuous control (control_rate_hz = 'continuous') is not compiled"
     ctrl = _get(run_components, "controller")
@@ -124,11 +130,10 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
 def _validate(plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, actuators,
               compensator, check_steps):
     """The checks and counts of ``simulate`` (the same functions: same errors, same messages)."""
-    from ..sim.simulate import check_components, check_step_sizes_of_run, run_timing
-    from ..sim.state import VehicleState
+    from ..sim.simulate import check_components, check_initial, check_step_sizes_of_run, run_timing
 
     check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
-    initial = VehicleState.make(*initial)
+    initial = check_initial("simulate_compiled", initial)  # None or a class: an ArgumentTypeError
     tm = run_timing(duration, dt, control_rate, record_dt)
     if check_steps:
         check_step_sizes_of_run(plant, controller, trajectory, initial, tm, compensator, actuators)
@@ -298,7 +303,7 @@ def _pieces(r: _Prepared, chunk_records: int, progress, *, final_only: bool):
         res = _result(r, out[:n], first, status, message, loop_wall)
         del out, table, nz
         if not final_only:
-            res.metadata.update(piece=piece, first_record=first, final=last)
+            res = res.with_metadata(piece=piece, first_record=first, final=last)
         if progress is not None:
             progress(min(1.0, (first + n - 1) * r.rec_every * r.period / r.duration))
         yield res
@@ -467,7 +472,10 @@ def _scenario_run(sc, controller_type, ideal_actuation, fallback):
     """``(build_run(sc), "")``, or ``(run, reason)`` when the kernel does not run it and
     ``fallback``; NotCompiledError without ``fallback``."""
     from ..sim.scenario import build_run
+    from ..validation import as_bool
 
+    ideal_actuation = as_bool("ideal_actuation", ideal_actuation)  # "no" is truthy: not a flag
+    fallback = as_bool("fallback", fallback)
     run = build_run(sc, controller_type=controller_type, ideal_actuation=ideal_actuation)
     ok, why = kernel_supports(run)
     if not ok and not fallback:
@@ -479,8 +487,7 @@ def _reference_fallback(sc, progress, controller_type, ideal_actuation, why):
     from ..sim.scenario import run_scenario
 
     res = run_scenario(sc, progress, controller_type=controller_type, ideal_actuation=ideal_actuation)
-    res.metadata.update(path="reference", run_wall_time_s=res.metadata["wall_time_s"], kernel_unsupported=why)
-    return res
+    return res.with_metadata(path="reference", run_wall_time_s=res.metadata["wall_time_s"], kernel_unsupported=why)
 
 
 def _scenario_call(fn, sc, run, progress, **kw):

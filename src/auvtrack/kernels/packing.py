@@ -42,7 +42,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import NotCompiledError
+from ..errors import ArgumentTypeError, NotCompiledError, ParameterError, describe
+from ..validation import real_array
 
 __all__ = [
     "PARAMS_SIZE", "GAINS_SIZE", "REF_SIZE", "STATE_SIZE", "RECORD_COLUMNS", "RECORD_SIZE", "SUMMARY_FIELDS",
@@ -278,10 +279,15 @@ def pack_current(current) -> tuple[bool, NDArray[np.float64]]:
         raise NotCompiledError(f"kernels: current {type(current).__name__} is not compiled; expected None, a "
                                   "NED 3-vector or a ConstantCurrent")
     else:
-        v = np.asarray(current, dtype=float)
+        try:  # real numbers only: np.asarray("1", dtype=float) is 1.0
+            v = real_array(current)
+        except TypeError:
+            raise ArgumentTypeError(f"kernels: current: expected a finite NED 3-vector or a ConstantCurrent, "
+                                    f"got {describe(current)}") from None
     if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"kernels: current: expected a finite NED 3-vector or a ConstantCurrent, got {current!r}")
-    return True, v.copy()
+        raise ParameterError(f"kernels: current: expected a finite NED 3-vector or a ConstantCurrent, "
+                             f"got {describe(current)}")
+    return True, np.array(v, dtype=float)
 
 
 # ---------------------------------------------------------------------------------
@@ -514,7 +520,12 @@ def pack_environment(current=None, disturbance=None, compensator=None):
 
 def pack_noise(noise, n_samples: int) -> NDArray[np.float64]:
     """The scaled normals ``(n_samples, 12)`` a fresh ``noise.sampler()`` would draw, one
-    row per control instant (``n_p, n_theta, n_nu, n_omega``); ``(0, 12)`` without noise."""
+    row per control instant (``n_p, n_theta, n_nu, n_omega``); ``(0, 12)`` without noise.
+    ``n_samples``: an integer in [0, 1e9] (not "3", not True)."""
+    from ..sim.simulate import _MAX_STEPS
+    from ..validation import as_int
+
+    n_samples = as_int("kernels: pack_noise: n_samples", n_samples, minimum=0, maximum=_MAX_STEPS)
     return noise_stream(noise)(n_samples)
 
 

@@ -27,7 +27,6 @@ import dataclasses
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
@@ -36,6 +35,7 @@ from numpy.typing import NDArray
 from ..conventions import G_STANDARD
 from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..validation import as_bool, as_float, as_text, as_vector, readonly, spd_matrix
+from .frozen_mapping import FrozenMapping
 
 __all__ = ["Provenance", "Thruster", "VehicleParams", "load_vehicle", "bundled_vehicles"]
 
@@ -222,7 +222,7 @@ class VehicleParams:
                     isinstance(k, str) and isinstance(v, kind) for k, v in value.items()):
                 raise ConfigError(f"VehicleParams.{name}: expected a mapping of names to "
                                   f"{'Provenance' if kind is Provenance else 'strings'}, got {describe(value)}")
-            set_(self, name, MappingProxyType(dict(value)))
+            set_(self, name, FrozenMapping(value))  # read-only and picklable (not a mappingproxy)
         M = self.mass * np.eye(3) + self.added_mass
         J = self.inertia_cg + self.added_inertia
         set_(self, "_M", spd_matrix("VehicleParams.M (mass + added mass)", M))
@@ -265,6 +265,13 @@ class VehicleParams:
     def B(self) -> float:
         """Buoyancy rho g volume [N]."""
         return self.rho * self.g * self.volume
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickling / ``copy.deepcopy``: the arrays come back writeable; keep them read-only."""
+        for name, value in state.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
 
     def replace(self, **changes: Any) -> "VehicleParams":
         """A validated copy with some fields changed (the original is untouched)."""

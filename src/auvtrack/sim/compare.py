@@ -135,8 +135,7 @@ def run_with_engine(sc, progress: Callable[[float], None] | None = None, *, cont
     ok = available()
     if not ok and engine == "auto":
         res = run_scenario(sc, progress=progress, controller_type=controller_type)
-        res.metadata["kernel_unsupported"] = ok.reason
-        return res
+        return res.with_metadata(kernel_unsupported=ok.reason)  # metadata is read-only
     from ..errors import NotCompiledError
     from ..kernels import run_scenario_compiled
 

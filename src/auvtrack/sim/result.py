@@ -10,9 +10,10 @@ from typing import Any, Iterable, Iterator, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..geometry import rotation_angle
-from ..validation import as_float, as_int, as_text
+from ..models.frozen_mapping import FrozenMapping
+from ..validation import as_bool, as_float, as_int, as_text
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
@@ -330,6 +331,7 @@ class SimulationResult:
     def __init__(self, t, arrays: Mapping[str, Any], *, attitude_error=None, thrusters: Mapping[str, Any] | None = None,
                  status: str = "completed", message: str = "", metadata: Mapping[str, Any] | None = None,
                  info: RunInfo | None = None, copy: bool = True) -> None:
+        copy = as_bool("SimulationResult.copy", copy)  # "no" is truthy: not a flag
         def ro(name, a):
             raw = a if isinstance(a, np.ndarray) else np.asarray(a)
             if raw.dtype.kind not in "fiu":  # "1", True, 1+0j and objects are not samples
@@ -399,9 +401,9 @@ class SimulationResult:
         set_(self, "thrusters", MappingProxyType(th_out))
         set_(self, "status", status)
         set_(self, "message", message)
-        set_(self, "metadata", dict(metadata or {}))
-        if info is not None and not isinstance(info, RunInfo):
-            raise TypeError(f"SimulationResult: info: expected a RunInfo, got {type(info).__name__}")  # (tests/test_seams)
+        set_(self, "metadata", FrozenMapping(metadata or {}))  # read-only like the arrays, and picklable
+        if info is not None and not isinstance(info, RunInfo):  # a TypeError too (tests/test_seams)
+            raise ArgumentTypeError(f"SimulationResult: info: expected a RunInfo, got {describe(info)}")
         set_(self, "info", info if info is not None else RunInfo.from_metadata(self.metadata))
 
     def __getattr__(self, name: str):
@@ -435,7 +437,8 @@ class SimulationResult:
         else:
             idx = np.asarray(key)
             if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
-                raise TypeError(f"SimulationResult[...]: expected a slice or 1-D integer indices, got {key!r}")
+                raise ArgumentTypeError(f"SimulationResult[...]: expected a slice or 1-D integer indices, "
+                                        f"got {describe(key)}")
         return SimulationResult(self.t[idx], {k: v[idx] for k, v in self.arrays.items()}, thrusters=self.thrusters,
                                 status=self.status, message=self.message, metadata=self.metadata, info=self.info,
                                 copy=False)
@@ -493,6 +496,13 @@ class SimulationResult:
         info = _run_info(last.info, meta) if "piece" in last.metadata else last.info
         return cls(t, arrays, thrusters=first.thrusters, status=last.status, message=last.message,
                    metadata=meta, info=info, copy=False)
+
+    def with_metadata(self, **updates: Any) -> "SimulationResult":
+        """The same samples (read-only views, no copy), thrusters, status, message and
+        ``info`` with ``updates`` merged into the (read-only) ``metadata``."""
+        return SimulationResult(self.t, self.arrays, thrusters=self.thrusters, status=self.status,
+                                message=self.message, metadata={**self.metadata, **updates}, info=self.info,
+                                copy=False)
 
     def replace(self, **changes) -> "SimulationResult":
         """A copy with some arrays (by schema name) or ``status``/``message``/``metadata``/``info``

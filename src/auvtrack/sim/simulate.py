@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from collections.abc import Mapping
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -40,7 +41,7 @@ from .recorder import Recorder
 from .result import DeclaredBound, RunInfo, SimulationResult
 from .state import VehicleState
 
-__all__ = ["simulate", "check_step_sizes", "closed_loop_rate_bound", "plant_accelerations", "check_components",
+__all__ = ["simulate", "check_initial", "check_step_sizes", "closed_loop_rate_bound", "plant_accelerations", "check_components",
            "check_hooks"]
 
 _DIVERGENCE_LIMIT = 1e6  # |state| entries beyond this end the run as "diverged"
@@ -67,6 +68,15 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     for 2.0 to keep accuracy), thruster lags included. A zero-order-hold loop sampled at
     ``T`` needs roughly ``T * lambda_max < 1`` (beyond that the sampled loop can go unstable).
     """
+    dt = as_float("simulation.dt", dt, positive=True)  # NaN and -1 passed every comparison below
+    if control_period is not None:
+        control_period = as_float("control_period", control_period, positive=True)
+    speed_scale = as_float("speed_scale", speed_scale, nonnegative=True)
+    compensator_rate, actuator_rate = (_rate(name, r) for name, r in (("compensator_rate", compensator_rate),
+                                                                      ("actuator_rate", actuator_rate)))
+    if math.isinf(actuator_rate):
+        raise StabilityError("simulation.dt: no step is stable: the thrusters' rate is infinite (a zero time "
+                             "constant); expected a positive thruster time constant")
     lam = closed_loop_rate_bound(plant, controller, speed_scale)
     if compensator_rate * (control_period or dt) > 1.0:
         T = control_period or dt
@@ -94,6 +104,14 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
             f"fastest rate is {lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, control_period, 1.0)}; "
             f"expected a rate >= {lam:.3g} Hz (or smaller gains)"
         )
+
+
+def _rate(name: str, value) -> float:
+    """A rate [1/s]: a non-negative number, ``inf`` allowed (a zero time constant)."""
+    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, (bool, np.bool_)) \
+            and float(value) == math.inf:
+        return math.inf
+    return as_float(name, value, nonnegative=True)
 
 
 def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "RunTiming", compensator=None,
@@ -183,10 +201,12 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
     ran with its force read as a water velocity), a compensator has the
     :class:`~auvtrack.interfaces.Compensator` methods, noise a ``sampler()``, progress is
     callable and metadata a mapping."""
-    from collections.abc import Mapping
-
     from ..interfaces import Compensator
 
+    for name, hook in (("current", current), ("disturbance", disturbance), ("compensator", compensator),
+                       ("noise", noise), ("progress", progress), ("metadata", metadata)):
+        if isinstance(hook, type):  # int(...) is callable and its signature unreadable: a class is never a hook
+            raise ArgumentTypeError(f"simulate: {name}: expected an instance, got the class {hook.__name__}")
     if current is not None and not (callable(current) and _accepts(current, 3) and not _accepts(current, 5)):
         raise ArgumentTypeError(f"simulate: current: expected a current field current(t, p_n, dp_n) -> (v_c_n, a_c_n) "
                         f"(auvtrack.disturbances), got {type(current).__name__}")
@@ -250,6 +270,18 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
             if not hasattr(actuators, attr):
                 raise ArgumentTypeError(f"{fn}: actuators: expected an auvtrack.interfaces.Actuators (missing "
                                         f".{attr}), got {describe(actuators)}")
+
+
+def check_initial(fn: str, initial) -> VehicleState:
+    """A validated private copy of ``initial``, a :class:`VehicleState` or a 4-sequence
+    ``(p_n, R_nb, nu_b, omega_b)`` (checked by :meth:`VehicleState.make`); anything else
+    (None, a class, a string, a mapping) is an :class:`~auvtrack.errors.ArgumentTypeError`
+    naming ``fn``'s ``initial``."""
+    if (isinstance(initial, (str, bytes, type)) or not hasattr(initial, "__len__")
+            or not hasattr(initial, "__getitem__") or isinstance(initial, Mapping) or len(initial) != 4):
+        raise ArgumentTypeError(f"{fn}: initial: expected a VehicleState or (p_n, R_nb, nu_b, omega_b), "
+                                f"got {describe(initial)}")
+    return VehicleState.make(*initial)
 
 
 class RunTiming(NamedTuple):
@@ -392,7 +424,7 @@ def simulate(
     check_components(plant, controller, trajectory, initial, actuators)
     check_hooks(current, disturbance, compensator, noise, progress, metadata)
     check_vbar_weights(compensator, controller)
-    initial = VehicleState.make(*initial)  # validated private copy
+    initial = check_initial("simulate", initial)  # validated private copy
     if control_rate is None and noise is not None:
         raise ParameterError("noise: measurement noise needs sampled control (control_rate_hz), not continuous")
     timing = run_timing(duration, dt, control_rate, record_dt)

@@ -14,6 +14,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ParameterError
 from ..geometry import exp_se3, rot_z
 from ..validation import as_bool, as_float, as_rotation, as_vector, set_field
 from .base import ReferenceSample, Trajectory
@@ -108,6 +109,9 @@ class ConstantTwist(Trajectory):
         w = as_float("climb_rate", climb_rate)
         psi = as_float("heading", heading)
         sign = 1.0 if as_bool("clockwise", clockwise) else -1.0
+        if not np.isfinite(v / r):  # a subnormal radius: name the arguments, not the derived omega_r
+            raise ParameterError(f"radius, speed: expected a yaw rate speed / radius that is a finite number, "
+                                 f"got speed = {v!r} m/s over radius = {r!r} m")
         R0 = rot_z(psi)
         # centre of curvature on the starboard (+y) side for a right turn
         p0 = c - sign * r * R0[:, 1]

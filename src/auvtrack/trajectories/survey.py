@@ -71,7 +71,11 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
                         ("depth", abs(depth))):
         if value > MAX_COORDINATE:
             raise ConfigError(f"{name}: expected at most {MAX_COORDINATE:g} m, got {value:.3g} m")
-    lines = int(math.floor(width / spacing + 1e-9)) + 1
+    ratio = width / spacing  # inf for a subnormal spacing: compare before converting to int
+    if not math.isfinite(ratio) or 2 * (ratio + 1) > MAX_WAYPOINTS + 2:
+        raise ConfigError(f"line_spacing: {spacing:g} m gives more than {MAX_WAYPOINTS // 2} lines over "
+                          f"width = {width:g} m; expected a larger line_spacing")
+    lines = int(math.floor(ratio + 1e-9)) + 1
     if 2 * lines > MAX_WAYPOINTS:
         raise ConfigError(f"line_spacing: {spacing:g} m gives {lines} lines over width = {width:g} m, more than "
                           f"{MAX_WAYPOINTS // 2}; expected a larger line_spacing")

@@ -77,7 +77,8 @@ MAX_RATE = 1e6
 """Largest accepted max_speed [m/s], max_acceleration / max_lateral_acceleration [m/s^2]
 and max_yaw_rate [rad/s] (limits far beyond any vehicle; 1e308 overflowed the timing)."""
 """Smallest speed limit [m/s]; below it the mission's duration is not representable in practice."""
-_MAX_FEASIBILITY_SAMPLES = 100_000
+MAX_FEASIBILITY_SAMPLES = 100_000
+"""Most time samples :meth:`WaypointMission.feasibility` takes (dt >= duration / this)."""
 MAX_TURN_DEG = 170.0
 """Largest turn angle at a waypoint [deg]; the blend's set-back ``d`` grows as 1/(1 + cos Delta)."""
 
@@ -662,8 +663,8 @@ class WaypointMission(Trajectory):
         return list(zip([0.0] + ends[:-1], ends))
 
     def segment_at(self, t: float) -> int:
-        """Index of the segment the reference is on at time ``t`` [s]."""
-        return self._piece_at(self._progress(float(t))[0]).index
+        """Index of the segment the reference is on at time ``t`` [s] (a finite number)."""
+        return self._piece_at(self._progress(as_float("t", t))[0]).index
 
     def describe(self) -> str:
         return (f"waypoint mission, {self.waypoints.shape[0]} waypoints, {self.length:.1f} m in {self.t_end:.1f} s, "
@@ -708,13 +709,16 @@ class WaypointMission(Trajectory):
         if not 0.01 <= margin <= 1.0:
             raise ConfigError(f"margin: expected a fraction of the thrust limits in [0.01, 1], got {margin!r}")
         dt = as_float("dt", dt, positive=True)
+        dt_min = self._t_end / MAX_FEASIBILITY_SAMPLES
+        if dt < dt_min:  # the check costs one allocation per sample: refuse instead of hanging
+            raise ConfigError(f"dt: expected a sampling step >= {dt_min:.6g} s (the mission's {self._t_end:.6g} s "
+                              f"in at most {MAX_FEASIBILITY_SAMPLES} samples), got {dt!r}")
         v_c = None if current is None else as_vector("current", current)
         lay = ThrusterLayout.from_vehicle(params) if layout is None else layout
         B = lay.configuration_matrix
         lo, hi = lay.thrust_min * margin, lay.thrust_max * margin
         alloc = SaturatingAllocator(B, lo, hi, weights=weights)
         spans = self.segment_times()
-        dt = max(dt, self._t_end / _MAX_FEASIBILITY_SAMPLES)  # a bounded number of samples
         times = np.unique(np.concatenate([np.arange(0.0, self._t_end, dt), [0.5 * (a + b) for a, b in spans],
                                           [self._t_end]]))
         Bpinv = np.linalg.pinv(B)

@@ -55,9 +55,13 @@ from ...trajectories.base import ReferenceSample
 from ...validation import as_float, as_vector, set_field
 from ...validation import spd_matrix as _spd
 from ..gains import spd_matrix
+
 from .open_loop import block_rate, body_feedforward, check_params, drag_rate
 
 __all__ = ["EulerPIDController", "euler_zyx", "euler_rate_matrix", "wrap_angle"]
+
+MAX_POLE = 1e4
+"""Largest pole [1/s] of :meth:`EulerPIDController.default_gains` (ki = a^3 m stays finite)."""
 
 
 def wrap_angle(a: NDArray) -> NDArray:
@@ -141,6 +145,9 @@ class EulerPIDController:
         ki_att = (1.5, 1.2, 2.0); it tracks well at 100 Hz (test_baselines)."""
         check_params("EulerPIDController", params)
         a, b = as_float("pole_pos", pole_pos, positive=True), as_float("pole_att", pole_att, positive=True)
+        for name, pole in (("pole_pos", a), ("pole_att", b)):
+            if pole > MAX_POLE:  # a^3 m overflows for a = 1e308; no sampled loop follows such a pole
+                raise GainError(f"{name}: expected a pole in (0, {MAX_POLE:g}] 1/s, got {pole!r}")
         m, j = np.diag(params.M), np.diag(params.J)
         g = dict(kp_pos=3 * a * a * m, kd_pos=3 * a * m, ki_pos=a ** 3 * m,
                  kp_att=3 * b * b * j, kd_att=3 * b * j, ki_att=b ** 3 * j)
