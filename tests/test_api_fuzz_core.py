@@ -297,3 +297,22 @@ def test_messages_name_the_argument():
 
 def test_every_error_here_is_an_auvtrack_error():
     assert issubclass(ArgumentTypeError, AuvtrackError) and issubclass(ArgumentTypeError, TypeError)
+
+
+# -- objects where arrays or records are meant (bare AttributeError / TypeError before) ----------
+def test_objects_that_are_not_what_is_meant(veh, mission, run_kw):
+    from auvtrack.sim import RunInfo
+
+    r = A.simulate(**run_kw)
+    cases = [(lambda: K.pack_params("bluerov2_heavy"), r"pack_params: params: expected a VehicleParams"),
+             (lambda: K.pack_state(None), r"pack_state: state: expected a VehicleState"),
+             (lambda: K.pack_state("abcd"), r"pack_state: state"),
+             (lambda: RunInfo.from_metadata(None), r"from_metadata: meta: expected a mapping"),
+             (lambda: SimulationResult.concatenate([1.0]), r"concatenate: piece 0: expected a SimulationResult"),
+             (lambda: SimulationResult.concatenate([r, 1.0]), r"concatenate: piece 1: expected a SimulationResult"),
+             (lambda: mission.feasibility(veh, layout="x"), r"layout: expected a ThrusterLayout")]
+    for f, text in cases:
+        with pytest.raises(ConfigError, match=text):
+            f()
+    x = K.pack_state(run_kw["initial"])  # the layout [p_n, R_nb row-major, nu_b, omega_b]
+    assert np.array_equal(x, np.concatenate([run_kw["initial"].p_n, run_kw["initial"].R_nb.ravel(), Z3, Z3]))

@@ -102,7 +102,7 @@ class ConstantCurrent:
     max_speed: float | None = None
 
     def __post_init__(self) -> None:
-        v = as_vector("ConstantCurrent.v_c_n", self.v_c_n)
+        v = as_vector("ConstantCurrent.v_c_n (current.velocity_n)", self.v_c_n)  # argument and scenario key
         object.__setattr__(self, "v_c_n", v)
         if self.max_speed is None:
             object.__setattr__(self, "max_speed", _norm3(v))

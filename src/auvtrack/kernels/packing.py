@@ -94,6 +94,11 @@ def pack_params(params) -> NDArray[np.float64]:
     >>> P.shape, P[[0, 4, 8]].tolist()
     ((65,), [40.0, 80.0, 120.0])
     """
+    from ..models.params import VehicleParams
+
+    if not isinstance(params, VehicleParams):
+        raise ArgumentTypeError(f"kernels: pack_params: params: expected a VehicleParams (auvtrack.load_vehicle), "
+                                f"got {describe(params)}")
     P = np.zeros(PARAMS_SIZE)
     P[0:9] = np.asarray(params.M, float).ravel()
     P[9:18] = np.asarray(params.J, float).ravel()
@@ -261,9 +266,16 @@ def sample_reference_table(trajectory, period: float, k0: int, k1: int) -> NDArr
 
 def pack_state(state) -> NDArray[np.float64]:
     """``[p_n, R_nb (row-major), nu_b, omega_b]`` from a :class:`~auvtrack.sim.VehicleState`
-    (or any 4-tuple of arrays), length 18."""
-    p, R, nu, om = state
-    return np.concatenate([np.ravel(p), np.ravel(R), np.ravel(nu), np.ravel(om)]).astype(float)
+    (or any 4-tuple of arrays), length 18 (packed as given: no re-projection)."""
+    try:
+        p, R, nu, om = state
+        parts = [real_array(x).ravel() for x in (p, R, nu, om)]
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(f"kernels: pack_state: state: expected a VehicleState or (p_n, R_nb, nu_b, omega_b), "
+                                f"got {describe(state)}") from None
+    if [a.size for a in parts] != [3, 9, 3, 3]:
+        raise ParameterError(f"kernels: pack_state: state: expected sizes [3, 9, 3, 3], got {[a.size for a in parts]}")
+    return np.concatenate(parts).astype(float)
 
 
 def pack_current(current) -> tuple[bool, NDArray[np.float64]]:

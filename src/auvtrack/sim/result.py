@@ -133,6 +133,9 @@ class RunInfo:
     def from_metadata(cls, meta: Mapping[str, Any]) -> "RunInfo":
         """Rebuild the record from a result's metadata (missing keys take the defaults,
         so files written before a key existed still load)."""
+        if not isinstance(meta, Mapping):
+            raise ArgumentTypeError(f"RunInfo.from_metadata: meta: expected a mapping of names to values, "
+                                    f"got {describe(meta)}")
         def text(key: str, default: str = "") -> str:
             v = meta.get(key, default)
             return default if v is None else str(v)
@@ -469,7 +472,11 @@ class SimulationResult:
         pieces = list(pieces)
         if not pieces:
             raise ConfigError("SimulationResult.concatenate: pieces: expected at least one piece, got none")
-        if len(pieces) == 1 and isinstance(pieces[0], SimulationResult):
+        for i, p in enumerate(pieces):
+            if not isinstance(p, SimulationResult):  # before piece 0's thrusters are read
+                raise ConfigError(f"SimulationResult.concatenate: piece {i}: expected a SimulationResult, "
+                                  f"got {describe(p)}")
+        if len(pieces) == 1:
             return pieces[0]
         first, last = pieces[0], pieces[-1]
         names = tuple(first.thrusters["names"])

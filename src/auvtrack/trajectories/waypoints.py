@@ -58,7 +58,7 @@ from typing import Any, ClassVar, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ConfigError, DimensionError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
 from .base import ReferenceSample, Trajectory, real_values
@@ -714,6 +714,8 @@ class WaypointMission(Trajectory):
             raise ConfigError(f"dt: expected a sampling step >= {dt_min:.6g} s (the mission's {self._t_end:.6g} s "
                               f"in at most {MAX_FEASIBILITY_SAMPLES} samples), got {dt!r}")
         v_c = None if current is None else as_vector("current", current)
+        if layout is not None and not isinstance(layout, ThrusterLayout):
+            raise ArgumentTypeError(f"layout: expected a ThrusterLayout or None, got {describe(layout)}")
         lay = ThrusterLayout.from_vehicle(params) if layout is None else layout
         B = lay.configuration_matrix
         lo, hi = lay.thrust_min * margin, lay.thrust_max * margin
