@@ -107,7 +107,7 @@ class ConstantCurrent:
         if self.max_speed is None:
             object.__setattr__(self, "max_speed", _norm3(v))
         else:
-            object.__setattr__(self, "max_speed", as_float("ConstantCurrent.max_speed", self.max_speed, nonnegative=True))
+            object.__setattr__(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))
 
     def __call__(self, t, p_n=None, dp_n=None):
@@ -491,7 +491,7 @@ class DepthProfileCurrent:
         if self.max_speed is None:
             set_(self, "max_speed", table_max)
         else:
-            set_(self, "max_speed", as_float("ConstantCurrent.max_speed", self.max_speed, nonnegative=True))
+            set_(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
 
     def _segment(self, z: float) -> int:
         """Index ``k`` with ``depths[k] <= z < depths[k+1]``; -1 above, N-1 at/below the end."""

@@ -71,7 +71,7 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     dt = as_float("simulation.dt", dt, positive=True)  # NaN and -1 passed every comparison below
     if control_period is not None:
         control_period = as_float("control_period", control_period, positive=True)
-    speed_scale = as_float("speed_scale", speed_scale, nonnegative=True)
+    speed_scale = _rate("speed_scale", speed_scale)  # inf (speed = 1e308): "no step is stable" below
     compensator_rate, actuator_rate = (_rate(name, r) for name, r in (("compensator_rate", compensator_rate),
                                                                       ("actuator_rate", actuator_rate)))
     if math.isinf(actuator_rate):
@@ -107,7 +107,7 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
 
 
 def _rate(name: str, value) -> float:
-    """A rate [1/s]: a non-negative number, ``inf`` allowed (a zero time constant)."""
+    """A rate [1/s] or speed [m/s]: a non-negative number, ``inf`` allowed (a zero time constant)."""
     if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, (bool, np.bool_)) \
             and float(value) == math.inf:
         return math.inf
