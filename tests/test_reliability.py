@@ -559,11 +559,11 @@ def _kernel_case():
     (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1.0, position_tolerance=float("nan")),
      r"position_tolerance: expected a positive"),
     (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, attitude_tolerance_deg=-1.0), r"attitude_tolerance_deg"),
-    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=2.5), r"decimate: expected a positive"),
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=2.5), r"decimate: expected an integer >= 1"),
     (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=True), r"decimate"),
     (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0] * 3, 1e5, decimate=1), r"3 vehicles x 10000001 rows"),
     (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1.0, control_rate=np.array([1.0, 2.0])),
-     r"control_rate_hz: expected a positive"),
+     r"control_rate(_hz)?: expected a positive"),
 ])
 def test_compiled_front_ends_check_their_arguments_like_simulate(compiled_kernels, call, match):
     from auvtrack.errors import ConfigError

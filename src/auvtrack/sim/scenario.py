@@ -495,6 +495,8 @@ class PotentialSection(_Section):
             try:
                 return SaturatedPotential.for_force_bound(self.force_bound, N)
             except ConfigError as exc:  # the derived scale is refused: say which key of the file made it
+                if not str(exc).startswith("SaturatedPotential.scale"):
+                    raise
                 raise type(exc)(f"controller.potential.force_bound: {self.force_bound!r} N gives no usable "
                                 f"saturation scale ({exc})") from None
         return SaturatedPotential(self.scale)
