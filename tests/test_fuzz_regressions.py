@@ -272,3 +272,14 @@ def test_read_result_refuses_integer_variables_and_bad_times(tmp_path, capsys):
             read_result(bad)
         assert main(["plot", str(bad), "-o", str(tmp_path / "x.png")]) == 4
     assert not (tmp_path / "x.png").exists()
+
+
+def test_the_compensators_fastest_rate_is_named_by_its_key(tmp_path, capsys):
+    """A coning rate of 1e6 deg/s was reported as "the compensator's rate (observer gain or
+    eps)" in a scenario without an observer."""
+    text = (BUNDLED / "internal_model_rejection.toml").read_text().replace("zeta_deg_s = [3.0, 0.0, 0.0]",
+                                                                          "zeta_deg_s = [1e6, 0.0, 0.0]")
+    (tmp_path / "s.toml").write_text(text.replace("duration = 60.0", "duration = 0.2"))
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert "internal_model.torque.zeta_deg_s: 1.75e+04 1/s is too fast" in err, err

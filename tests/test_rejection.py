@@ -287,7 +287,8 @@ def test_bad_disturbance_sections_name_the_key(snippet, match, minimal_scenario)
     ('[rejection]\ntype = "observer"\nk_F = 1.0\nk_T = 1.0\nestimates = "observer"', r"rejection\.estimates: not used"),
     ('[rejection]\ntype = "none"\nk_F = 1.0', r"rejection\.k_F: not used"),
     ('[rejection]\ntype = "observer"\nk_F = 1.0\nk_T = 1.0\nc_F = -2.0', r"rejection\.c_F: expected a positive"),
-    ('[rejection]\ntype = "observer"\nk_F = 600.0\nk_T = 1.0', r"rejection: the compensator's rate 600"),
+    ('[rejection]\ntype = "observer"\nk_F = 600.0\nk_T = 1.0', r"rejection\.k_F: 600 1/s is too fast"),
+    ('[rejection]\ntype = "observer"\nk_F = 1.0\nk_T = 700.0', r"rejection\.k_T: 700 1/s is too fast"),
 ])
 def test_rejection_settings_that_would_be_ignored_or_unstable_are_errors(snippet, match, minimal_scenario):
     from auvtrack.sim.scenario import parse_scenario, run_scenario

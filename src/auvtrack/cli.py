@@ -141,6 +141,8 @@ def _err(msg: str) -> None:
 def _cmd_run(args) -> int:
     from .sim.scenario import DEFAULT_SCENARIO, load_scenario
 
+    if args.no_figure and args.figure is not None:  # one of them would be ignored
+        raise ConfigError(f"--figure {str(args.figure)!r} and --no-figure: expected one of the two")
     sc = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO)
     out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name

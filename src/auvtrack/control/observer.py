@@ -122,9 +122,13 @@ class ObserverCompensation:
     def size(self) -> int:
         return self.observer.size
 
+    def rate_sources(self) -> dict[str, float]:
+        """The observer's gains [1/s] by scenario key."""
+        return {"rejection.k_F": self.observer.k_F, "rejection.k_T": self.observer.k_T}
+
     def rate_bound(self) -> float:
         """Fastest rate [1/s] of the observer (for the step checks)."""
-        return max(self.observer.k_F, self.observer.k_T)
+        return max(self.rate_sources().values())
 
     def initial_state(self, p_n, R_nb, nu_b, omega_b) -> NDArray:
         return self.observer.initial_state(p_n, R_nb, nu_b, omega_b)

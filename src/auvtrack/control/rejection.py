@@ -109,13 +109,21 @@ class PaperRejection:
         dz = self.observer.derivative(xi[0:6], R_nb, nu_b, omega_b, force_c, torque_c)
         return np.concatenate([dz, cross(f.zeta, xi[6:9]), cross(tq.zeta, xi[9:12])])  # (30)
 
+    def rate_sources(self) -> dict[str, float]:
+        """The rates [1/s] of the compensator's own dynamics by scenario key: eps, kappa and
+        the coning rate |zeta| of (29)-(30) per channel, and the observer's gains."""
+        out = {}
+        for label, ch in (("force", self.model.force), ("torque", self.model.torque)):
+            out[f"internal_model.{label}.eps"] = ch.eps
+            out[f"internal_model.{label}.kappa"] = ch.kappa
+            out[f"internal_model.{label}.zeta_deg_s"] = float(np.linalg.norm(ch.zeta))
+        if self.observer is not None:
+            out["rejection.k_F"], out["rejection.k_T"] = self.observer.k_F, self.observer.k_T
+        return out
+
     def rate_bound(self) -> float:
         """Fastest rate [1/s] of the compensator's own dynamics (for the step checks)."""
-        f, t = self.model.force, self.model.torque
-        rates = [f.eps, t.eps, f.kappa, t.kappa, float(np.linalg.norm(f.zeta)), float(np.linalg.norm(t.zeta))]
-        if self.observer is not None:
-            rates += [self.observer.k_F, self.observer.k_T]
-        return max(rates)
+        return max(self.rate_sources().values())
 
     def vbar_weights(self, gains):
         """``(c_phi, P_phi, c_tau, P_tau)`` of (33) as corrected; with observer estimates the

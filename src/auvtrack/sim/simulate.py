@@ -61,8 +61,12 @@ def closed_loop_rate_bound(plant: VehicleParams, controller, speed_scale: float 
 
 def check_step_sizes(plant: VehicleParams, controller, dt: float,
                      control_period: float | None, speed_scale: float = 1.0,
-                     compensator_rate: float = 0.0, actuator_rate: float = 0.0) -> None:
+                     compensator_rate: float = 0.0, actuator_rate: float = 0.0,
+                     compensator_source: str | None = None) -> None:
     """Raise :class:`StabilityError` when ``dt`` or the control period is too large.
+
+    ``compensator_source``: the scenario key of the compensator's fastest rate (named in
+    the message; default the generic "observer gain, eps, kappa or coning rate").
 
     The integrator needs ``dt * lambda_max < 2.785`` (RK4's real stability limit; we ask
     for 2.0 to keep accuracy), thruster lags included. A zero-order-hold loop sampled at
@@ -80,8 +84,9 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     lam = closed_loop_rate_bound(plant, controller, speed_scale)
     if compensator_rate * (control_period or dt) > 1.0:
         T = control_period or dt
+        src = compensator_source or "rejection: the compensator's rate (observer gain, eps, kappa or coning rate)"
         raise StabilityError(
-            f"rejection: the compensator's rate {compensator_rate:.3g} 1/s (observer gain or eps) is too fast for "
+            f"{src}: {compensator_rate:.3g} 1/s is too fast for "
             f"the {'control period' if control_period else 'step'} {T:g} s; expected rate * T <= 1, i.e. a rate "
             f"<= {1.0 / T:.3g} 1/s (or a faster control rate)"
         )
@@ -120,9 +125,12 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
     scale is the reference's speed at t = 0 plus the initial speed plus 0.5 m/s."""
     ref0 = trajectory.sample(0.0)
     speed = float(np.linalg.norm(ref0.nu_r0) + np.linalg.norm(initial.nu_b) + 0.5)
+    sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
+    fastest = max(sources, key=sources.get) if sources else None
     check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
                      compensator.rate_bound() if compensator is not None else 0.0,
-                     float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0)
+                     float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
+                     compensator_source=fastest)
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:
