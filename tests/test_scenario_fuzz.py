@@ -168,6 +168,10 @@ def _nonsense_cases():
     yield "noise seed only", {"s.toml": (CLI_BASE + "[noise]\nseed = 3\n").encode()}, ["noise"], []
     yield "mismatch seed only", {"s.toml": (CLI_BASE + "[mismatch]\nseed = 3\n").encode()}, ["mismatch"], []
     yield "results r.nc/", {"s.toml": CLI_BASE.encode()}, ["trailing slash"], ["--results", "{d}/r.nc/"]
+    yield "100 KB track name", {"s.toml": _with_traj(CSV_TRAJ.format(f="x" * 100_000 + ".csv")).encode()}, \
+        ["trajectory.file"], []
+    yield "100 KB results name", {"s.toml": (CLI_BASE + f'[output]\nresults = "{"x" * 100_000}.nc"\n').encode()}, \
+        ["at most 255 bytes"], []
     yield "figure and no figure", {"s.toml": CLI_BASE.encode()}, ["--no-figure"], ["--figure", "{d}/f.png", "--no-figure"]
     yield "scenario/", {"s.toml": CLI_BASE.encode()}, ["trailing slash"], ["{d}/../s.toml/"]
     yield "results not UTF-8", {"s.toml": CLI_BASE.encode()}, ["UTF-8"], ["--results", "{d}/\udcff.nc"]

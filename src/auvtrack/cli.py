@@ -592,7 +592,9 @@ def _main(argv: Sequence[str] | None) -> int:
             _err(str(exc))
             return EXIT_CONFIG
         if isinstance(exc, OSError):
-            _err(f"file error: {exc}")
+            from .errors import describe
+
+            _err(f"file error: {describe(str(exc), 300)}")  # an OS message can hold a 100 KB name
             return EXIT_IO
         if isinstance(exc, (KeyboardInterrupt, Terminated)):  # raised without a signal (tests, callers)
             return _interrupted(signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)

@@ -47,6 +47,7 @@ def check_input_file(path: str | PathLike[str], what: str, max_bytes: int | None
     p = Path(path)
     if str(path) == "":
         raise InputFileError(f"{what}: expected a file path, got an empty string")
+    check_utf8_name(p, what, InputFileError)
     try:
         st = os.stat(os.fspath(path))  # the name as given: "s.toml/" is not the file s.toml (Path drops the /)
     except FileNotFoundError:
@@ -114,6 +115,10 @@ def figure_formats(suffix: str | None = None) -> dict[str, str]:
     return formats
 
 
+#: bytes of one file or folder name at most (NAME_MAX of Linux, macOS and Windows file systems)
+MAX_NAME_BYTES = 255
+
+
 def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> None:
     """``error`` unless ``path`` can be spelled in UTF-8: netCDF-C opens files by a UTF-8
     name, so a name with undecodable bytes (``\\xff.nc``) failed only after the run."""
@@ -122,6 +127,10 @@ def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> Non
     except UnicodeEncodeError:
         raise error(f"{_label(path, what)}: expected a file name in UTF-8 (netCDF and the figure writers "
                     f"need one), got undecodable bytes") from None
+    longest = max((len(os.fsencode(part)) for part in Path(path).parts), default=0)
+    if longest > MAX_NAME_BYTES:  # the OS said "[Errno 36] File name too long" and printed all of it
+        raise error(f"{_label(path, what)}: expected names of at most {MAX_NAME_BYTES} bytes per folder or "
+                    f"file, got one of {longest} bytes")
 
 
 def as_path(what: str, value: object, *, error: type = ResultFileError, kind: str = "file") -> Path:

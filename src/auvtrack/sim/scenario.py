@@ -958,9 +958,10 @@ def _resolve(name: str, folder: str, key: str) -> Path:
     """``name`` relative to the scenario's folder; a *bare* file name that is not there may
     name a bundled file of the right kind (see :func:`_bundled_file`). The file must be
     a readable regular file, else :class:`InputFileError` naming ``key``."""
-    from ..io.files import check_input_file
+    from ..io.files import check_input_file, check_utf8_name
 
     p = Path(name)
+    check_utf8_name(p, key, InputFileError)  # before exists(): a 100 KB name raised "[Errno 36]" there
     if not p.is_absolute():
         cand = Path(folder) / p
         if not cand.exists():
