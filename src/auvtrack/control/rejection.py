@@ -111,7 +111,7 @@ class PaperRejection:
 
     def rate_sources(self) -> dict[str, float]:
         """The rates [1/s] of the compensator's own dynamics by scenario key: eps, kappa and
-        the coning rate |zeta| of (29)-(30) per channel, and the observer's gains."""
+        the coning rate ``|zeta|`` of (29)-(30) per channel, and the observer's gains."""
         out = {}
         for label, ch in (("force", self.model.force), ("torque", self.model.torque)):
             out[f"internal_model.{label}.eps"] = ch.eps
