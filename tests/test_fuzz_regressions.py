@@ -283,3 +283,13 @@ def test_the_compensators_fastest_rate_is_named_by_its_key(tmp_path, capsys):
     assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
     err = capsys.readouterr().err
     assert "internal_model.torque.zeta_deg_s: 1.75e+04 1/s is too fast" in err, err
+
+
+def test_a_sinusoids_declared_bound_is_checked_against_its_exact_peak():
+    """|bias + a sin| peaks at sin = +-1 (convex): bias 3 N and amplitude 4 N along x reach
+    7 N, so max_force = 6 does not hold; 7 does."""
+    wrench = '[[disturbance]]\ntype = "sinusoid"\nfrequency_hz = 0.5\nforce_amplitude = [4.0, 0, 0]\n' \
+             'bias_force = [3.0, 0, 0]\n'
+    with pytest.raises(ConfigError, match=r"max_force: the declared bound 6 is below the wrench's own peak 7"):
+        parse_scenario(BASE + wrench + "max_force = 6.0\n", "s.toml")
+    parse_scenario(BASE + wrench + "max_force = 7.0\n", "s.toml")

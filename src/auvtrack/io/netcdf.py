@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
-from .files import check_input_file, check_utf8_name
+from .files import check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
 
 __all__ = ["result_to_dataset", "save_result", "read_result", "thin_indices"]
@@ -153,8 +153,7 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         raise ResultFileError(f"{label}: variables: expected a list of result variable names, got {describe(variables)}")
     thin_indices(0, max_points)  # checks max_points before the file is opened
     try:
-        check_input_file(path, "results file")
-        check_utf8_name(Path(path), "results file", InputFileError)
+        check_input_file(path, "results file")  # also the UTF-8 and length checks of the name
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
     wanted = list(RESULT_VARIABLES) if variables is None else list(variables)

@@ -665,11 +665,11 @@ class SinusoidSpec(_Limits):
     bias_force: Vec3 = (0.0, 0.0, 0.0)
     bias_torque: Vec3 = (0.0, 0.0, 0.0)
 
-    def peaks(self):  # |bias + a sin| <= |bias| + |a|: the bound is safe, the peak at most this
-        lo_f = float(np.linalg.norm(self.bias_force))  # reached at the phase where sin = 0
-        lo_t = float(np.linalg.norm(self.bias_torque))
-        return (max(lo_f, float(np.linalg.norm(self.force_amplitude))),
-                max(lo_t, float(np.linalg.norm(self.torque_amplitude))))
+    def peaks(self):  # |bias + a s| is convex in s = sin(...) in [-1, 1]: its maximum is at s = +-1
+        b_f, a_f, b_t, a_t = (np.array(v) for v in (self.bias_force, self.force_amplitude, self.bias_torque,
+                                                    self.torque_amplitude))
+        return (float(max(np.linalg.norm(b_f + a_f), np.linalg.norm(b_f - a_f))),
+                float(max(np.linalg.norm(b_t + a_t), np.linalg.norm(b_t - a_t))))
 
     def time_scales(self) -> dict[str, float]:
         return {"frequency_hz": 1.0 / self.frequency_hz} if self.frequency_hz > 0 else {}
