@@ -88,7 +88,10 @@ def test_open_loop_is_inverse_dynamics(vehicle, request):
     P = request.getfixturevalue(vehicle)
     ctrl = OpenLoopController(P)
     for ref in samples():
-        f, tq = ctrl.demand(0.0, None, ref, np.zeros(0))  # the measurement is never read
+        f, tq = ctrl.demand(0.0, (ref.p_n, ref.R_nr, ref.nu_r0, ref.omega_r), ref, np.zeros(0))
+        # the measurement is never read: a state far off the reference gives the same wrench
+        off = (ref.p_n + 5.0, ref.R_nr[[1, 2, 0]], ref.nu_r0 - 1.0, ref.omega_r + 2.0)
+        assert all(np.array_equal(a, b) for a, b in zip((f, tq), ctrl.demand(0.0, off, ref, np.zeros(0))))
         # the plant driven by it at the reference state has the reference's accelerations
         dnu, dom = body_accelerations(ref.R_nr, ref.nu_r0, ref.omega_r, f, tq, P)
         np.testing.assert_allclose(dnu, ref.dnu_r0, atol=1e-12)

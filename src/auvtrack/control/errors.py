@@ -50,7 +50,27 @@ class TrackingErrors(NamedTuple):
 def tracking_errors(
     p_n: NDArray, R_nb: NDArray, nu_b: NDArray, omega_b: NDArray, ref: ReferenceSample
 ) -> TrackingErrors:
-    """Compute the errors of eq. (4) from the vehicle state and the reference sample."""
+    """Compute the errors of eq. (4) from the vehicle state and the reference sample.
+
+    Parameters
+    ----------
+    p_n : array (3,), position in NED [m]
+    R_nb : array (3, 3), attitude body -> NED
+    nu_b, omega_b : arrays (3,), body velocities [m/s], [rad/s]
+    ref : ReferenceSample (``trajectory.sample(t)``)
+
+    Raises an :class:`~auvtrack.errors.AuvtrackError` naming the argument for a value that
+    is not real numbers of these shapes (NaN passes: a diverging run is the loop's to detect).
+    """
+    from . import checks
+
+    p_n, R_nb, nu_b, omega_b = checks.measurement("tracking_errors", (p_n, R_nb, nu_b, omega_b), "")
+    return _tracking_errors(p_n, R_nb, nu_b, omega_b, checks.reference("tracking_errors", ref))
+
+
+def _tracking_errors(p_n: NDArray, R_nb: NDArray, nu_b: NDArray, omega_b: NDArray,
+                     ref: ReferenceSample) -> TrackingErrors:
+    """:func:`tracking_errors` on arguments already checked (the loop's per-step path)."""
     R_r = ref.R_nr
     x = R_r.T @ (p_n - ref.p_n)  # (4): x = R_r^T (b - b_r)
     Q = R_r.T @ R_nb  # (4): Q = R_r^T R

@@ -16,18 +16,20 @@ docs/bounded_law.md.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, GainError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, GainError, ParameterError, describe
 from ..validation import as_float, real_array
 from ..validation import spd_matrix as _spd
+from . import checks
 
 __all__ = ["AttitudeShaping", "LinearShaping", "LogShaping", "PositionPotential", "QuadraticPotential",
-           "SaturatedPotential", "GeometricGains", "spd_matrix", "morse_gradient_max"]
+           "SaturatedPotential", "GeometricGains", "spd_matrix", "morse_gradient_max", "check_gains"]
 
 
 class AttitudeShaping(Protocol):
@@ -69,6 +71,37 @@ def _gain_vector(name: str, value: Any) -> NDArray[np.float64]:
     return k
 
 
+def _argument(owner: str, s: Any):
+    """The shaping's argument ``s = tr(K - K Q)`` (12): a real number or array (a float as it
+    is: the per-step path). Its sign is not tested (an integrator stage slightly off SO(3)
+    gives ``s`` of order -1e-16)."""
+    if type(s) is float or type(s) is np.float64:
+        return s
+    try:
+        return real_array(s) if np.ndim(s) else float(real_array(s))
+    except TypeError:
+        raise ArgumentTypeError(f"{owner}: s: expected the argument tr(K - KQ) of Phi (real numbers), "
+                                f"got {describe(s)}") from None
+
+
+def _extent(owner: str, name: str, value: Any) -> float:
+    """A bound ``>= 0`` that may be infinite (``x_max``, ``s_max``); NaN is refused."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        raise ArgumentTypeError(f"{owner}: {name}: expected a non-negative number or inf, got {describe(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf  # an integer beyond the float range bounds nothing
+    if not x >= 0.0:
+        raise ParameterError(f"{owner}: {name}: expected a non-negative number or inf, got {describe(value)}")
+    return x
+
+
+def _x_and_N(owner: str, x: Any, N: Any) -> tuple[NDArray, NDArray]:
+    """A position error ``x`` (3,) [m] and the gain ``N`` (3, 3) [N/m] of a potential."""
+    return checks.array(owner, "x", x, (3,)), checks.array(owner, "N", N, (3, 3))
+
+
 def morse_gradient_max(K: NDArray) -> float:
     """``max over Q in SO(3) of |S(Q)| = tr K - min_i k_i`` [same unit as K].
 
@@ -99,13 +132,15 @@ class LinearShaping:
     kind: str = field(default="linear", init=False)
 
     def phi(self, s):
-        return s
+        return _argument("LinearShaping.phi", s)
 
     def dphi(self, s):
+        s = _argument("LinearShaping.dphi", s)
         return 1.0 if np.ndim(s) == 0 else np.ones_like(s)
 
     def dphi_max(self, s_max: float) -> float:
         """``Phi' = 1`` everywhere."""
+        _extent("LinearShaping.dphi_max", "s_max", s_max)
         return 1.0
 
 
@@ -121,13 +156,14 @@ class LogShaping:
         object.__setattr__(self, "scale", _positive("LogShaping.scale", self.scale, "same unit as K"))
 
     def phi(self, s):
-        return self.scale * np.log1p(s / self.scale)
+        return self.scale * np.log1p(_argument("LogShaping.phi", s) / self.scale)
 
     def dphi(self, s):
-        return 1.0 / (1.0 + s / self.scale)
+        return 1.0 / (1.0 + _argument("LogShaping.dphi", s) / self.scale)
 
     def dphi_max(self, s_max: float) -> float:
         """``Phi'`` is decreasing, so its supremum on ``[0, s_max]`` is ``Phi'(0) = 1``."""
+        _extent("LogShaping.dphi_max", "s_max", s_max)
         return float(self.dphi(0.0))
 
 
@@ -158,22 +194,28 @@ class QuadraticPotential:
 
     def value(self, x, N):
         """``x'N x/2`` [J] (12)."""
+        x, N = _x_and_N("QuadraticPotential.value", x, N)
         return 0.5 * x @ N @ x
 
     def gradient(self, x, N):
         """``N x`` [N], shape (3,) (8)."""
+        x, N = _x_and_N("QuadraticPotential.gradient", x, N)
         return N @ x
 
     def rate(self, x, dx, N):
         """``dU/dt = x'N x'`` [W] for ``dx = x'`` [m/s]."""
-        return x @ N @ dx
+        x, N = _x_and_N("QuadraticPotential.rate", x, N)
+        return x @ N @ checks.array("QuadraticPotential.rate", "dx", dx, (3,))
 
     def hessian(self, x, N):
         """``N`` [N/m], shape (3, 3)."""
+        x, N = _x_and_N("QuadraticPotential.hessian", x, N)
         return np.array(N, dtype=float)
 
     def gradient_bound(self, N, x_max: float = math.inf) -> float:
         """``max_{|x| <= x_max} |N x| = lambda_max(N) x_max`` [N] (infinite for unbounded x)."""
+        N = spd_matrix("QuadraticPotential.gradient_bound: N", N)
+        x_max = _extent("QuadraticPotential.gradient_bound", "x_max", x_max)
         lam = float(np.linalg.eigvalsh(N)[-1])
         return lam * x_max if math.isfinite(x_max) else math.inf
 
@@ -215,19 +257,22 @@ class SaturatedPotential:
 
     def value(self, x, N):
         """``s^2 (sqrt(1 + x'N x/s^2) - 1)`` [J], computed without cancellation."""
+        x, N = _x_and_N("SaturatedPotential.value", x, N)
         q = x @ N @ x
         return q / (1.0 + self._root(x, N))  # = s^2 (r - 1), since (r - 1)(r + 1) = q/s^2
 
     def gradient(self, x, N):
         """``N x / sqrt(1 + x'N x/s^2)`` [N], shape (3,)."""
+        x, N = _x_and_N("SaturatedPotential.gradient", x, N)
         return (N @ x) / self._root(x, N)
 
     def rate(self, x, dx, N):
         """``grad U(x) . dx`` [W]."""
-        return self.gradient(x, N) @ dx
+        return self.gradient(x, N) @ checks.array("SaturatedPotential.rate", "dx", dx, (3,))
 
     def hessian(self, x, N):
         """``N/r - (N x)(N x)' / (s^2 r^3)`` with ``r = sqrt(1 + x'N x/s^2)`` [N/m]."""
+        x, N = _x_and_N("SaturatedPotential.hessian", x, N)
         r = self._root(x, N)
         g = N @ x
         return N / r - np.outer(g, g) / (self.scale**2 * r**3)
@@ -235,6 +280,8 @@ class SaturatedPotential:
     def gradient_bound(self, N, x_max: float = math.inf) -> float:
         """``sup_{|x| <= x_max} |grad U| = lambda_max x_max / sqrt(1 + lambda_max x_max^2/s^2)``
         [N]; ``sqrt(lambda_max(N)) s`` for ``x_max = inf`` (a supremum, not attained)."""
+        N = spd_matrix("SaturatedPotential.gradient_bound: N", N)
+        x_max = _extent("SaturatedPotential.gradient_bound", "x_max", x_max)
         lam = float(np.linalg.eigvalsh(N)[-1])
         if not math.isfinite(x_max):
             return math.sqrt(lam) * self.scale
@@ -307,3 +354,10 @@ class GeometricGains:
         if not all(hasattr(self.potential, m) for m in ("value", "gradient", "rate")):
             raise GainError(f"GeometricGains.potential: expected a PositionPotential (QuadraticPotential or "
                             f"SaturatedPotential), got {describe(self.potential)}")
+
+
+def check_gains(owner: str, value: Any) -> GeometricGains:
+    """``value`` if it is a :class:`GeometricGains`, else ArgumentTypeError naming ``owner: gains``."""
+    if not isinstance(value, GeometricGains):
+        raise ArgumentTypeError(f"{owner}: gains: expected a GeometricGains, got {describe(value)}")
+    return value

@@ -29,15 +29,18 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..geometry import cross
 from ..models.params import VehicleParams
 from ..models.plant import drag_force, drag_moment
 from ..trajectories.base import ReferenceSample
-from .errors import TrackingErrors, tracking_errors
-from .gains import GeometricGains, morse_gradient_max
-from ..validation import as_float, shaped_array
-from .lyapunov import attitude_potential_argument, dissipation_rate, lyapunov_function, lyapunov_rate
+from . import checks
+from .checks import check_protocol_call
+from .errors import TrackingErrors, _tracking_errors
+from .gains import GeometricGains, check_gains, morse_gradient_max
+from ..validation import as_float, real_array, shaped_array
+from .lyapunov import (_dissipation_rate, _lyapunov_function, attitude_potential_argument, dissipation_rate,
+                       lyapunov_function, lyapunov_rate)
 
 __all__ = ["morse_gradient", "geometric_control", "ControlOutput", "GeometricController", "GeometricCertificate",
            "linearised_rate", "PRINTED_FORMS", "printed_forms", "ReferenceBounds", "WrenchBound"]
@@ -77,7 +80,29 @@ def printed_forms(value: Any) -> frozenset[str]:
 
 
 def morse_gradient(Q: NDArray, K: NDArray) -> NDArray:
-    """``S(Q) = sum_i k_i e_i x (Q^T e_i)`` (eq. (7)); ``hat(S) = Q^T K - K Q``. Shape (..., 3)."""
+    """``S(Q) = sum_i k_i e_i x (Q^T e_i)`` (eq. (7)); ``hat(S) = Q^T K - K Q``.
+
+    Parameters
+    ----------
+    Q : array (..., 3, 3), attitude errors ``R_r^T R``
+    K : array (3,), the Morse gains ``k_i`` (GeometricGains.K)
+
+    Returns
+    -------
+    array (..., 3)
+    """
+    try:
+        Qa = real_array(Q)
+    except TypeError:
+        raise ArgumentTypeError(f"morse_gradient: Q: expected real numbers of shape (..., 3, 3), "
+                                f"got {describe(Q)}") from None
+    if Qa.shape[-2:] != (3, 3):
+        raise DimensionError(f"morse_gradient: Q: expected shape (..., 3, 3), got shape {Qa.shape}")
+    return _morse_gradient(Qa, shaped_array("morse_gradient: K", K, (3,), finite=True))
+
+
+def _morse_gradient(Q: NDArray, K: NDArray) -> NDArray:
+    """:func:`morse_gradient` on checked arrays (the law's per-step path)."""
     k1, k2, k3 = K[0], K[1], K[2]
     return np.stack(
         [
@@ -119,12 +144,32 @@ def geometric_control(
         Disturbance compensation ``phi_u^c`` [N], ``tau_u^c`` [N m] (eq. 25-26).
     printed : frozenset of str
         Printed forms to use instead of the errata's (names in :data:`PRINTED_FORMS`, already
-        validated, see :func:`printed_forms`); empty (the default) is the corrected law.
+        see :func:`printed_forms`); empty (the default) is the corrected law.
 
     Returns
     -------
     (phi_c [N], tau_c [N m]), arrays (3,) in the body frame.
+
+    Raises an :class:`~auvtrack.errors.AuvtrackError` naming the argument for arguments of
+    the wrong type or shape (NaN passes: a diverging run is the loop's to detect).
     """
+    fn = "geometric_control"
+    err = checks.errors(fn, err)
+    R_nb, nu_b, omega_b = (checks.array(fn, n, a, s) for n, a, s in
+                           (("R_nb", R_nb, (3, 3)), ("nu_b", nu_b, (3,)), ("omega_b", omega_b, (3,))))
+    ref = checks.reference(fn, ref)
+    params, gains = checks.params(fn, params), check_gains(fn, gains)
+    phi_comp = None if phi_comp is None else checks.array(fn, "phi_comp", phi_comp, (3,))
+    tau_comp = None if tau_comp is None else checks.array(fn, "tau_comp", tau_comp, (3,))
+    return _geometric_control(err, R_nb, nu_b, omega_b, ref, params, gains, phi_comp, tau_comp,
+                              printed=printed_forms(printed))
+
+
+def _geometric_control(err: TrackingErrors, R_nb: NDArray, nu_b: NDArray, omega_b: NDArray,
+                       ref: ReferenceSample, params: VehicleParams, gains: GeometricGains,
+                       phi_comp: NDArray | None = None, tau_comp: NDArray | None = None, *,
+                       printed: frozenset[str] = frozenset()) -> tuple[NDArray, NDArray]:
+    """:func:`geometric_control` on checked arguments (the loop's per-step path)."""
     M, J = params.M, params.J
     Q, v, w, x = err.Q, err.v, err.w, err.x
     g_b = R_nb[2, :]  # R^T e3 = Q^T R_r^T e3 (errata)
@@ -142,7 +187,7 @@ def geometric_control(
         - hydrostatic * g_b  # errata: restoring cancellation is -(W - B) R^T e3
         - Q.T @ gains.potential.gradient(x, gains.N)  # (8): Q^T N x; extension: Q^T grad U(x)
     )  # (8)
-    morse = gains.shaping.dphi(attitude_potential_argument(Q, gains.K)) * morse_gradient(Q, gains.K)  # (7), (9)
+    morse = gains.shaping.dphi(attitude_potential_argument(Q, gains.K)) * _morse_gradient(Q, gains.K)  # (7), (9)
     if "morse_sign" in printed:
         morse = -morse  # the sign flip the errata warn about (9)
     tau_c = (
@@ -260,10 +305,11 @@ class GeometricCertificate:
     gains: GeometricGains
 
     def V(self, err: TrackingErrors) -> float:
-        return lyapunov_function(err, self.M, self.J, self.gains)  # (12)
+        return _lyapunov_function(checks.errors("GeometricCertificate.V", err), self.M, self.J, self.gains)  # (12)
 
     def dissipation(self, err: TrackingErrors) -> float:
-        return dissipation_rate(err, self.gains)  # Theorem 1: V' = -dissipation
+        # Theorem 1: V' = -dissipation
+        return _dissipation_rate(checks.errors("GeometricCertificate.dissipation", err), self.gains)
 
     def rate(self, err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref) -> float:
         return lyapunov_rate(err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref, self.M, self.J, self.gains)
@@ -331,30 +377,30 @@ class GeometricController:
         as_float("GeometricController: t", t)
         p_n, nu_b, omega_b = (_state_array(n, a, (3,)) for n, a in (("p_n", p_n), ("nu_b", nu_b), ("omega_b", omega_b)))
         R_nb = _state_array("R_nb", R_nb, (3, 3))
-        if not isinstance(ref, ReferenceSample):
-            raise ConfigError(f"GeometricController: ref: expected a ReferenceSample (trajectory.sample(t)), "
-                              f"got {describe(ref)}")
         phi_comp = None if phi_comp is None else _state_array("phi_comp", phi_comp, (3,))
         tau_comp = None if tau_comp is None else _state_array("tau_comp", tau_comp, (3,))
-        err = tracking_errors(p_n, R_nb, nu_b, omega_b, ref)
-        f, tq = geometric_control(err, R_nb, nu_b, omega_b, ref, self.params, self.gains, phi_comp, tau_comp,
-                                  printed=self.printed)
-        V = lyapunov_function(err, self.params.M, self.params.J, self.gains)
-        return ControlOutput(f, tq, err, V, dissipation_rate(err, self.gains))
+        ref = checks.reference("GeometricController", ref)
+        err = _tracking_errors(p_n, R_nb, nu_b, omega_b, ref)
+        f, tq = _geometric_control(err, R_nb, nu_b, omega_b, ref, self.params, self.gains, phi_comp, tau_comp,
+                                   printed=self.printed)
+        V = _lyapunov_function(err, self.params.M, self.params.J, self.gains)
+        return ControlOutput(f, tq, err, V, _dissipation_rate(err, self.gains))
 
     # -- the Controller protocol (auvtrack.interfaces) ---------------------------------
     def initial_state(self, t, meas, ref) -> NDArray:
+        check_protocol_call("GeometricController.initial_state", t, meas, ref)
         return np.zeros(0)
 
     def demand(self, t, meas, ref: ReferenceSample, xi, compensation=None) -> tuple[NDArray, NDArray]:
-        p_n, R_nb, nu_b, omega_b = meas
-        err = tracking_errors(p_n, R_nb, nu_b, omega_b, ref)  # (4)
-        comp = compensation if compensation is not None else (None, None)
-        return geometric_control(err, R_nb, nu_b, omega_b, ref, self.params, self.gains, *comp,
-                                 printed=self.printed)  # (8)-(9), (25)-(26)
+        (p_n, R_nb, nu_b, omega_b), ref, _ = check_protocol_call("GeometricController.demand", t, meas, ref, xi, 0)
+        err = _tracking_errors(p_n, R_nb, nu_b, omega_b, ref)  # (4)
+        comp = checks.compensation("GeometricController.demand", compensation) or (None, None)
+        return _geometric_control(err, R_nb, nu_b, omega_b, ref, self.params, self.gains, *comp,
+                                  printed=self.printed)  # (8)-(9), (25)-(26)
 
     def derivative(self, t, meas, ref, xi) -> NDArray:
-        return xi
+        check_protocol_call("GeometricController.derivative", t, meas, ref, xi, 0)
+        return np.zeros(0)
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
         if not isinstance(plant, VehicleParams):

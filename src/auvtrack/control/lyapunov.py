@@ -17,8 +17,9 @@ from numpy.typing import NDArray
 
 from ..geometry import cross, hat
 from ..trajectories.base import ReferenceSample
+from . import checks
 from .errors import TrackingErrors
-from .gains import GeometricGains
+from .gains import GeometricGains, check_gains
 
 __all__ = ["lyapunov_function", "lyapunov_rate", "dissipation_rate", "attitude_potential_argument"]
 
@@ -29,11 +30,18 @@ def attitude_potential_argument(Q: NDArray, K: NDArray) -> NDArray:
 
 
 def lyapunov_function(err: TrackingErrors, M: NDArray, J: NDArray, gains: GeometricGains) -> float:
-    """V of eq. (12) with the controller's M [kg], J [kg m^2]; returns [J].
+    """V of eq. (12) with the controller's M [kg], J [kg m^2] (arrays (3, 3)); returns [J].
 
     ``x'N x/2`` is ``gains.potential.value(x, N)`` (extension; identical for the default
     :class:`~auvtrack.control.gains.QuadraticPotential`).
     """
+    fn = "lyapunov_function"
+    return _lyapunov_function(checks.errors(fn, err), checks.array(fn, "M", M, (3, 3)),
+                              checks.array(fn, "J", J, (3, 3)), check_gains(fn, gains))
+
+
+def _lyapunov_function(err: TrackingErrors, M: NDArray, J: NDArray, gains: GeometricGains) -> float:
+    """:func:`lyapunov_function` on checked arguments (the loop's path)."""
     x, Q, v, w = err.x, err.Q, err.v, err.w
     s = attitude_potential_argument(Q, gains.K)
     U = gains.potential.value(x, gains.N)  # (12): x'N x/2, or U(x) (extension)
@@ -42,6 +50,11 @@ def lyapunov_function(err: TrackingErrors, M: NDArray, J: NDArray, gains: Geomet
 
 def dissipation_rate(err: TrackingErrors, gains: GeometricGains) -> float:
     """``v'L_nu v + w'L_Om w`` >= 0; the predicted V' is its negative (Theorem 1, errata)."""
+    return _dissipation_rate(checks.errors("dissipation_rate", err), check_gains("dissipation_rate", gains))
+
+
+def _dissipation_rate(err: TrackingErrors, gains: GeometricGains) -> float:
+    """:func:`dissipation_rate` on checked arguments (the loop's path)."""
     return float(err.v @ gains.L_nu @ err.v + err.w @ gains.L_omega @ err.w)
 
 
@@ -64,7 +77,15 @@ def lyapunov_rate(
     ``x' = -Omega_r x x + R_r^T (b' - b_r')``, ``Q' = -hat(Omega_r) Q + Q hat(Omega)``,
     ``v' = nu' - Q'^T nu_r - Q^T nu_r'``, ``w' = Omega' - Q'^T Omega_r - Q^T Omega_r'``;
     ``d/dt U(x) = grad U(x) . x'`` (``x'N x'`` for the paper's potential).
+
+    ``R_nb`` and ``M``, ``J`` are (3, 3), the other arrays (3,); ``err`` from
+    :func:`~auvtrack.control.tracking_errors`, ``ref`` a ReferenceSample.
     """
+    fn = "lyapunov_rate"
+    err, ref, gains = checks.errors(fn, err), checks.reference(fn, ref), check_gains(fn, gains)
+    R_nb, M, J = (checks.array(fn, n, a, (3, 3)) for n, a in (("R_nb", R_nb), ("M", M), ("J", J)))
+    nu_b, omega_b, dp_n, dnu_b, domega_b = (checks.array(fn, n, a, (3,)) for n, a in (
+        ("nu_b", nu_b), ("omega_b", omega_b), ("dp_n", dp_n), ("dnu_b", dnu_b), ("domega_b", domega_b)))
     x, Q, v, w = err.x, err.Q, err.v, err.w
     R_r = ref.R_nr
     dx = -cross(ref.omega_r, x) + R_r.T @ (dp_n - R_r @ ref.nu_r0)

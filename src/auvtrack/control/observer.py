@@ -28,6 +28,9 @@ from ..validation import as_float
 from ..geometry import cross
 from ..models.params import VehicleParams
 from ..models.plant import nominal_wrench
+from .checks import array, measurement, time
+
+_P0 = np.zeros(3)  # a stand-in position for the checks of calls that take no position
 
 __all__ = ["MomentumObserver", "ObserverCompensation"]
 
@@ -68,17 +71,24 @@ class MomentumObserver:
         object.__setattr__(self, "k_T", as_float("rejection.k_T", self.k_T, positive=True))
 
     def initial_state(self, p_n, R_nb, nu_b, omega_b) -> NDArray:
-        """State for zero initial estimates."""
+        """State (6,) for zero initial estimates, from the measured state."""
+        p_n, R_nb, nu_b, omega_b = measurement("MomentumObserver.initial_state", (p_n, R_nb, nu_b, omega_b), "")
         return np.concatenate([-self.k_F * (R_nb @ (self.params.M @ nu_b)), -self.k_T * (self.params.J @ omega_b)])
 
     def estimates(self, xi: NDArray, R_nb, nu_b, omega_b) -> tuple[NDArray, NDArray]:
-        """``(F_hat_n, tau_hat_b)``: force in NED [N], moment in body [N m]."""
+        """``(F_hat_n, tau_hat_b)``: force in NED [N], moment in body [N m], from the
+        observer state ``xi`` (6,) and the measured ``R_nb`` (3, 3), ``nu_b``, ``omega_b`` (3,)."""
+        fn = "MomentumObserver.estimates"
+        xi = array(fn, "xi", xi, (6,))
+        _, R_nb, nu_b, omega_b = measurement(fn, (_P0, R_nb, nu_b, omega_b), "")
         F_hat = xi[0:3] + self.k_F * (R_nb @ (self.params.M @ nu_b))
         tau_hat = xi[3:6] + self.k_T * (self.params.J @ omega_b)
         return F_hat, tau_hat
 
     def derivative(self, xi: NDArray, R_nb, nu_b, omega_b, force_c, torque_c) -> NDArray:
         """``xi'`` for the applied control ``(phi_c, tau_c)`` (the total, compensation included)."""
+        fn = "MomentumObserver.derivative"
+        force_c, torque_c = array(fn, "force_c", force_c, (3,)), array(fn, "torque_c", torque_c, (3,))
         F_hat, tau_hat = self.estimates(xi, R_nb, nu_b, omega_b)
         f_nom, t_nom = nominal_wrench(R_nb, nu_b, omega_b, self.params)
         # f_nom includes (M nu) x Omega; R (M nu x Omega) cancels against d/dt(R) M nu, so it is removed here
@@ -134,10 +144,12 @@ class ObserverCompensation:
         return self.observer.initial_state(p_n, R_nb, nu_b, omega_b)
 
     def output(self, t, xi, p_n, R_nb, nu_b, omega_b) -> tuple[NDArray, NDArray]:
+        time("ObserverCompensation.output", t)
         F_hat, tau_hat = self.observer.estimates(xi, R_nb, nu_b, omega_b)
         return R_nb.T @ F_hat, tau_hat
 
     def derivative(self, t, xi, p_n, R_nb, nu_b, omega_b, force_c, torque_c) -> NDArray:
+        time("ObserverCompensation.derivative", t)
         return self.observer.derivative(xi, R_nb, nu_b, omega_b, force_c, torque_c)
 
     def vbar_weights(self, gains):

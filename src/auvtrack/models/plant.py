@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import STATE_SIZE
-from ..errors import ConfigError, DimensionError, describe
+from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..geometry import cross, hat
 from ..validation import as_float, real_array, shaped_array
 from .params import VehicleParams
@@ -119,8 +119,14 @@ def body_accelerations(
     if not (type(torque_b) is _ND and torque_b.shape == _S3 and torque_b.dtype.kind == "f"):
         torque_b = _sample("body_accelerations", "torque_b", torque_b, _S3)
     if v_c_n is None:
+        if a_c_n is not None:
+            raise ParameterError("body_accelerations: a_c_n: a current's acceleration without its velocity v_c_n")
         f_nom, t_nom = nominal_wrench(R_nb, nu_b, omega_b, params)  # (2), errata
         return params.M_inv @ (f_nom + force_b), params.J_inv @ (t_nom + torque_b)
+    if not (type(v_c_n) is _ND and v_c_n.shape == _S3 and v_c_n.dtype.kind == "f"):
+        v_c_n = _sample("body_accelerations", "v_c_n", v_c_n, _S3)
+    if a_c_n is not None and not (type(a_c_n) is _ND and a_c_n.shape == _S3 and a_c_n.dtype.kind == "f"):
+        a_c_n = _sample("body_accelerations", "a_c_n", a_c_n, _S3)
     J = params.J
     f_rest, t_rest = restoring_wrench(R_nb, params)
     MA = params.added_mass

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control.errors import tracking_errors
+from ..control.errors import _tracking_errors as tracking_errors
 from ..models.plant import lumped_disturbance
 from ..schema import RESULT_VARIABLES, sample_shape
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import __version__
 from ..actuators import IdealActuation
-from ..control.errors import tracking_errors
+from ..control.errors import _tracking_errors as tracking_errors
 from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, describe
 from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step
@@ -235,8 +235,9 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
 def check_vbar_weights(compensator, controller) -> None:
     """The weights of ``V_bar`` (33, errata) that the run will record must be finite: a
     damping gain of 5e-324 is positive, yet ``c = 1/(4 eps lambda_min(L))`` overflows, and
-    the run failed only while writing its results."""
-    if compensator is None:
+    the run failed only while writing its results. V_bar needs the geometric law's V: a
+    rival controller (no ``certificate``) records no V_bar and has no weights to check."""
+    if compensator is None or getattr(controller, "certificate", None) is None:
         return
     gains = getattr(controller, "gains", None)
     with np.errstate(all="ignore"):

@@ -56,7 +56,8 @@ from ...validation import as_float, as_vector, set_field
 from ...validation import spd_matrix as _spd
 from ..gains import spd_matrix
 
-from .open_loop import block_rate, body_feedforward, check_params, drag_rate
+from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
+from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["EulerPIDController", "euler_zyx", "euler_rate_matrix", "wrap_angle"]
 
@@ -156,7 +157,11 @@ class EulerPIDController:
 
     # -- errors ---------------------------------------------------------------------
     def errors(self, meas, ref: ReferenceSample) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
-        """``(e_p, e_p', e_Theta, e_Theta', T(Theta))`` of the module docstring."""
+        """``(e_p, e_p', e_Theta, e_Theta', T(Theta))`` of the module docstring, for a
+        measurement ``(p_n, R_nb, nu_b, omega_b)`` and a ReferenceSample."""
+        return self._errors(measurement("EulerPIDController.errors", meas), reference("EulerPIDController.errors", ref))
+
+    def _errors(self, meas, ref: ReferenceSample) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
         p_n, R_nb, nu_b, omega_b = meas
         th = euler_zyx(R_nb)
         th_r = euler_zyx(ref.R_nr)
@@ -170,13 +175,16 @@ class EulerPIDController:
 
     # -- the Controller protocol ----------------------------------------------------
     def initial_state(self, t, meas, ref) -> NDArray:
+        check_protocol_call("EulerPIDController.initial_state", t, meas, ref)
         return np.zeros(6)
 
     def demand(self, t, meas, ref: ReferenceSample, xi, compensation=None) -> tuple[NDArray, NDArray]:
+        meas, ref, xi = check_protocol_call("EulerPIDController.demand", t, meas, ref, xi, 6)
+        compensation = _compensation("EulerPIDController.demand", compensation)
         R_nb = meas[1]
-        e_p, de_p, e_t, de_t, T = self.errors(meas, ref)
-        z = np.clip(np.asarray(xi, dtype=float), -self.integral_limit, self.integral_limit)
-        f_ff, t_ff = body_feedforward(R_nb, ref, self.params)
+        e_p, de_p, e_t, de_t, T = self._errors(meas, ref)
+        z = np.clip(xi, -self.integral_limit, self.integral_limit)
+        f_ff, t_ff = _body_feedforward(R_nb, ref, self.params)
         F_p = self.kp_pos @ e_p + self.kd_pos @ de_p + self.ki_pos @ z[:3]  # generalised force, NED
         F_t = self.kp_att @ e_t + self.kd_att @ de_t + self.ki_att @ z[3:]  # generalised torque, Euler
         f = f_ff - R_nb.T @ F_p  # J(eta)^T maps generalised forces to the body
@@ -186,7 +194,8 @@ class EulerPIDController:
         return f, tq
 
     def derivative(self, t, meas, ref, xi) -> NDArray:
-        e_p, _, e_t, _, _ = self.errors(meas, ref)
+        meas, ref, xi = check_protocol_call("EulerPIDController.derivative", t, meas, ref, xi, 6)
+        e_p, _, e_t, _, _ = self._errors(meas, ref)
         e = np.concatenate([e_p, e_t])
         xi = np.asarray(xi, dtype=float)
         winding = (np.abs(xi) >= self.integral_limit) & (np.sign(e) == np.sign(xi))

@@ -33,6 +33,8 @@ from ...errors import ConfigError, describe
 from ...models.params import VehicleParams
 from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
+from ...validation import shaped_array
+from ..checks import array, check_protocol_call, compensation as _compensation, params as checks_params, reference
 
 __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_params", "drag_rate", "block_rate"]
 
@@ -68,12 +70,20 @@ def reference_wrench(ref: ReferenceSample, params: VehicleParams,
     force, torque : ndarray, shape (3,)
         [N], [N m], reference body frame.
     """
+    fn = "reference_wrench"
+    v_c_n = None if v_c_n is None else shaped_array(f"{fn}: v_c_n", v_c_n, (3,), finite=True)
+    return _reference_wrench(reference(fn, ref), checks_params(fn, params), v_c_n)
+
+
+def _reference_wrench(ref: ReferenceSample, params: VehicleParams,
+                      v_c_n: NDArray | None = None) -> tuple[NDArray, NDArray]:
+    """:func:`reference_wrench` on checked arguments (the controllers' per-step path)."""
     if v_c_n is not None:
         # (2) with the current is affine in the wrench, M nu' = f(state, v_c) + phi: take
         # f from the plant's own accelerations at zero wrench, then phi = M (nu_r0' - nu'_0)
         zero = np.zeros(3)
         a_nu, a_om = body_accelerations(ref.R_nr, ref.nu_r0, ref.omega_r, zero, zero, params,
-                                        np.asarray(v_c_n, dtype=float), None)
+                                        v_c_n, None)
         return params.M @ (ref.dnu_r0 - a_nu), params.J @ (ref.domega_r - a_om)
     f_nom, t_nom = nominal_wrench(ref.R_nr, ref.nu_r0, ref.omega_r, params)  # RHS of (2) without control
     return params.M @ ref.dnu_r0 - f_nom, params.J @ ref.domega_r - t_nom
@@ -91,10 +101,17 @@ def body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams)
         tau = Q^T [J Omega_r' - (J Omega_r) x Omega_r - (M nu_r0) x nu_r0 - D_Om(Omega_r) Omega_r]
               + B r_B x (R^T e3)
 
-    On the reference (``R = R_r``) it equals :func:`reference_wrench`.
+    On the reference (``R = R_r``) it equals :func:`reference_wrench`. ``R_nb`` (3, 3) is
+    the measured attitude (body -> NED), ``ref`` a ReferenceSample.
     """
+    fn = "body_feedforward"
+    return _body_feedforward(array(fn, "R_nb", R_nb, (3, 3)), reference(fn, ref), checks_params(fn, params))
+
+
+def _body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams) -> tuple[NDArray, NDArray]:
+    """:func:`body_feedforward` on checked arguments (the controllers' per-step path)."""
     Qt = R_nb.T @ ref.R_nr
-    f_ref, t_ref = reference_wrench(ref, params)
+    f_ref, t_ref = _reference_wrench(ref, params)
     f_rest_r, t_rest_r = restoring_wrench(ref.R_nr, params)
     f_rest, t_rest = restoring_wrench(R_nb, params)
     # reference_wrench = dynamic part - restoring(R_r); swap in the measured restoring terms
@@ -146,15 +163,19 @@ class OpenLoopController:
         return cls(params)
 
     def initial_state(self, t, meas, ref) -> NDArray:
+        check_protocol_call("OpenLoopController.initial_state", t, meas, ref)
         return np.zeros(0)
 
     def demand(self, t, meas, ref: ReferenceSample, xi, compensation=None) -> tuple[NDArray, NDArray]:
-        f, tq = reference_wrench(ref, self.params)
+        meas, ref, xi = check_protocol_call("OpenLoopController.demand", t, meas, ref, xi, 0)
+        compensation = _compensation("OpenLoopController.demand", compensation)
+        f, tq = _reference_wrench(ref, self.params)
         if compensation is not None:
             f, tq = f - compensation[0], tq - compensation[1]  # (25)-(26)
         return f, tq
 
     def derivative(self, t, meas, ref, xi) -> NDArray:
+        check_protocol_call("OpenLoopController.derivative", t, meas, ref, xi, 0)
         return np.zeros(0)
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:

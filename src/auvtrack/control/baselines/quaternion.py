@@ -54,7 +54,8 @@ from ...models.params import VehicleParams
 from ...trajectories.base import ReferenceSample
 from ...validation import as_float, set_field
 from ..gains import spd_matrix
-from .open_loop import block_rate, body_feedforward, check_params, drag_rate
+from ..checks import check_protocol_call, compensation as _compensation, controller_state, measurement, reference
+from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["QuaternionController", "quat_mul", "quat_conj", "lift_quaternion"]
 
@@ -130,8 +131,12 @@ class QuaternionController:
         return cls(params, **g)
 
     def attitude_error(self, meas, ref: ReferenceSample, xi) -> NDArray:
-        """The error quaternion ``q_e = q_r^* (x) q`` (4,) of the lifted quaternions."""
-        xi = np.asarray(xi, dtype=float)
+        """The error quaternion ``q_e = q_r^* (x) q`` (4,) of the lifted quaternions, for a
+        measurement ``(p_n, R_nb, nu_b, omega_b)``, a ReferenceSample and the state ``xi`` (8,)."""
+        fn = "QuaternionController.attitude_error"
+        return self._attitude_error(measurement(fn, meas), reference(fn, ref), controller_state(fn, xi, 8))
+
+    def _attitude_error(self, meas, ref: ReferenceSample, xi) -> NDArray:
         q = lift_quaternion(meas[1], xi[:4])
         q_r = lift_quaternion(ref.R_nr, xi[4:])
         return quat_mul(quat_conj(q_r), q)
@@ -139,17 +144,20 @@ class QuaternionController:
     # -- the Controller protocol ----------------------------------------------------
     def initial_state(self, t, meas, ref) -> NDArray:
         """Both quaternions with scalar part >= 0 (a fresh estimator's choice)."""
+        meas, ref, _ = check_protocol_call("QuaternionController.initial_state", t, meas, ref)
         return np.concatenate([matrix_to_quat_wxyz(meas[1]), matrix_to_quat_wxyz(ref.R_nr)])
 
     def demand(self, t, meas, ref: ReferenceSample, xi, compensation=None) -> tuple[NDArray, NDArray]:
+        meas, ref, xi = check_protocol_call("QuaternionController.demand", t, meas, ref, xi, 8)
+        compensation = _compensation("QuaternionController.demand", compensation)
         p_n, R_nb, nu_b, omega_b = meas
         Qt = R_nb.T @ ref.R_nr  # Q^T
-        q_e = self.attitude_error(meas, ref, xi)
+        q_e = self._attitude_error(meas, ref, xi)
         sigma = (1.0 if q_e[0] >= 0.0 else -1.0) if self.shortest_path else 1.0
         x_b = R_nb.T @ (p_n - ref.p_n)
         v_b = nu_b - Qt @ ref.nu_r0
         w = omega_b - Qt @ ref.omega_r
-        f_ff, t_ff = body_feedforward(R_nb, ref, self.params)
+        f_ff, t_ff = _body_feedforward(R_nb, ref, self.params)
         f = f_ff - self.kp_pos @ x_b - self.kd_pos @ v_b
         tq = t_ff - sigma * (self.kp_att @ q_e[1:]) - self.kd_att @ w
         if compensation is not None:
@@ -158,7 +166,7 @@ class QuaternionController:
 
     def derivative(self, t, meas, ref, xi) -> NDArray:
         """Strapdown propagation ``q' = q (x) (0, Omega)/2`` of both quaternions (+ renormalisation)."""
-        xi = np.asarray(xi, dtype=float)
+        meas, ref, xi = check_protocol_call("QuaternionController.derivative", t, meas, ref, xi, 8)
         q, q_r = xi[:4], xi[4:]
         k = self.renormalise
         dq = 0.5 * quat_mul(q, np.concatenate([[0.0], meas[3]])) + k * (1.0 - q @ q) * q

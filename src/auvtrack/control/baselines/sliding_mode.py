@@ -47,7 +47,8 @@ from ...models.params import VehicleParams
 from ...models.plant import nominal_wrench
 from ...trajectories.base import ReferenceSample
 from ...validation import as_vector, real_array, set_field
-from ..errors import tracking_errors
+from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
+from ..errors import _tracking_errors
 from ..gains import spd_matrix
 from .open_loop import check_params, drag_rate
 
@@ -114,21 +115,29 @@ class SlidingModeController:
         return cls(params, **g)
 
     def surfaces(self, meas, ref: ReferenceSample):
-        """``(s_p, s_a, err, u)``: the sliding variables, the errors of eq. (4) and ``log Q``."""
+        """``(s_p, s_a, err, u)``: the sliding variables, the errors of eq. (4) and ``log Q``,
+        for a measurement ``(p_n, R_nb, nu_b, omega_b)`` and a ReferenceSample."""
+        fn = "SlidingModeController.surfaces"
+        return self._surfaces(measurement(fn, meas), reference(fn, ref))
+
+    def _surfaces(self, meas, ref: ReferenceSample):
         p_n, R_nb, nu_b, omega_b = meas
-        err = tracking_errors(p_n, R_nb, nu_b, omega_b, ref)  # (4), errata
+        err = _tracking_errors(p_n, R_nb, nu_b, omega_b, ref)  # (4), errata
         u = log_so3(err.Q)
         x_b = err.Q.T @ err.x
         return err.v + self.lambda_pos @ x_b, err.w + self.lambda_att @ u, err, u
 
     # -- the Controller protocol ----------------------------------------------------
     def initial_state(self, t, meas, ref) -> NDArray:
+        check_protocol_call("SlidingModeController.initial_state", t, meas, ref)
         return np.zeros(0)
 
     def demand(self, t, meas, ref: ReferenceSample, xi, compensation=None) -> tuple[NDArray, NDArray]:
+        meas, ref, xi = check_protocol_call("SlidingModeController.demand", t, meas, ref, xi, 0)
+        compensation = _compensation("SlidingModeController.demand", compensation)
         p_n, R_nb, nu_b, omega_b = meas
         P = self.params
-        s_p, s_a, err, u = self.surfaces(meas, ref)
+        s_p, s_a, err, u = self._surfaces(meas, ref)
         Qt = err.Q.T
         a = Qt @ err.nu_r
         x_b = Qt @ err.x
@@ -144,6 +153,7 @@ class SlidingModeController:
         return f, tq
 
     def derivative(self, t, meas, ref, xi) -> NDArray:
+        check_protocol_call("SlidingModeController.derivative", t, meas, ref, xi, 0)
         return np.zeros(0)
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:

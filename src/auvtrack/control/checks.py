@@ -1,0 +1,137 @@
+"""Argument checks of the control layer's public functions and of the Controller protocol.
+
+The law's helpers (:func:`~auvtrack.control.tracking_errors`, :func:`~auvtrack.control.geometric_control`,
+the controllers' ``demand``/``derivative``, ...) run once per control step or integrator
+stage, so every check here has a fast path: a float ``numpy.ndarray`` of the right shape
+(what the simulation loop passes) is accepted after a type and shape test, without a copy.
+Anything else goes through :func:`auvtrack.validation.shaped_array`, which converts real
+numbers and raises an :class:`~auvtrack.errors.AuvtrackError` naming ``owner: argument``,
+the value and the expected shape. NaN passes (a diverging run is detected by the loop).
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
+from ..models.params import VehicleParams
+from ..trajectories.base import MAX_TIME, ReferenceSample
+from ..validation import shaped_array
+from .errors import TrackingErrors
+
+__all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
+           "controller_state", "check_protocol_call", "MEAS_FIELDS"]
+
+_ND = np.ndarray
+_S3, _S33 = (3,), (3, 3)
+#: The measurement ``meas`` of the Controller protocol: ``(p_n, R_nb, nu_b, omega_b)``.
+MEAS_FIELDS = (("p_n", _S3), ("R_nb", _S33), ("nu_b", _S3), ("omega_b", _S3))
+_REF_FIELDS = (("p_n", _S3), ("R_nr", _S33), ("nu_r0", _S3), ("omega_r", _S3), ("dnu_r0", _S3), ("domega_r", _S3))
+_ERR_FIELDS = (("x", _S3), ("Q", _S33), ("v", _S3), ("w", _S3), ("nu_r", _S3), ("dnu_r", _S3))
+
+
+def array(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``value`` as a float array of ``shape``; the loop's float ndarray as it is."""
+    if type(value) is _ND and value.shape == shape and value.dtype.kind == "f":
+        return value
+    return shaped_array(f"{owner}: {name}", value, shape)
+
+
+def time(owner: str, t: Any) -> float:
+    """A real time [s] with ``|t| <= MAX_TIME`` (1e12 s); NaN and inf are refused."""
+    if type(t) is float and -MAX_TIME <= t <= MAX_TIME:  # the loop's case; also false for NaN
+        return t
+    if isinstance(t, (bool, np.bool_)) or not isinstance(t, numbers.Real):
+        raise ArgumentTypeError(f"{owner}: t: expected a time in s (a real number), got {describe(t)}")
+    if not -MAX_TIME <= t <= MAX_TIME:
+        raise ParameterError(f"{owner}: t: expected a finite time in s with |t| <= {MAX_TIME:g}, got {describe(t)}")
+    return float(t)
+
+
+def _fields(owner: str, name: str, value: Any, fields, kind: str) -> tuple:
+    """The items of a fixed-length tuple-like ``value``, each checked for its shape."""
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, (tuple, list)):
+        raise ArgumentTypeError(f"{owner}: {name}: expected {kind}, got {describe(value)}")
+    if len(value) != len(fields):
+        raise DimensionError(f"{owner}: {name}: expected {kind} ({len(fields)} items), got {len(value)} items")
+    return tuple(array(owner, f"{name}.{f}" if name else f, v, s) for (f, s), v in zip(fields, value))
+
+
+def measurement(owner: str, meas: Any, name: str = "meas") -> tuple:
+    """``meas = (p_n (3,), R_nb (3, 3), nu_b (3,), omega_b (3,))`` (a VehicleState or a tuple).
+
+    Returned as it is when it already holds float arrays of those shapes (the loop's
+    VehicleState), else as a tuple of checked arrays. Messages name ``<name>.p_n`` (or
+    ``p_n`` alone for ``name=""``: a function taking the four as separate arguments).
+    """
+    if isinstance(meas, tuple) and len(meas) == 4:
+        p, R, nu, om = meas
+        if (type(p) is _ND and p.shape == _S3 and p.dtype.kind == "f" and type(R) is _ND and R.shape == _S33
+                and R.dtype.kind == "f" and type(nu) is _ND and nu.shape == _S3 and nu.dtype.kind == "f"
+                and type(om) is _ND and om.shape == _S3 and om.dtype.kind == "f"):
+            return meas
+    return _fields(owner, name, meas, MEAS_FIELDS, "a measurement (p_n, R_nb, nu_b, omega_b)")
+
+
+def reference(owner: str, ref: Any) -> ReferenceSample:
+    """A :class:`~auvtrack.trajectories.base.ReferenceSample` whose fields have their shapes."""
+    if not isinstance(ref, ReferenceSample):
+        raise ArgumentTypeError(f"{owner}: ref: expected a ReferenceSample (trajectory.sample(t)), got {describe(ref)}")
+    p, R, nu, om, dnu, dom = ref
+    if (type(p) is _ND and p.shape == _S3 and p.dtype.kind == "f" and type(R) is _ND and R.shape == _S33
+            and R.dtype.kind == "f" and type(nu) is _ND and nu.shape == _S3 and nu.dtype.kind == "f"
+            and type(om) is _ND and om.shape == _S3 and om.dtype.kind == "f" and type(dnu) is _ND
+            and dnu.shape == _S3 and dnu.dtype.kind == "f" and type(dom) is _ND and dom.shape == _S3
+            and dom.dtype.kind == "f"):
+        return ref
+    return ReferenceSample(*_fields(owner, "ref", ref, _REF_FIELDS, "a ReferenceSample"))
+
+
+def errors(owner: str, err: Any):
+    """A :class:`~auvtrack.control.errors.TrackingErrors` whose fields have their shapes."""
+    if not isinstance(err, TrackingErrors):
+        raise ArgumentTypeError(f"{owner}: err: expected TrackingErrors (tracking_errors(...)), got {describe(err)}")
+    x, Q, v, w, nu_r, dnu_r = err
+    if (type(x) is _ND and x.shape == _S3 and x.dtype.kind == "f" and type(Q) is _ND and Q.shape == _S33
+            and Q.dtype.kind == "f" and type(v) is _ND and v.shape == _S3 and v.dtype.kind == "f"
+            and type(w) is _ND and w.shape == _S3 and w.dtype.kind == "f" and type(nu_r) is _ND
+            and nu_r.shape == _S3 and nu_r.dtype.kind == "f" and type(dnu_r) is _ND and dnu_r.shape == _S3
+            and dnu_r.dtype.kind == "f"):
+        return err
+    return TrackingErrors(*_fields(owner, "err", err, _ERR_FIELDS, "TrackingErrors"))
+
+
+def params(owner: str, value: Any) -> VehicleParams:
+    """A :class:`~auvtrack.models.params.VehicleParams` (auvtrack.load_vehicle)."""
+    if not isinstance(value, VehicleParams):
+        raise ArgumentTypeError(f"{owner}: params: expected a VehicleParams (auvtrack.load_vehicle), "
+                                f"got {describe(value)}")
+    return value
+
+
+def compensation(owner: str, comp: Any):
+    """``None`` or ``(phi_u^c (3,), tau_u^c (3,))`` [N], [N m] of (25)-(26)."""
+    if comp is None:
+        return None
+    return _fields(owner, "compensation", comp, (("phi", _S3), ("tau", _S3)),
+                   "None or a compensation (phi_u^c, tau_u^c)")
+
+
+def controller_state(owner: str, xi: Any, size: int) -> NDArray[np.float64]:
+    """The controller's internal state ``xi`` of shape ``(size,)``."""
+    return array(owner, "xi", xi, (size,))
+
+
+def check_protocol_call(owner: str, t: Any, meas: Any, ref: Any, xi: Any = None, size: int | None = None) -> tuple:
+    """The arguments of a Controller protocol method (``initial_state(t, meas, ref)``,
+    ``demand(t, meas, ref, xi, ...)``, ``derivative(t, meas, ref, xi)``): ``t`` a time [s],
+    ``meas`` a measurement, ``ref`` a ReferenceSample and, with ``size``, ``xi`` of shape
+    ``(size,)``. Returns ``(meas, ref, xi)`` checked (``xi`` None without ``size``)."""
+    time(owner, t)
+    meas = measurement(owner, meas)
+    ref = reference(owner, ref)
+    return meas, ref, (None if size is None else controller_state(owner, xi, size))
