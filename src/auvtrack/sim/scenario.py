@@ -235,9 +235,14 @@ class FlipSpec(_Attitude):
     velocity: Vec3 = (0.0, 0.0, 0.0)
 
     def time_scales(self) -> dict[str, float]:
-        return {"duration": self.duration}
+        # the manoeuvre, and the time one turn takes at the mean rate (1e6 deg in 20 s was 1.4 steps a turn)
+        turns = abs(self.angle_deg) / 360.0
+        return {"duration": self.duration, **({"angle_deg": self.duration / turns} if turns > 1.0 else {})}
 
     def build(self, ctx):
+        if self.t_start >= ctx["duration"]:
+            raise ConfigError(f"trajectory.t_start: expected a start time below simulation.duration = "
+                              f"{ctx['duration']:g} s, got {self.t_start!r} (the flip would start after the run ends)")
         return AttitudeFlip(np.array(self.position), self.rotation(), np.array(self.axis), self.duration,
                             math.radians(self.angle_deg), self.t_start, np.array(self.velocity))
 
@@ -543,6 +548,26 @@ class SimulationSection(_Section):
     control_rate_hz: float | Literal["continuous"] = 100.0
     record_dt: float | None = Field(default=None, gt=0)
 
+    @field_validator("control_rate_hz")
+    @classmethod
+    def _a_rate(cls, rate):
+        if rate != "continuous" and not rate > 0.0:
+            raise ValueError(f'expected a positive number [Hz] or "continuous", got {rate!r}')
+        return rate
+
+    @model_validator(mode="after")
+    def _period_within_run(self):
+        """The control period ``1/control_rate_hz`` lies in ``[dt, duration]`` (a rate of
+        5e-324 Hz had been reported as "simulation.dt: inf s", 0 Hz as a traceback)."""
+        if self.control_rate_hz != "continuous":
+            period = 1.0 / self.control_rate_hz
+            if period < self.dt * (1.0 - 1e-9) or period > self.duration * (1.0 + 1e-9):
+                raise ValueError(f"control_rate_hz: expected a control period 1/rate between simulation.dt = "
+                                 f"{self.dt:g} s and simulation.duration = {self.duration:g} s (a rate in "
+                                 f"[{1.0 / self.duration:g}, {1.0 / self.dt:g}] Hz), got {self.control_rate_hz:g} Hz "
+                                 f"(period {period:g} s)")
+        return self
+
 
 class OutputSection(_Section):
     results: str | None = None  # default <name>.nc
@@ -650,6 +675,11 @@ class StepsSpec(_Limits):
 
     def build(self, ctx):
         from ..disturbances import StepWrench
+
+        for i, st in enumerate(self.steps):
+            if st.t >= ctx["duration"]:
+                raise ConfigError(f"steps[{i}].t: expected a step time below simulation.duration = "
+                                  f"{ctx['duration']:g} s, got {st.t!r} (the step would come after the run ends)")
 
         return StepWrench([(st.t, st.force, st.torque) for st in self.steps], max_force=self.max_force,
                           max_torque=self.max_torque)
@@ -1064,6 +1094,12 @@ def _format_validation_error(exc: ValidationError, origin: str) -> str:
             got = err["input"].get("type") if isinstance(err.get("input"), dict) else None
             lines.append(f"{key}.type: expected one of {tags}, got {describe(got)}" if got is not None
                          else f"{key}.type: missing; expected one of {tags}")
+        elif err["type"] == "value_error":  # our validators' messages name the value themselves
+            msg = str(err.get("ctx", {}).get("error", err["msg"]))
+            sub = re.match(r"([A-Za-z_][\w]*): ", msg)
+            if sub and isinstance(err.get("input"), dict):  # a section's check naming one of its keys
+                key, msg = f"{key}.{sub.group(1)}" if key else sub.group(1), msg[sub.end():]
+            lines.append(f"{key}: {msg}" if " got " in f" {msg}" else f"{key}: {msg} (got {describe(err.get('input'))})")
         else:
             lines.append(f"{key}: {err['msg']} (got {describe(err.get('input'))})")
     return f"{origin}: invalid scenario:\n  " + "\n  ".join(lines)
@@ -1243,16 +1279,13 @@ def scenario_message(section: str, message: str) -> str:
 
 
 def _check_size(sim) -> None:
-    """The run's size limits (:func:`auvtrack.sim.simulate.check_run_size`) from the
-    ``[simulation]`` numbers alone."""
-    from .simulate import _count, check_run_size
+    """The run's times and size limits (:func:`auvtrack.sim.simulate.run_timing`, the
+    engines' own check) from the ``[simulation]`` numbers alone, before anything is built:
+    a study checks every grid cell with it before its first run."""
+    from .simulate import run_timing
 
     rate = sim.control_rate_hz
-    period = sim.dt if rate == "continuous" else 1.0 / float(rate)
-    record_dt = sim.record_dt if sim.record_dt is not None else period
-    n_steps = _count("simulation.duration", sim.duration, sim.dt, "step")
-    n_samples = _count("simulation.duration", sim.duration, record_dt, "record interval") + 1
-    check_run_size(sim.duration, sim.dt, record_dt, n_steps, n_samples)
+    run_timing(sim.duration, sim.dt, None if rate == "continuous" else rate, sim.record_dt)
 
 
 #: a period or manoeuvre spans at least this many integration steps: RK4 then resolves a
@@ -1270,6 +1303,12 @@ def _check_time_scales(sc: Scenario) -> None:
     for where, spec in parts:
         for key, T in spec.time_scales().items():
             if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
+                if key == "angle_deg":  # a flip of many turns: T is the time of one turn
+                    raise StabilityError(
+                        f"{where}.angle_deg: {spec.angle_deg:g} deg in {spec.duration:g} s is one turn every {T:.3g} s, "
+                        f"too fast for simulation.dt = {dt:g} s; expected at least {MIN_STEPS_PER_TIME_SCALE} steps "
+                        f"per turn, i.e. |angle_deg| <= {360.0 * spec.duration / (MIN_STEPS_PER_TIME_SCALE * dt):.4g} "
+                        f"deg (or a longer duration, or a smaller dt)")
                 hz = key.endswith("_hz")
                 if key.endswith("mu"):  # a Gauss-Markov rate [1/s]: its time scale is 1/mu
                     raise StabilityError(
@@ -1343,6 +1382,11 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
             np.asarray(nz.position_std, float), np.radians(nz.attitude_std_deg), np.asarray(nz.velocity_std, float),
             np.radians(nz.angular_velocity_std_deg_s), nz.seed))
     compensator = section("rejection", lambda: _build_compensator(sc.rejection, ctx["internal_model"], model))
+    if noise is not None and compensator is None and controller_type is None and sc.controller.type == "open_loop":
+        # set and then ignored (compare, which names its controllers, runs the feedback laws with it)
+        raise ConfigError("noise: the open-loop controller does not read the measurement, so the noise would change "
+                          "nothing; expected no [noise] table with controller.type = 'open_loop' (or a [rejection] "
+                          "that reads the measurement)")
 
     def initial():
         ini = sc.initial

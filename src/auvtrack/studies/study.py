@@ -52,8 +52,8 @@ class StudyMeta(_Section):
     seed: int = Field(default=0, ge=0)
     chunk_size: int = Field(default=500, ge=1, le=MAX_CHUNK_SIZE)
     trajectories_every: int = Field(default=0, ge=0)  # keep every n-th recorded row (0: summaries only)
-    position_tolerance: float = Field(default=0.05, gt=0)  # m, settling / convergence
-    attitude_tolerance_deg: float = Field(default=2.0, gt=0)
+    position_tolerance: float = Field(default=0.05, gt=0, le=1e7)  # m, settling / convergence (POSITION_LIMIT)
+    attitude_tolerance_deg: float = Field(default=2.0, gt=0, lt=180)  # an attitude error is at most 180 deg
 
 
 class VarySpec(_Section):
@@ -224,8 +224,16 @@ def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".
         st = Study.model_validate({**data, "folder": str(folder), "text": text})
     except ValidationError as exc:
         raise ConfigError(_format(exc, origin)) from None
+    if "output" in st.base:  # set and then ignored: a sweep writes its store, never a run's files
+        raise ConfigError(f"{origin}: base.output: a study writes only its store (sweep -o FOLDER); "
+                          f"expected no [base.output] table")
     base = resolve_base(st.base, st.folder, origin)
     st = st.model_copy(update={"base": base})
+    controller = base.get("controller", {}).get("type", "geometric") if isinstance(base.get("controller"), dict) else None
+    if st.saddles is not None and st.saddles.enabled and controller not in (None, "geometric"):
+        raise ConfigError(f"{origin}: saddles: the saddles of Lemma 1 are critical points of the geometric law's "
+                          f"attitude potential; base.controller.type = {controller!r} has none. Expected "
+                          f"controller.type = 'geometric' or no [saddles] table")
     seen = set()
     for i, v in enumerate(st.vary):
         _check_entry(i, v, base)
