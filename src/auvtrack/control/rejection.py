@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..disturbances.internal_model import ConingChannel, InternalModel
-from ..errors import ConfigError
-from ..validation import as_float
+from ..errors import ArgumentTypeError, ConfigError, GainError, describe
+from ..validation import as_float, spd_matrix
 from ..geometry import cross
 from .observer import MomentumObserver
 
@@ -34,7 +34,27 @@ __all__ = ["PaperRejection", "minimal_vbar_weight"]
 
 
 def minimal_vbar_weight(ch: ConingChannel, L: NDArray) -> float:
-    """Smallest ``c`` with ``c eps P - L^-1/4 >= 0`` (errata on (31)/(33))."""
+    """Smallest ``c`` with ``c eps P - L^-1/4 >= 0`` (errata on (31)/(33)).
+
+    Parameters
+    ----------
+    ch : ConingChannel
+        The channel: its ``P`` (3, 3) and ``eps`` [1/s].
+    L : float, array_like (3,) or (3, 3)
+        The damping gain of the channel's loop (``L_nu`` [N s/m] for the force,
+        ``L_omega`` [N m s] for the moment): symmetric positive definite, given as
+        :class:`~auvtrack.control.GeometricGains` takes it (a scalar times I, 3 diagonal
+        entries or a 3x3 matrix). Otherwise GainError / DimensionError naming
+        ``minimal_vbar_weight: L``.
+
+    Returns
+    -------
+    float
+        ``c`` (``inf`` when ``L`` or ``eps P`` is too small for a finite weight).
+    """
+    if not isinstance(ch, ConingChannel):
+        raise ArgumentTypeError(f"minimal_vbar_weight: ch: expected a ConingChannel, got {describe(ch)}")
+    L = spd_matrix("minimal_vbar_weight: L", L, error=GainError)
     Sinv = ch._sqrtP_inv  # type: ignore[attr-defined]
     with np.errstate(all="ignore"):
         A = Sinv @ np.linalg.inv(L) @ Sinv / (4.0 * ch.eps)
@@ -65,10 +85,15 @@ class PaperRejection:
     kind = "paper"
 
     def __post_init__(self) -> None:
-        if self.estimates not in ("generator", "observer"):
-            raise ConfigError(f"rejection.estimates: expected 'generator' or 'observer', got {self.estimates!r}")
+        if not isinstance(self.model, InternalModel):
+            raise ArgumentTypeError(f"rejection.model: expected an InternalModel, got {describe(self.model)}")
+        if not isinstance(self.estimates, str) or self.estimates not in ("generator", "observer"):
+            raise ConfigError(f"rejection.estimates: expected 'generator' or 'observer', got {describe(self.estimates)}")
         if (self.estimates == "observer") != (self.observer is not None):
             raise ConfigError("rejection.estimates: 'observer' needs an observer (k_F, k_T), 'generator' none")
+        if self.observer is not None and not isinstance(self.observer, MomentumObserver):
+            raise ArgumentTypeError(f"rejection.observer: expected a MomentumObserver or None, got "
+                                    f"{describe(self.observer)}")
         if self.observer is not None:
             ch = (self.model.force, self.model.torque)
             if any(np.any(c.Xi0 != 0) or np.any(c.zeta != 0) for c in ch):

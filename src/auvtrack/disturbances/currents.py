@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, ParameterError, describe
-from ..validation import as_float, as_seed, as_vector, readonly, real_array
+from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, describe
+from ..validation import as_float, as_seed, as_vector, readonly, real_array, shaped_array
 from .base import check_call_time
 
 __all__ = [
@@ -497,8 +497,7 @@ class DepthProfileCurrent:
         """Index ``k`` with ``depths[k] <= z < depths[k+1]``; -1 above, N-1 at/below the end."""
         return int(np.searchsorted(self.depths, z, side="right")) - 1
 
-    def velocity(self, z: float) -> NDArray[np.float64]:
-        """``v_c_n(z)`` [m/s] at depth ``z`` [m]."""
+    def _velocity(self, z: float) -> NDArray[np.float64]:
         k = self._segment(z)
         if k < 0:
             return self.velocities_n[0].copy()
@@ -506,25 +505,46 @@ class DepthProfileCurrent:
             return self.velocities_n[-1].copy()
         return self.velocities_n[k] + self._slope[k] * (z - self.depths[k])  # type: ignore[attr-defined]
 
-    def gradient(self, z: float) -> NDArray[np.float64]:
-        """``dv_c_n/dz`` [1/s] at depth ``z`` (zero outside the table)."""
+    def _gradient(self, z: float) -> NDArray[np.float64]:
         k = self._segment(z)
         if k < 0 or k >= len(self.depths) - 1:
             return np.zeros(3)
         return self._slope[k].copy()  # type: ignore[attr-defined]
 
+    @staticmethod
+    def _depth(method: str, z: Any) -> float:
+        """``z`` as a finite depth [m] (a float is the fast path); ConfigError /
+        ParameterError naming ``DepthProfileCurrent.<method>: z`` otherwise."""
+        if type(z) is float and math.isfinite(z):
+            return z
+        return as_float(f"DepthProfileCurrent.{method}: z", z)
+
+    def velocity(self, z: float) -> NDArray[np.float64]:
+        """``v_c_n(z)`` [m/s] at depth ``z`` [m] (a finite real number)."""
+        return self._velocity(self._depth("velocity", z))
+
+    def gradient(self, z: float) -> NDArray[np.float64]:
+        """``dv_c_n/dz`` [1/s] at depth ``z`` [m] (zero outside the table)."""
+        return self._gradient(self._depth("gradient", z))
+
     def __call__(self, t, p_n, dp_n):
-        """``(v_c_n, a_c_n)`` [m/s], [m/s^2] at position ``p_n`` moving at ``dp_n``."""
+        """``(v_c_n, a_c_n)`` [m/s], [m/s^2] at position ``p_n`` (3,) [m] moving at ``dp_n``
+        (3,) [m/s]; a NaN state gives NaN or held values (the loop detects the divergence)."""
         check_call_time(self, t)
+        if type(p_n) is not np.ndarray or p_n.shape != (3,) or p_n.dtype.kind != "f":  # the loop's case inline
+            p_n = shaped_array("DepthProfileCurrent: p_n", p_n, (3,))
+        if type(dp_n) is not np.ndarray or dp_n.shape != (3,) or dp_n.dtype.kind != "f":
+            dp_n = shaped_array("DepthProfileCurrent: dp_n", dp_n, (3,))
         z = float(p_n[2])
-        return self.velocity(z), self.gradient(z) * float(dp_n[2])
+        return self._velocity(z), self._gradient(z) * float(dp_n[2])
 
     def declared_bound(self) -> str:
         return f"|v_c| <= {_g(self.max_speed)} m/s"
 
     def bound_ratio(self, t, p_n, dp_n=None) -> float:
         """``|v_c(z)| / max_speed``."""
-        return _ratio(_norm3(self.velocity(float(p_n[2]))), self.max_speed)  # type: ignore[arg-type]
+        z = float(shaped_array("DepthProfileCurrent.bound_ratio: p_n", p_n, (3,))[2])
+        return _ratio(_norm3(self._velocity(z)), self.max_speed)  # type: ignore[arg-type]
 
     @classmethod
     def from_csv(cls, path: str | Path, *, max_speed: float | None = None) -> "DepthProfileCurrent":
@@ -535,7 +555,9 @@ class DepthProfileCurrent:
         name that does not exist is looked up among the bundled scenario files
         (``auvtrack/scenarios``).
         """
-        p = Path(path)
+        from ..io.files import as_path
+
+        p = as_path("depth profile", path, error=InputFileError)  # not bytes, None or a number
         if not p.is_file() and p.parent == Path("."):
             from importlib import resources
 

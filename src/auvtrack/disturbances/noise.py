@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
 from ..geometry import exp_so3
-from ..validation import as_seed, real_array
+from ..validation import as_seed, real_array, shaped_array
 from .currents import _g
 
 __all__ = ["MeasurementNoise", "NoiseSampler"]
@@ -139,15 +139,12 @@ class NoiseSampler:
         omega_b: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Noisy copies ``(p', R', nu', omega')`` (inputs untouched); ``R'`` is a rotation."""
-        p = np.asarray(p_n, dtype=float)
-        R = np.asarray(R_nb, dtype=float)
-        nu = np.asarray(nu_b, dtype=float)
-        om = np.asarray(omega_b, dtype=float)
-        if p.shape != (3,) or nu.shape != (3,) or om.shape != (3,) or R.shape != (3, 3):
-            raise DimensionError(
-                f"noise.corrupt: expected p_n (3,), R_nb (3, 3), nu_b (3,), omega_b (3,), got "
-                f"{p.shape}, {R.shape}, {nu.shape}, {om.shape}"
-            )
+        # shaped_array: float ndarrays pass as they are (the loop's case); "1", True, 1+0j
+        # and wrong shapes raise ConfigError / DimensionError naming the argument
+        p = shaped_array("NoiseSampler.corrupt: p_n", p_n, (3,))
+        R = shaped_array("NoiseSampler.corrupt: R_nb", R_nb, (3, 3))
+        nu = shaped_array("NoiseSampler.corrupt: nu_b", nu_b, (3,))
+        om = shaped_array("NoiseSampler.corrupt: omega_b", omega_b, (3,))
         n = self._rng.standard_normal(12) * self._std
         self.count += 1
         return p + n[0:3], R @ exp_so3(n[3:6]), nu + n[6:9], om + n[9:12]

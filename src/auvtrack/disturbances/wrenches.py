@@ -152,7 +152,7 @@ class ConstantWorldForce(_Bounded):
 
     def __call__(self, t, p_n, R_nb, nu_b=None, omega_b=None):
         check_call_time(self, t)
-        return np.asarray(R_nb, dtype=float).T @ self.force_n, self.torque_b
+        return shaped_array("ConstantWorldForce: R_nb", R_nb, (3, 3)).T @ self.force_n, self.torque_b
 
     def bound_ratio(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None) -> float:
         """``max(|force_n| / max_force, |torque_b| / max_torque)`` (independent of R)."""

@@ -298,7 +298,14 @@ def project_so3(A: ArrayLike) -> NDArray[np.float64]:
 
 
 def is_rotation(R: ArrayLike, atol: float = 1e-9) -> bool:
-    """True when every matrix in ``R`` is orthogonal with determinant +1 to ``atol``."""
+    """True when every matrix in ``R`` is orthogonal with determinant +1 to ``atol``.
+
+    ``R`` of any shape: anything that is not real (..., 3, 3) finite numbers is no
+    rotation (False). ``atol`` must be a finite non-negative real number:
+    ConfigError (not a number) or ParameterError (NaN, inf, negative: the answer would be
+    always False or always True) naming ``is_rotation: atol``."""
+    if type(atol) is not float or not 0.0 <= atol < math.inf:  # a float in range is the fast path
+        _check_atol(atol)
     try:
         R = _real(R, "R", "a 3x3 matrix")
     except ConfigError:
@@ -307,6 +314,19 @@ def is_rotation(R: ArrayLike, atol: float = 1e-9) -> bool:
         return False
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
     return bool(err <= atol and np.all(np.abs(np.linalg.det(R) - 1.0) <= atol))
+
+
+def _check_atol(atol: object) -> None:
+    """Refuse a tolerance of :func:`is_rotation` that is not a finite non-negative number."""
+    what = "a finite non-negative number"
+    if isinstance(atol, (bool, np.bool_)) or not isinstance(atol, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"is_rotation: atol: expected {what}, got {describe(atol)}")
+    try:
+        ok = 0.0 <= float(atol) < math.inf  # NaN fails both comparisons
+    except OverflowError:  # an int beyond the float range
+        ok = False
+    if not ok:
+        raise ParameterError(f"is_rotation: atol: expected {what}, got {describe(atol)}")
 
 
 def random_rotations(n: int, rng: np.random.Generator) -> NDArray[np.float64]:

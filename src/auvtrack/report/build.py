@@ -21,10 +21,11 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable
 
-from ..errors import ConfigError, ResultFileError, describe
+from ..errors import ArgumentTypeError, ConfigError, ResultFileError, describe
 from .document import NUMBERS_FILE, Section, numbers_table, render_html, write_csv
+from ..validation import as_bool
 from .runs import FULL, QUICK, ReportContext, ReportSettings
 
 __all__ = ["SECTIONS", "MARKER", "REPORT_FILE", "ReportOutcome", "check_output_folder", "write_report"]
@@ -129,7 +130,7 @@ def _check_tools() -> None:
 
 
 def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
-                 log: Callable[[str], None] | None = None, only: Sequence[str] | None = None) -> ReportOutcome:
+                 log: Callable[[str], None] | None = None, only: list[str] | tuple[str, ...] | None = None) -> ReportOutcome:
     """Compute the report and write it into the folder ``out`` (see the module docstring).
 
     Parameters
@@ -140,8 +141,14 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
         The reduced report (:data:`~auvtrack.report.runs.QUICK`): about a minute on 2 cores.
     log : callable or None
         ``log(line)`` receives the progress lines (default: stderr).
-    only : sequence of str or None
-        Keys of :data:`SECTIONS` to compute (default: all; for tests and drafts).
+    only : list or tuple of str, or None
+        Keys of :data:`SECTIONS` to compute, at least one (default: all; for tests and drafts).
+
+    Raises
+    ------
+    ConfigError
+        A bad argument (``quick`` not a bool, ``log`` not callable, ``only`` not a list of
+        section keys), checked before any file is touched.
 
     Returns
     -------
@@ -149,14 +156,14 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
     """
     import sys
 
+    quick = as_bool("write_report: quick", quick)
+    if log is not None and not callable(log):
+        raise ArgumentTypeError(f"write_report: log: expected a callable log(line) or None, got {describe(log)}")
+    wanted = list(SECTIONS) if only is None else _section_keys(only)
     emit = log or (lambda line: print(line, file=sys.stderr, flush=True))
     target = check_output_folder(out)
     _check_tools()
     settings: ReportSettings = QUICK if quick else FULL
-    wanted = list(SECTIONS) if only is None else list(only)
-    bad = [k for k in wanted if k not in SECTIONS]
-    if bad:
-        raise ConfigError(f"report: unknown section {bad[0]!r}; expected some of {list(SECTIONS)}")
     from ..io.atomic import deferred_signals
 
     _sweep_stale(target)
@@ -193,6 +200,21 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
     emit(f"report: written {target / REPORT_FILE} ({len(files)} files, {elapsed:.1f} s, CPU "
          f"{time.process_time() - c0:.1f} s)")
     return ReportOutcome(target, target / REPORT_FILE, tuple(files), tuple(sections), elapsed)
+
+
+def _section_keys(only: object) -> list[str]:
+    """``only`` of :func:`write_report` as a list of keys of :data:`SECTIONS`: a list or
+    tuple of them (not one string, a bool or a number); ConfigError naming ``only``."""
+    what = f"a list of section keys, some of {list(SECTIONS)}, or None"
+    if not isinstance(only, (list, tuple)):  # a str would be taken letter by letter
+        raise ArgumentTypeError(f"write_report: only: expected {what}, got {describe(only)}")
+    bad = [k for k in only if not isinstance(k, str) or k not in SECTIONS]
+    if bad:
+        raise ConfigError(f"write_report: only: unknown section {bad[0]!r}; expected some of {list(SECTIONS)}")
+    if not only:
+        raise ConfigError(f"write_report: only: expected at least one section key, some of {list(SECTIONS)}, got "
+                          f"{describe(only)}")
+    return list(only)
 
 
 def _make_dir(parent: Path, prefix: str, suffix: str) -> Path:

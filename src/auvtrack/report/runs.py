@@ -16,6 +16,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..validation import as_bool, as_float, as_int, set_field
+
 __all__ = ["ReportSettings", "ReportContext", "scenario", "QUICK", "FULL"]
 
 
@@ -44,6 +46,15 @@ class ReportSettings:
     study_runs: int | None
     newton_starts: int
 
+    def __post_init__(self) -> None:
+        set_field(self, "quick", as_bool("ReportSettings.quick", self.quick))
+        for name in ("max_duration", "dt"):
+            if getattr(self, name) is not None:
+                set_field(self, name, as_float(f"ReportSettings.{name}", getattr(self, name), positive=True))
+        if self.study_runs is not None:
+            set_field(self, "study_runs", as_int("ReportSettings.study_runs", self.study_runs, minimum=1))
+        set_field(self, "newton_starts", as_int("ReportSettings.newton_starts", self.newton_starts, minimum=1))
+
     def describe(self) -> str:
         if not self.quick:
             return ("Full report: every scenario with its own duration and step, the almost-global study with all "
@@ -57,11 +68,15 @@ class ReportSettings:
 
     def duration(self, full: float, cap: float | None = None) -> float:
         """The duration of a run [s]: ``full``, or in quick mode at most ``cap`` (default
-        :attr:`max_duration`)."""
+        :attr:`max_duration`); both positive finite numbers [s] (ConfigError /
+        ParameterError naming ``ReportSettings.duration: full`` or ``cap`` otherwise)."""
+        full = as_float("ReportSettings.duration: full", full, positive=True)
+        if cap is not None:
+            cap = as_float("ReportSettings.duration: cap", cap, positive=True)
         if not self.quick:
-            return float(full)
+            return full
         c = self.max_duration if cap is None else cap
-        return float(min(full, c)) if c is not None else float(full)
+        return min(full, c) if c is not None else full
 
 
 QUICK = ReportSettings(quick=True, max_duration=30.0, dt=0.01, study_runs=300, newton_starts=100)

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..geometry import rotation_angle
 from ..models.frozen_mapping import FrozenMapping
-from ..validation import as_bool, as_float, as_int, as_text
+from ..validation import as_bool, as_float, as_int, as_text, set_field
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
@@ -175,6 +175,29 @@ class ThrusterUse:
         return self.saturated_fraction > 0.0
 
 
+#: the error and effort measures of a TrackingSummary: real numbers >= 0, or NaN when not recorded
+_SUMMARY_MEASURES = ("final_position_error", "rms_position_error", "peak_position_error", "final_attitude_error_deg",
+                     "rms_attitude_error_deg", "peak_attitude_error_deg", "peak_force", "peak_torque",
+                     "final_force_comp_error", "peak_force_comp_error", "final_torque_comp_error",
+                     "peak_torque_comp_error", "peak_force_demand", "peak_torque_demand")
+
+
+def _summary_number(name: str, value: Any, *, nonnegative: bool = False) -> float:
+    """A field of TrackingSummary as a float: a real number (not a bool, a string or None),
+    NaN or +inf allowed (no samples, a diverged run), with ``nonnegative`` not below 0."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ArgumentTypeError(f"TrackingSummary.{name}: expected a real number, got {describe(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ParameterError(f"TrackingSummary.{name}: expected a real number in the float range, got an integer "
+                             f"beyond it") from None
+    if nonnegative and x < 0.0:  # NaN passes: not recorded
+        raise ParameterError(f"TrackingSummary.{name}: expected a number >= 0 (or NaN when not recorded), got "
+                             f"{describe(value)}")
+    return x
+
+
 @dataclass(frozen=True)
 class TrackingSummary:
     """Scalar figures of merit of a run (SI; attitude in degrees for reading)."""
@@ -207,6 +230,43 @@ class TrackingSummary:
     thrusters: ThrusterUse | None = None  # None: ideal actuation
     critical_point: str | None = None  # a saddle of Lemma 1 (other than I) where the run ended at rest
     n_samples: int = 0
+
+    def __post_init__(self) -> None:
+        """Check the fields (ArgumentTypeError / ConfigError / ParameterError naming
+        ``TrackingSummary.<field>``): the error measures are real numbers ``>= 0`` or NaN
+        (no samples, or a diverged run), the tolerances positive finite numbers, the
+        settling time None or a finite number, ``V`` real (NaN when not recorded)."""
+        for name in _SUMMARY_MEASURES:
+            set_field(self, name, _summary_number(name, getattr(self, name), nonnegative=True))
+        for name in ("V_initial", "V_final", "max_V_increase"):
+            set_field(self, name, _summary_number(name, getattr(self, name)))
+        for name in ("position_tolerance", "attitude_tolerance_deg"):
+            set_field(self, name, as_float(f"TrackingSummary.{name}", getattr(self, name), positive=True))
+        if self.settling_time is not None:
+            set_field(self, "settling_time", as_float("TrackingSummary.settling_time", self.settling_time))
+        if not isinstance(self.status, str) or self.status not in STATUSES:
+            raise ConfigError(f"TrackingSummary.status: expected one of {STATUSES}, got {describe(self.status)}")
+        if not isinstance(self.declared_bounds, (tuple, list)) or not all(
+                isinstance(b, DeclaredBound) for b in self.declared_bounds):
+            raise ArgumentTypeError(f"TrackingSummary.declared_bounds: expected a tuple of DeclaredBound, got "
+                                    f"{describe(self.declared_bounds)}")
+        set_field(self, "declared_bounds", tuple(self.declared_bounds))
+        if self.peak_bound_ratio is not None:
+            set_field(self, "peak_bound_ratio", as_float("TrackingSummary.peak_bound_ratio", self.peak_bound_ratio,
+                                                         nonnegative=True))
+        if self.bound_held is not None:
+            set_field(self, "bound_held", as_bool("TrackingSummary.bound_held", self.bound_held))
+        if (self.bound_held is None) != (self.peak_bound_ratio is None):
+            raise ConfigError(f"TrackingSummary.bound_held: expected None exactly when peak_bound_ratio is None, got "
+                              f"bound_held={self.bound_held!r}, peak_bound_ratio={self.peak_bound_ratio!r}")
+        as_text("TrackingSummary.compensator", self.compensator)
+        if self.thrusters is not None and not isinstance(self.thrusters, ThrusterUse):
+            raise ArgumentTypeError(f"TrackingSummary.thrusters: expected a ThrusterUse or None (ideal actuation), "
+                                    f"got {describe(self.thrusters)}")
+        if self.critical_point is not None and self.critical_point not in _SADDLES:
+            raise ConfigError(f"TrackingSummary.critical_point: expected None or one of {tuple(_SADDLES)}, got "
+                              f"{describe(self.critical_point)}")
+        set_field(self, "n_samples", as_int("TrackingSummary.n_samples", self.n_samples, minimum=0))
 
     @property
     def declared_bound(self) -> str:
