@@ -791,7 +791,7 @@ def _add_report_parser(sub) -> None:
 def _cmd_report(args) -> int:
     from .report import write_report
 
-    write_report(args.out, quick=args.quick)
+    write_report(args.out, quick=args.quick, _option="--out")
     return EXIT_OK
 
 

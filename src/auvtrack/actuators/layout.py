@@ -75,6 +75,10 @@ def _combination(v: NDArray[np.float64]) -> str:
     return " + ".join(f"{c:.3g} {a}" for c, a in terms).replace("+ -", "- ")
 
 
+#: thrusters lie within this distance of the body origin [m] (a ship is ~300 m long)
+MAX_LEVER_ARM = 1e3
+
+
 @dataclass(frozen=True, eq=False)
 class ThrusterLayout:
     """Validated, immutable thruster geometry and limits of one vehicle.
@@ -122,6 +126,10 @@ class ThrusterLayout:
         v = as_text("ThrusterLayout.vehicle", self.vehicle)
         pos = _matrix(f"{v}: thruster positions", self.positions, None, 3)
         n = pos.shape[0]
+        far = np.flatnonzero(np.linalg.norm(pos, axis=1) > MAX_LEVER_ARM) if n else []
+        if len(far):  # 1e308 m had been reported as "B has rank 1" (the torque rows swamp the force rows)
+            raise ParameterError(f"{v}: thruster {far[0]} position: expected within {MAX_LEVER_ARM:g} m of the body "
+                                 f"origin, got {pos[far[0]].tolist()} m")
         d = _matrix(f"{v}: thruster directions", self.directions, n, 3)
         norms = np.linalg.norm(d, axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-6)

@@ -106,8 +106,16 @@ class ThrusterActuators:
         return self.allocator.allocate(_demand("ThrusterActuators.command", force_b, torque_b))
 
     def thrust(self, command, state) -> NDArray[np.float64]:
-        """(n,) thrust produced [N]: the command (instantaneous) or the lagged state."""
-        return command if self._tau is None else state
+        """(n,) thrust produced [N]: the command (instantaneous) or the lagged state (n_states,)."""
+        if self._tau is None:
+            return self._vector("thrust", "command", command, self._n_shape)
+        return self._vector("thrust", "state", state, (self.n_states,))
+
+    def _vector(self, method: str, name: str, value, shape) -> NDArray[np.float64]:
+        """A float array of ``shape`` (the loop's arrays as they are)."""
+        if type(value) is np.ndarray and value.shape == shape and value.dtype.kind == "f":
+            return value
+        return shaped_array(f"ThrusterActuators.{method}: {name}", value, shape)
 
     def wrench(self, thrust) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(n,) thrust [N] -> ``(force_b, torque_b)`` = ``(B u)[:3], (B u)[3:]``."""
@@ -120,7 +128,8 @@ class ThrusterActuators:
         """(n_states,) ``(command - state) / tau`` [N/s] (first-order lag); empty if none."""
         if self._tau is None:
             return np.zeros(0)
-        return (command - state) / self._tau
+        command = self._vector("derivative", "command", command, self._n_shape)
+        return (command - self._vector("derivative", "state", state, (self.n_states,))) / self._tau
 
     def rate_bound(self) -> float:
         """``max 1 / tau`` [1/s] (0 without time constants)."""

@@ -24,7 +24,7 @@ from ..validation import shaped_array
 from .errors import TrackingErrors
 
 __all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
-           "controller_state", "check_protocol_call", "MEAS_FIELDS"]
+           "controller_state", "check_protocol_call", "compensator_call", "MEAS_FIELDS"]
 
 _ND = np.ndarray
 _S3, _S33 = (3,), (3, 3)
@@ -105,10 +105,10 @@ def errors(owner: str, err: Any):
     return TrackingErrors(*_fields(owner, "err", err, _ERR_FIELDS, "TrackingErrors"))
 
 
-def params(owner: str, value: Any) -> VehicleParams:
+def params(owner: str, value: Any, name: str = "params") -> VehicleParams:
     """A :class:`~auvtrack.models.params.VehicleParams` (auvtrack.load_vehicle)."""
     if not isinstance(value, VehicleParams):
-        raise ArgumentTypeError(f"{owner}: params: expected a VehicleParams (auvtrack.load_vehicle), "
+        raise ArgumentTypeError(f"{owner}: {name}: expected a VehicleParams (auvtrack.load_vehicle), "
                                 f"got {describe(value)}")
     return value
 
@@ -135,3 +135,11 @@ def check_protocol_call(owner: str, t: Any, meas: Any, ref: Any, xi: Any = None,
     meas = measurement(owner, meas)
     ref = reference(owner, ref)
     return meas, ref, (None if size is None else controller_state(owner, xi, size))
+
+
+def compensator_call(owner: str, t: Any, xi: Any, size: int, state: tuple) -> tuple:
+    """The arguments of a Compensator method (``output(t, xi, p_n, R_nb, nu_b, omega_b)``,
+    ``derivative(...)``): a time [s], the state ``xi`` of shape ``(size,)`` and the measured
+    ``(p_n, R_nb, nu_b, omega_b)``. Returns ``(xi, state)`` checked."""
+    time(owner, t)
+    return controller_state(owner, xi, size), measurement(owner, state, "")

@@ -250,7 +250,12 @@ class SaturatedPotential:
         """The potential whose gradient bound ``sqrt(lambda_max(N)) s`` equals ``force`` [N]."""
         force = _positive("SaturatedPotential.for_force_bound.force", force, "N")
         lam = float(np.linalg.eigvalsh(spd_matrix("SaturatedPotential.for_force_bound.N", N))[-1])
-        return cls(force / math.sqrt(lam))
+        scale = force / math.sqrt(lam)
+        if not 0.0 < scale < math.inf:
+            raise GainError(f"SaturatedPotential.for_force_bound.force: {force!r} N with lambda_max(N) = {lam:.3g} N/m "
+                            f"gives the scale force/sqrt(lambda_max) = {scale!r}; expected a force for which it is a "
+                            f"positive finite number")
+        return cls(scale)
 
     def _root(self, x, N):
         return np.sqrt(1.0 + (x @ N @ x) / self.scale**2)

@@ -403,8 +403,8 @@ class GeometricController:
         return np.zeros(0)
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
-        if not isinstance(plant, VehicleParams):
-            raise ConfigError(f"GeometricController.rate_bound: plant: expected a VehicleParams, got {describe(plant)}")
+        checks.params("GeometricController.rate_bound", plant, "plant")
+        as_float("GeometricController.rate_bound: speed_scale", speed_scale, nonnegative=True)  # (not used: no drag)
         return linearised_rate(plant.M_inv, plant.J_inv, self.gains)
 
     def wrench_bound(self, v_max: float, w_max: float, ref_bounds: ReferenceBounds | None = None,

@@ -28,7 +28,7 @@ from ..validation import as_float
 from ..geometry import cross
 from ..models.params import VehicleParams
 from ..models.plant import nominal_wrench
-from .checks import array, measurement, time
+from .checks import array, compensator_call, measurement
 
 _P0 = np.zeros(3)  # a stand-in position for the checks of calls that take no position
 
@@ -100,10 +100,9 @@ class MomentumObserver:
     def vbar_weights(self, gains) -> tuple[float, float]:
         """``(c_F, c_T)`` with ``c k lambda_min(L) = 1/4`` (errata), the smallest weights for
         which ``V_bar`` is non-increasing under constant disturbances."""
-        from .gains import GeometricGains
+        from .gains import check_gains
 
-        if not isinstance(gains, GeometricGains):
-            raise ConfigError(f"MomentumObserver.vbar_weights: gains: expected a GeometricGains, got {describe(gains)}")
+        check_gains("MomentumObserver.vbar_weights", gains)
         lF = float(np.linalg.eigvalsh(gains.L_nu).min())
         lT = float(np.linalg.eigvalsh(gains.L_omega).min())
         return 1.0 / (4.0 * self.k_F * lF), 1.0 / (4.0 * self.k_T * lT)
@@ -144,12 +143,14 @@ class ObserverCompensation:
         return self.observer.initial_state(p_n, R_nb, nu_b, omega_b)
 
     def output(self, t, xi, p_n, R_nb, nu_b, omega_b) -> tuple[NDArray, NDArray]:
-        time("ObserverCompensation.output", t)
+        xi, (p_n, R_nb, nu_b, omega_b) = compensator_call("ObserverCompensation.output", t, xi, self.size,
+                                                          (p_n, R_nb, nu_b, omega_b))
         F_hat, tau_hat = self.observer.estimates(xi, R_nb, nu_b, omega_b)
         return R_nb.T @ F_hat, tau_hat
 
     def derivative(self, t, xi, p_n, R_nb, nu_b, omega_b, force_c, torque_c) -> NDArray:
-        time("ObserverCompensation.derivative", t)
+        xi, (p_n, R_nb, nu_b, omega_b) = compensator_call("ObserverCompensation.derivative", t, xi, self.size,
+                                                          (p_n, R_nb, nu_b, omega_b))
         return self.observer.derivative(xi, R_nb, nu_b, omega_b, force_c, torque_c)
 
     def vbar_weights(self, gains):

@@ -28,6 +28,8 @@ from ..disturbances.internal_model import ConingChannel, InternalModel
 from ..errors import ArgumentTypeError, ConfigError, GainError, describe
 from ..validation import as_float, spd_matrix
 from ..geometry import cross
+from .checks import array, compensator_call, measurement
+from .gains import check_gains
 from .observer import MomentumObserver
 
 __all__ = ["PaperRejection", "minimal_vbar_weight"]
@@ -109,6 +111,7 @@ class PaperRejection:
         return 12
 
     def initial_state(self, p_n, R_nb, nu_b, omega_b) -> NDArray:
+        p_n, R_nb, nu_b, omega_b = measurement("PaperRejection.initial_state", (p_n, R_nb, nu_b, omega_b), "")
         f, t = self.model.force, self.model.torque
         if self.observer is None:
             return np.concatenate([f.eta_bar0, f.Xi0, t.eta_bar0, t.Xi0])
@@ -122,10 +125,15 @@ class PaperRejection:
         return f.sqrtP @ (R_nb.T @ F_hat), xi[6:9], t.sqrtP @ tau_hat, xi[9:12]
 
     def output(self, t, xi, p_n, R_nb, nu_b, omega_b) -> tuple[NDArray, NDArray]:
+        xi, (p_n, R_nb, nu_b, omega_b) = compensator_call("PaperRejection.output", t, xi, self.size,
+                                                          (p_n, R_nb, nu_b, omega_b))
         eta_f, Xi_f, eta_t, Xi_t = self._etas(xi, R_nb, nu_b, omega_b)
         return self.model.force.signal(eta_f, Xi_f), self.model.torque.signal(eta_t, Xi_t)  # (27), (28)
 
     def derivative(self, t, xi, p_n, R_nb, nu_b, omega_b, force_c, torque_c) -> NDArray:
+        fn = "PaperRejection.derivative"
+        xi, (p_n, R_nb, nu_b, omega_b) = compensator_call(fn, t, xi, self.size, (p_n, R_nb, nu_b, omega_b))
+        force_c, torque_c = array(fn, "force_c", force_c, (3,)), array(fn, "torque_c", torque_c, (3,))
         f, tq = self.model.force, self.model.torque
         if self.observer is None:
             d_eta_f, d_Xi_f = f.rates(xi[0:3], xi[3:6])  # (29)
@@ -153,6 +161,7 @@ class PaperRejection:
     def vbar_weights(self, gains):
         """``(c_phi, P_phi, c_tau, P_tau)`` of (33) as corrected; with observer estimates the
         observer's error dynamics govern phi~, so its weights (errata) are used, with W = I."""
+        gains = check_gains("PaperRejection.vbar_weights", gains)
         if self.observer is not None:
             cF, cT = self.observer.vbar_weights(gains)
             return (self.c if self.c is not None else cF), np.eye(3), (self.c if self.c is not None else cT), np.eye(3)

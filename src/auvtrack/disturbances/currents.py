@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, describe
-from ..validation import as_float, as_seed, as_vector, readonly, real_array, shaped_array
+from ..validation import as_float, as_seed, as_series, as_vector, readonly, real_array, shaped_array
 from .base import check_call_time
 
 __all__ = [
@@ -208,7 +208,10 @@ class GaussMarkovChannel:
         return math.exp(-self.mu * h), self.sigma * math.sqrt(-math.expm1(-2.0 * self.mu * h) / (2.0 * self.mu))
 
     def path(self, normals: NDArray[np.float64], h: float) -> NDArray[np.float64]:
-        """Clipped exact-OU path of ``len(normals) + 1`` samples starting at ``mean``."""
+        """Clipped exact-OU path of ``len(normals) + 1`` samples starting at ``mean``, from
+        standard normal draws ``normals`` (n,) and a positive step ``h`` [s]."""
+        normals = as_series("GaussMarkovChannel.path: normals", normals, min_length=0)
+        h = as_float("GaussMarkovChannel.path: h", h, positive=True)
         out = np.empty(len(normals) + 1)
         m, lo, hi = self.mean, self.min, self.max
         x = min(max(m, lo), hi)
@@ -229,6 +232,7 @@ class GaussMarkovChannel:
     def ratio(self, x: float) -> float:
         """``|x - c| / w`` with ``c``, ``w`` the centre and half-width of ``[min, max]``:
         ``<= 1`` iff ``x`` is within the limits (``0``/``inf`` for a zero-width range)."""
+        x = as_float("GaussMarkovChannel.ratio: x", x)
         c, w = 0.5 * (self.min + self.max), 0.5 * (self.max - self.min)
         return _ratio(abs(x - c), w)
 

@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, ParameterError, describe
 from ..geometry import cross, exp_so3, hat
-from ..validation import as_float, as_text, as_vector, spd_matrix
+from ..validation import as_float, as_text, as_vector, shaped_array, spd_matrix
 from .base import check_call_time
 
 #: accepted decay rates eps [1/s] of the internal model (29), like the gains' range
@@ -110,19 +110,31 @@ class ConingChannel:
         return eta, Xi
 
     def rates(self, eta_bar: NDArray, Xi_bar: NDArray) -> tuple[NDArray, NDArray]:
-        """Right-hand side of (29)-(30) as corrected: ``(-eps eta - kappa Xi, zeta x Xi)``."""
+        """Right-hand side of (29)-(30) as corrected: ``(-eps eta - kappa Xi, zeta x Xi)``;
+        ``eta_bar``, ``Xi_bar`` of shape (3,)."""
+        eta_bar, Xi_bar = _vec3(self, "rates", "eta_bar", eta_bar), _vec3(self, "rates", "Xi_bar", Xi_bar)
         return -self.eps * eta_bar - self.kappa * Xi_bar, cross(self.zeta, Xi_bar)
 
     def signal(self, eta_bar: NDArray, Xi: NDArray) -> NDArray:
-        """``P^-1/2 (I + hat(Xi)) eta_bar`` (eq. (16) with Xi, eq. (27) with Xi_bar)."""
+        """``P^-1/2 (I + hat(Xi)) eta_bar`` (eq. (16) with Xi, eq. (27) with Xi_bar); (3,) each."""
+        eta_bar, Xi = _vec3(self, "signal", "eta_bar", eta_bar), _vec3(self, "signal", "Xi", Xi)
         return self._sqrtP_inv @ (eta_bar + cross(Xi, eta_bar))  # type: ignore[attr-defined]
 
     def from_eta(self, eta: NDArray) -> NDArray:
-        return self._sqrtP_inv @ eta  # type: ignore[attr-defined]
+        """``P^-1/2 eta`` (3,): the signal of the normalised state ``eta`` (16)."""
+        return self._sqrtP_inv @ _vec3(self, "from_eta", "eta", eta)  # type: ignore[attr-defined]
 
     def ellipsoid_ratio(self, value: NDArray) -> float:
-        """``sqrt(value' P value)``: <= 1 inside the bound (15)."""
+        """``sqrt(value' P value)``: <= 1 inside the bound (15); ``value`` (3,) finite."""
+        value = shaped_array(f"{self.name}.ellipsoid_ratio: value", value, (3,), finite=True)
         return float(np.sqrt(max(value @ self.P @ value, 0.0)))
+
+
+def _vec3(ch, method: str, name: str, value) -> NDArray:
+    """A (3,) float array for a channel method (the loop's arrays as they are; NaN passes)."""
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype.kind == "f":
+        return value
+    return shaped_array(f"{ch.name}.{method}: {name}", value, (3,))
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,6 +229,10 @@ class InternalModelDisturbance:
         the maximum of ``|eta_bar|`` is taken on a grid over 20 decay times (it settles there),
         at most over the longest time a reference or disturbance is evaluated at."""
         from ..trajectories.base import MAX_TIME
+
+        if not isinstance(ch, ConingChannel):
+            raise ArgumentTypeError(f"InternalModelDisturbance.cone_half_angle: ch: expected a ConingChannel, "
+                                    f"got {describe(ch)}")
 
         grid = np.linspace(0.0, min(20.0 / ch.eps, MAX_TIME), 2001)
         eta_max = max(float(np.linalg.norm(ch.closed_form(t)[0])) for t in grid)

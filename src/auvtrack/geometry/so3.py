@@ -119,15 +119,21 @@ def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]
     """
     try:
         return _cross(a, b)
-    except (AttributeError, TypeError):  # not float arrays: check, convert and retry
-        return _cross(_as_vec(a, "cross: a"), _as_vec(b, "cross: b"))
+    except (AttributeError, TypeError, ValueError):  # not float 3-vectors: check, convert and retry
+        a, b = _as_vec(a, "cross: a"), _as_vec(b, "cross: b")
+        try:
+            return _cross(a, b)
+        except ValueError:
+            raise DimensionError(f"cross: a and b: shapes {a.shape} and {b.shape} do not broadcast") from None
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     if a.ndim == 1 and b.ndim == 1:
-        a0, a1, a2 = a.tolist()  # Python floats: 3x faster than numpy scalars here
+        a0, a1, a2 = a.tolist()  # Python floats: 3x faster than numpy scalars here (ValueError unless 3)
         b0, b1, b2 = b.tolist()
         return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):
+        raise ValueError("not 3-vectors")  # (..., 4) arrays lost their last entry silently
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)

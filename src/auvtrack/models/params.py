@@ -29,6 +29,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -106,6 +108,10 @@ class Thruster:
         as_text("Thruster.source", self.source, nonempty=False)
         if not isinstance(self.status, str) or self.status not in _STATUSES + ("",):
             raise ParameterError(f"Thruster.status: expected one of {_STATUSES} or '', got {describe(self.status)}")
+
+
+#: the largest radius of gyration sqrt(J/m) of a vehicle [m] (a 300 m ship has ~100 m)
+MAX_GYRATION_RADIUS = 1e3
 
 
 def check_rigid_inertia(name: str, J: NDArray[np.float64]) -> None:
@@ -211,6 +217,12 @@ class VehicleParams:
                 )
             set_(self, name, arr)
         check_rigid_inertia("VehicleParams.inertia_cg", self.inertia_cg)
+        gyration = math.sqrt(float(np.linalg.eigvalsh(self.inertia_cg)[-1]) / self.mass)
+        if not gyration <= MAX_GYRATION_RADIUS:  # a mass of 5e-324 kg with a normal inertia had been accepted
+            raise ParameterError(
+                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of "
+                f"{float(np.linalg.eigvalsh(self.inertia_cg)[-1]):.6g} kg m^2 is a radius of gyration "
+                f"sqrt(J/m) = {gyration:.3g} m; expected at most {MAX_GYRATION_RADIUS:g} m (a body of that size)")
         set_(self, "key", as_text("VehicleParams.key", self.key))
         set_(self, "name", as_text("VehicleParams.name", self.name))
         set_(self, "description", as_text("VehicleParams.description", self.description, nonempty=False))

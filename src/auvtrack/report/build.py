@@ -25,7 +25,7 @@ from typing import Callable
 
 from ..errors import ArgumentTypeError, ConfigError, ResultFileError, describe
 from .document import NUMBERS_FILE, Section, numbers_table, render_html, write_csv
-from ..validation import as_bool
+from ..validation import as_bool, as_text
 from .runs import FULL, QUICK, ReportContext, ReportSettings
 
 __all__ = ["SECTIONS", "MARKER", "REPORT_FILE", "ReportOutcome", "check_output_folder", "write_report"]
@@ -85,41 +85,72 @@ def _sweep_stale(target: Path) -> None:
             pass
 
 
-def check_output_folder(out: str | os.PathLike) -> Path:
+def check_output_folder(out: str | os.PathLike, name: str = "out") -> Path:
     """Check, before any work, that the report can be written to ``out``.
 
     ``out`` may be missing (its parent must exist and be writable), an empty folder, or a
-    previous report (it holds :data:`MARKER`), and must be writable. Raises
-    :class:`~auvtrack.errors.ResultFileError` (CLI exit code 4) naming the problem.
+    previous report (it holds the regular file :data:`MARKER`, and no file the report did
+    not write: the marker lists them), and must be writable. Raises
+    :class:`~auvtrack.errors.ResultFileError` (CLI exit code 4) naming the problem and
+    ``name`` (the argument; the CLI passes ``--out``).
     """
     from ..io.files import as_path
 
+    name = as_text("check_output_folder: name", name)
     if isinstance(out, str) and out == "":
-        raise ConfigError("--out: expected a folder path, got an empty string")
-    p = as_path("--out", out, kind="folder")  # not bytes, None or a number; a name in UTF-8
+        raise ConfigError(f"{name}: expected a folder path, got an empty string")
+    p = as_path(name, out, kind="folder")  # not bytes, None or a number; a name in UTF-8
     parent = p.parent if str(p.parent) else Path(".")
     if p.exists() or p.is_symlink():
         if not p.is_dir():
-            raise ResultFileError(f"--out: {describe(str(p))} is a file, expected a folder (the report's folder is "
+            raise ResultFileError(f"{name}: {describe(str(p))} is a file, expected a folder (the report's folder is "
                                   f"created if missing)")
         if p.is_symlink():
-            raise ResultFileError(f"--out: {describe(str(p))} is a symbolic link; give the folder itself")
+            raise ResultFileError(f"{name}: {describe(str(p))} is a symbolic link; give the folder itself")
         if not os.access(p, os.W_OK | os.X_OK):
-            raise ResultFileError(f"--out: folder {describe(str(p))} is not writable")
-        entries = [e.name for e in p.iterdir()]
-        if entries and MARKER not in entries:
-            raise ResultFileError(f"--out: folder {describe(str(p))} holds {len(entries)} other file(s) (e.g. "
-                                  f"{describe(sorted(entries)[0])}) and is not an auvtrack report; give a new or empty "
+            raise ResultFileError(f"{name}: folder {describe(str(p))} is not writable")
+        entries = sorted(e.name for e in p.iterdir())
+        others = [e for e in entries if e != MARKER]
+        if entries and not (p / MARKER).is_file():  # a folder named like the marker is no marker
+            raise ResultFileError(f"{name}: folder {describe(str(p))} holds {len(entries)} other file(s) (e.g. "
+                                  f"{describe(entries[0])}) and is not an auvtrack report; give a new or empty "
                                   f"folder (a report replaces the folder as a whole)")
+        listed = _marker_files(p / MARKER)
+        foreign = [e for e in others if listed is not None and e not in listed]
+        if foreign:  # a user's file put into an old report would be deleted with it
+            raise ResultFileError(f"{name}: folder {describe(str(p))} is a previous report, but also holds "
+                                  f"{len(foreign)} file(s) the report did not write (e.g. {describe(foreign[0])}); "
+                                  f"move them out first (a report replaces the folder as a whole)")
     if not parent.is_dir():
-        raise ResultFileError(f"--out: folder {describe(str(parent))} does not exist")
+        raise ResultFileError(f"{name}: folder {describe(str(parent))} does not exist")
     try:
         probe = _make_dir(parent, f".{p.name}.", ".probe")
     except OSError as exc:
-        raise ResultFileError(f"--out: folder {describe(str(parent))} is not writable ({exc.strerror or exc}); the "
+        raise ResultFileError(f"{name}: folder {describe(str(parent))} is not writable ({exc.strerror or exc}); the "
                               f"report is written beside {describe(str(p))} and renamed into place") from None
     os.rmdir(probe)
     return p
+
+
+_MARKER_HEAD = "auvtrack report folder: replaced as a whole by the next 'auvtrack report'"
+
+
+def _marker_files(marker: Path) -> set[str] | None:
+    """The top-level names a report wrote, from its marker (None for a marker of an older
+    report, which did not list them)."""
+    try:
+        lines = marker.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return set()
+    if len(lines) < 2 or lines[1] != "files:":
+        return None
+    return set(lines[2:])
+
+
+def _write_marker(folder: Path) -> None:
+    """:data:`MARKER`, listing the folder's top-level names (checked before a replacement)."""
+    names = sorted(e.name for e in folder.iterdir() if e.name != MARKER)
+    (folder / MARKER).write_text("\n".join([_MARKER_HEAD, "files:", *names]) + "\n", encoding="utf-8")
 
 
 def _check_tools() -> None:
@@ -130,7 +161,8 @@ def _check_tools() -> None:
 
 
 def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
-                 log: Callable[[str], None] | None = None, only: list[str] | tuple[str, ...] | None = None) -> ReportOutcome:
+                 log: Callable[[str], None] | None = None, only: list[str] | tuple[str, ...] | None = None,
+                 _option: str = "out") -> ReportOutcome:
     """Compute the report and write it into the folder ``out`` (see the module docstring).
 
     Parameters
@@ -161,7 +193,7 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
         raise ArgumentTypeError(f"write_report: log: expected a callable log(line) or None, got {describe(log)}")
     wanted = list(SECTIONS) if only is None else _section_keys(only)
     emit = log or (lambda line: print(line, file=sys.stderr, flush=True))
-    target = check_output_folder(out)
+    target = check_output_folder(out, _option)
     _check_tools()
     settings: ReportSettings = QUICK if quick else FULL
     from ..io.atomic import deferred_signals
@@ -188,7 +220,7 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
             emit(f"report: [{i}/{len(todo)}] {title} done ({sec.wall_time_s:.1f} s, CPU {sec.cpu_time_s:.1f} s)")
         shutil.rmtree(work)
         files = _write_files(tmp, sections, settings, time.perf_counter() - t0)
-        (tmp / MARKER).write_text("auvtrack report folder: replaced as a whole by the next 'auvtrack report'\n")
+        _write_marker(tmp)
         with deferred_signals():  # the swap: old report out, new one in; a signal waits for it
             _swap(tmp, target)
             tmp = None

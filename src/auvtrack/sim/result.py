@@ -17,7 +17,8 @@ from ..validation import as_bool, as_float, as_int, as_text, set_field
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
-           "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS", "STATUSES"]
+           "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS", "STATUSES", "check_metadata",
+           "RUN_INFO_KEYS"]
 
 #: the statuses of a result: a run's ("completed", "diverged") and of a streamed piece before the last ("running")
 STATUSES = ("completed", "diverged", "running")
@@ -49,6 +50,55 @@ class DeclaredBound:
 
 #: metadata key of each DeclaredBound source (the serialised form in result files)
 _BOUND_KEYS = {"disturbance": "disturbance_bound", "current": "current_bound"}
+
+#: the metadata keys of :class:`RunInfo` (``to_metadata``): numbers, the rest text
+_INFO_NUMBERS = ("dt", "control_rate_hz", "duration", "wall_time_s")
+RUN_INFO_KEYS = ("auvtrack_version", "vehicle", "controller_model", "controller", "actuators", "trajectory",
+                 "compensator", "measurement_noise", "control_mode", *_INFO_NUMBERS, *_BOUND_KEYS.values())
+_INT64 = 2 ** 63
+
+
+def check_metadata(owner: str, metadata: Any) -> dict[str, Any]:
+    """``metadata`` as a dict that a results file stores and gives back exactly.
+
+    Keys are non-empty strings without NUL; values are None, bool, int (within int64), float
+    or str (without NUL), numpy scalars as their Python numbers. :class:`RunInfo`'s keys
+    (:data:`RUN_INFO_KEYS`) hold text, except ``dt``, ``control_rate_hz``, ``duration`` and
+    ``wall_time_s``, which are real numbers (NaN: not known). Anything else (an array, bytes,
+    a list, a bool where a number is meant) is a :class:`~auvtrack.errors.ConfigError`
+    naming ``<owner>: metadata[<key>]``: it used to be stored as its ``str()`` and read back
+    as a different value.
+    """
+    if metadata is None:
+        return {}
+    if not isinstance(metadata, Mapping):
+        raise ArgumentTypeError(f"{owner}: metadata: expected a mapping of names to values, got {describe(metadata)}")
+    out: dict[str, Any] = {}
+    for key, value in metadata.items():
+        if not isinstance(key, str) or not key or "\0" in key:
+            raise ConfigError(f"{owner}: metadata: expected non-empty text keys, got the key {describe(key)}")
+        where = f"{owner}: metadata[{key!r}]"
+        if isinstance(value, np.generic) and value.dtype.kind in "biuf":
+            value = value.item()
+        if key in _INFO_NUMBERS:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{where}: expected a number, got {describe(value)}")
+            value = float(value)
+            if value < 0.0:
+                raise ParameterError(f"{where}: expected a non-negative number (or NaN: not known), got {value!r}")
+        elif key in RUN_INFO_KEYS:
+            if not isinstance(value, str):
+                raise ConfigError(f"{where}: expected text, got {describe(value)}")
+        if value is not None and not isinstance(value, (bool, int, float, str)):
+            raise ConfigError(f"{where}: expected None, a bool, a number or text (what a results file stores), "
+                              f"got {describe(value)}")
+        if isinstance(value, int) and not isinstance(value, bool) and not -_INT64 <= value < _INT64:
+            raise ParameterError(f"{where}: expected an integer within int64 (what a results file stores), "
+                                 f"got {describe(value)}")
+        if isinstance(value, str) and "\0" in value:
+            raise ConfigError(f"{where}: expected text without NUL characters (netCDF drops them)")
+        out[key] = value
+    return out
 
 
 @dataclass(frozen=True)
@@ -464,7 +514,7 @@ class SimulationResult:
         set_(self, "thrusters", MappingProxyType(th_out))
         set_(self, "status", status)
         set_(self, "message", message)
-        set_(self, "metadata", FrozenMapping(metadata or {}))  # read-only like the arrays, and picklable
+        set_(self, "metadata", FrozenMapping(check_metadata("SimulationResult", metadata)))  # read-only, picklable
         if info is not None and not isinstance(info, RunInfo):  # a TypeError too (tests/test_seams)
             raise ArgumentTypeError(f"SimulationResult: info: expected a RunInfo, got {describe(info)}")
         set_(self, "info", info if info is not None else RunInfo.from_metadata(self.metadata))
@@ -495,13 +545,32 @@ class SimulationResult:
         """The samples ``key`` selects along time (a slice, or increasing integer indices)
         as a result with the same thrusters, status, message, metadata and info; a slice
         gives read-only views (no copy)."""
+        n = len(self.t)
         if isinstance(key, slice):
+            for part in ("start", "stop", "step"):
+                v = getattr(key, part)
+                if v is not None and (isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer))):
+                    raise ArgumentTypeError(f"SimulationResult[...]: slice {part}: expected an integer or None, "
+                                            f"got {describe(v)}")
+            if key.step is not None and key.step <= 0:  # times must stay increasing
+                raise ParameterError(f"SimulationResult[...]: slice step: expected a positive step (the samples "
+                                     f"stay in time order), got {key.step}")
             idx: Any = key
         else:
-            idx = np.asarray(key)
+            try:
+                idx = np.asarray(key)
+            except (ValueError, OverflowError):
+                idx = np.asarray(None)
             if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
                 raise ArgumentTypeError(f"SimulationResult[...]: expected a slice or 1-D integer indices, "
                                         f"got {describe(key)}")
+            if idx.size and (idx.min() < -n or idx.max() >= n):
+                raise ParameterError(f"SimulationResult[...]: expected sample indices in [-{n}, {n}) (the result has "
+                                     f"{n} samples), got {describe(key)}")
+            idx = np.where(idx < 0, idx + n, idx)
+            if idx.size > 1 and not np.all(np.diff(idx) > 0):
+                raise ParameterError(f"SimulationResult[...]: expected strictly increasing sample indices (the "
+                                     f"samples stay in time order), got {describe(key)}")
         return SimulationResult(self.t[idx], {k: v[idx] for k, v in self.arrays.items()}, thrusters=self.thrusters,
                                 status=self.status, message=self.message, metadata=self.metadata, info=self.info,
                                 copy=False)
@@ -565,11 +634,14 @@ class SimulationResult:
                    metadata=meta, info=info, copy=False)
 
     def with_metadata(self, **updates: Any) -> "SimulationResult":
-        """The same samples (read-only views, no copy), thrusters, status, message and
-        ``info`` with ``updates`` merged into the (read-only) ``metadata``."""
+        """The same samples (read-only views, no copy), thrusters, status and message with
+        ``updates`` merged into the (read-only) ``metadata`` (values checked by
+        :func:`check_metadata`); ``info`` is rebuilt from the metadata when an update
+        touches one of its keys, so that it is what a saved and re-read file gives."""
+        meta = check_metadata("SimulationResult.with_metadata", {**self.metadata, **updates})
+        info = None if set(updates) & set(RUN_INFO_KEYS) else self.info
         return SimulationResult(self.t, self.arrays, thrusters=self.thrusters, status=self.status,
-                                message=self.message, metadata={**self.metadata, **updates}, info=self.info,
-                                copy=False)
+                                message=self.message, metadata=meta, info=info, copy=False)
 
     def replace(self, **changes) -> "SimulationResult":
         """A copy with some arrays (by schema name) or ``status``/``message``/``metadata``/``info``

@@ -16,7 +16,13 @@ __all__ = ["VehicleState"]
 
 class VehicleState(NamedTuple):
     """State on TSE(3): ``p_n`` [m] (NED), ``R_nb`` (body FRD -> NED), ``nu_b`` [m/s],
-    ``omega_b`` [rad/s] (body frame), the paper's ``(b, R, nu, Omega)``."""
+    ``omega_b`` [rad/s] (body frame), the paper's ``(b, R, nu, Omega)``.
+
+    The class itself is a plain NamedTuple: ``VehicleState(p, R, nu, om)`` stores what it
+    is given, unchecked and uncopied (the loop builds one per step from views of its state
+    vector). Build states with :meth:`make`, which checks and copies; every entry point
+    that takes a state (``simulate``, the compiled engines, the controllers' methods)
+    checks it again and names the field it refuses."""
 
     p_n: NDArray[np.float64]
     R_nb: NDArray[np.float64]

@@ -32,7 +32,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ConfigError, describe
+from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix
 from ..validation import as_bool, as_float, as_vector, set_field
 from .base import ReferenceSample, Trajectory, check_sample_time
@@ -442,6 +442,9 @@ def helix_with_attitude(
     V = as_float("speed", speed, positive=True)
     r = as_float("radius", radius, positive=True)
     w = V / r if as_bool("clockwise", clockwise) else -V / r
+    if not (0.0 < abs(w) < math.inf):  # the rate V/r under- or overflows (5e-324 m/s, or m)
+        raise ParameterError(f"speed / radius: {V!r} m/s on a radius of {r!r} m gives an angular rate V/r = "
+                             f"{abs(w)!r} rad/s; expected a positive finite rate (speed and radius of similar scale)")
     curve = Helix(r, w, climb_rate, center, z0)
     return _tangent_yaw_with_oscillations(curve, roll_amplitude, roll_frequency, pitch_amplitude,
                                           pitch_frequency, yaw_offset)

@@ -57,11 +57,12 @@ from ...validation import spd_matrix as _spd
 from ..gains import spd_matrix
 
 from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
-from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
+from .open_loop import check_rate_args, _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["EulerPIDController", "euler_zyx", "euler_rate_matrix", "wrap_angle"]
 
 MAX_POLE = 1e4
+MIN_POLE = 1e-4  # a time constant of ~3 h; ki = a^3 m is then ~1e-12 m
 """Largest pole [1/s] of :meth:`EulerPIDController.default_gains` (ki = a^3 m stays finite)."""
 
 
@@ -147,8 +148,8 @@ class EulerPIDController:
         check_params("EulerPIDController", params)
         a, b = as_float("pole_pos", pole_pos, positive=True), as_float("pole_att", pole_att, positive=True)
         for name, pole in (("pole_pos", a), ("pole_att", b)):
-            if pole > MAX_POLE:  # a^3 m overflows for a = 1e308; no sampled loop follows such a pole
-                raise GainError(f"{name}: expected a pole in (0, {MAX_POLE:g}] 1/s, got {pole!r}")
+            if not MIN_POLE <= pole <= MAX_POLE:  # a^3 m overflows for a = 1e308 and vanishes for 5e-324
+                raise GainError(f"{name}: expected a pole in [{MIN_POLE:g}, {MAX_POLE:g}] 1/s, got {pole!r}")
         m, j = np.diag(params.M), np.diag(params.J)
         g = dict(kp_pos=3 * a * a * m, kd_pos=3 * a * m, ki_pos=a ** 3 * m,
                  kp_att=3 * b * b * j, kd_att=3 * b * j, ki_att=b ** 3 * j)
@@ -207,6 +208,7 @@ class EulerPIDController:
 
         Near pitch +-90 deg the attitude gains are multiplied by up to ``1/cos_pitch_min``
         (the singularity); this linearisation does not include that."""
+        plant, speed_scale = check_rate_args("EulerPIDController.rate_bound", plant, speed_scale)
         return max(block_rate(plant.M_inv, self.ki_pos, self.kp_pos, self.kd_pos),
                    block_rate(plant.J_inv, self.ki_att, self.kp_att, self.kd_att),
                    drag_rate(plant, speed_scale))

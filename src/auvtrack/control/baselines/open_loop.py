@@ -33,7 +33,7 @@ from ...errors import ConfigError, describe
 from ...models.params import VehicleParams
 from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
-from ...validation import shaped_array
+from ...validation import as_float, shaped_array
 from ..checks import array, check_protocol_call, compensation as _compensation, params as checks_params, reference
 
 __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_params", "drag_rate", "block_rate"]
@@ -118,6 +118,13 @@ def _body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams
     return Qt @ (f_ref + f_rest_r) - f_rest, Qt @ (t_ref + t_rest_r) - t_rest
 
 
+def check_rate_args(owner: str, plant, speed_scale) -> tuple[VehicleParams, float]:
+    """The arguments of a controller's ``rate_bound(plant, speed_scale)``: a VehicleParams
+    and a speed [m/s, rad/s] that is a non-negative finite number."""
+    checks_params(owner, plant, "plant")
+    return plant, as_float(f"{owner}: speed_scale", speed_scale, nonnegative=True)
+
+
 def drag_rate(plant: VehicleParams, speed_scale: float = 1.0) -> float:
     """The plant's fastest drag rate [1/s] linearised at ``speed_scale`` [m/s, rad/s]
     (a held control does not cancel drag within a sample)."""
@@ -180,6 +187,7 @@ class OpenLoopController:
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
         """The plant's own fastest drag rate at ``speed_scale`` [1/s] (no feedback adds any)."""
+        plant, speed_scale = check_rate_args("OpenLoopController.rate_bound", plant, speed_scale)
         return drag_rate(plant, speed_scale)
 
     def describe(self) -> str:

@@ -55,7 +55,7 @@ from ...trajectories.base import ReferenceSample
 from ...validation import as_float, set_field
 from ..gains import spd_matrix
 from ..checks import check_protocol_call, compensation as _compensation, controller_state, measurement, reference
-from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
+from .open_loop import check_rate_args, _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["QuaternionController", "quat_mul", "quat_conj", "lift_quaternion"]
 
@@ -177,6 +177,7 @@ class QuaternionController:
         """Fastest rate [1/s] of the PD loop linearised at zero error (``eps_e ~ angle/2``,
         so the attitude stiffness is ``kp_att/2``), the renormalisation (``2 renormalise``)
         and the plant's drag."""
+        plant, speed_scale = check_rate_args("QuaternionController.rate_bound", plant, speed_scale)
         return max(block_rate(plant.M_inv, self.kp_pos, self.kd_pos),
                    block_rate(plant.J_inv, 0.5 * self.kp_att, self.kd_att),
                    2.0 * self.renormalise, drag_rate(plant, speed_scale))

@@ -50,7 +50,7 @@ from ...validation import as_vector, real_array, set_field
 from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
 from ..errors import _tracking_errors
 from ..gains import spd_matrix
-from .open_loop import check_params, drag_rate
+from .open_loop import check_rate_args, check_params, drag_rate
 
 __all__ = ["SlidingModeController"]
 
@@ -159,6 +159,7 @@ class SlidingModeController:
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
         """Fastest rate [1/s]: the boundary-layer rates ``K/(phi m)`` (the linear gain of
         ``sat`` inside the layer, with the plant's masses), the surface slopes and the drag."""
+        plant, speed_scale = check_rate_args("SlidingModeController.rate_bound", plant, speed_scale)
         layer_p = np.max(self.k_pos / self.phi_pos * np.diag(plant.M_inv))
         layer_a = np.max(self.k_att / self.phi_att * np.diag(plant.J_inv))
         slopes = max(np.linalg.eigvalsh(self.lambda_pos).max(), np.linalg.eigvalsh(self.lambda_att).max())

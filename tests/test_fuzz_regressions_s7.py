@@ -1,0 +1,235 @@
+"""Regressions of the session-7 fuzz findings (issue 7): each test fails on the code
+before (d1bc958). The library-argument checks of the control layer are in
+tests/test_entry_checks_control.py; the damaged stores in tests/test_store_damage.py."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import auvtrack as A
+from auvtrack.cli import EXIT_CONFIG, main
+from auvtrack.errors import AuvtrackError, ConfigError, DimensionError, ParameterError, ResultFileError
+from auvtrack.sim.scenario import build_run, parse_scenario
+
+from scenario_text import station_keeping_text  # tests/scenario_text.py
+
+BASE = station_keeping_text(0.2)
+BUNDLED = Path(__file__).resolve().parents[1] / "src" / "auvtrack" / "scenarios"
+
+
+def _error(text, exc=ConfigError) -> str:
+    with pytest.raises(exc) as info:
+        build_run(parse_scenario(text, "s.toml"))
+    return str(info.value)
+
+
+# -- scenario files ------------------------------------------------------------------------
+@pytest.mark.parametrize("rate, what", [("0.0", "expected a positive number"), ("-1.0", "expected a positive number"),
+                                        ("5e-324", "period inf s"), ("1e308", "period 1e-308 s")])
+def test_control_rate_is_checked_by_its_key(tmp_path, capsys, rate, what):
+    """0 Hz was a ZeroDivisionError traceback (exit 1); 5e-324 Hz blamed simulation.dt."""
+    (tmp_path / "s.toml").write_text(BASE + f"control_rate_hz = {rate}\n")
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert "simulation.control_rate_hz: expected" in err and what in err and "Traceback" not in err, err
+    assert "Value error" not in err and not list(tmp_path.glob("*.nc"))
+
+
+@pytest.mark.parametrize("kind", ["euler_pid", "quaternion", "sliding_mode", "open_loop"])
+def test_a_rival_controller_runs_with_an_observer(kind):
+    """check_vbar_weights asked a rival (no V, so no V_bar) for geometric gains: exit 2."""
+    text = BASE.replace("[controller]\n", f'[controller]\ntype = "{kind}"\n') + \
+        '[rejection]\ntype = "observer"\nk_F = 1.0\nk_T = 1.0\n'
+    run = build_run(parse_scenario(text, "s.toml"))
+    res = A.simulate(run.plant, run.controller, run.trajectory, run.initial, 0.1, compensator=run.compensator)
+    assert res.status == "completed" and np.all(np.isnan(res.V_bar))
+
+
+def test_flips_and_steps_that_the_run_cannot_show_are_refused():
+    flip = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                        'type = "flip"\nposition = [0.0, 0.0, 2.0]\nangle_deg = ANGLE\nduration = 0.1\nt_start = START')
+    assert "trajectory.t_start: expected a start time below simulation.duration = 0.2 s" in _error(
+        flip.replace("ANGLE", "180.0").replace("START", "5.0"))
+    msg = _error(flip.replace("ANGLE", "1e6").replace("START", "0.0"), AuvtrackError)
+    assert msg.startswith("trajectory.angle_deg: 1e+06 deg in 0.1 s is one turn every") and "per turn" in msg, msg
+    build_run(parse_scenario(flip.replace("ANGLE", "720.0").replace("START", "0.05"), "s.toml"))  # 2 turns, 20 steps
+    steps = BASE + '[[disturbance]]\ntype = "steps"\nsteps = [{t = 0.1, force = [1.0, 0, 0]}, {t = 0.5}]\n'
+    assert _error(steps).startswith("disturbance[0].steps[1].t: expected a step time below simulation.duration")
+
+
+def test_noise_that_the_open_loop_controller_never_reads_is_refused():
+    text = BASE.replace("[controller]\n", '[controller]\ntype = "open_loop"\n') + \
+        "[noise]\nposition_std = [0.01, 0.01, 0.01]\nseed = 1\n"
+    assert _error(text).startswith("noise: the open-loop controller does not read the measurement")
+    # compare names its controllers and runs the feedback laws with the same noise
+    build_run(parse_scenario(text, "s.toml"), controller_type="geometric")
+
+
+def test_thruster_far_away_and_massless_vehicle_are_named(tmp_path):
+    from auvtrack.actuators import ThrusterLayout
+
+    with pytest.raises(ParameterError, match=r"thruster 0 position: expected within 1000 m"):
+        ThrusterLayout(positions=[[1e308, 0, 0]] + [[0, 0, 0]] * 5, directions=np.eye(6, 3).tolist(),
+                       thrust_min=[-1] * 6, thrust_max=[1] * 6)
+    veh = A.load_vehicle("bluerov2_heavy")
+    import dataclasses
+
+    with pytest.raises(ParameterError, match=r"radius of gyration sqrt\(J/m\) = inf m"):
+        dataclasses.replace(veh, mass=5e-324)
+
+
+# -- studies ---------------------------------------------------------------------------------
+STUDY = """
+[study]
+name = "st"
+runs = 2
+chunk_size = 2
+@META@
+[base]
+scenario = "station_keeping"
+[base.simulation]
+duration = 0.2
+dt = 0.01
+@BASE@
+"""
+
+
+@pytest.mark.parametrize("extra, base_extra, message", [
+    ("", "[[vary]]\nparameter = \"simulation.dt\"\ndistribution = \"grid\"\nvalues = [0.003]\n",
+     "base (grid cell 0): simulation.dt: expected a step that divides the control period"),
+    ("attitude_tolerance_deg = 1e308\n", "", "study.attitude_tolerance_deg"),
+    ("attitude_tolerance_deg = 180.0\n", "", "study.attitude_tolerance_deg"),
+    ("position_tolerance = 1e300\n", "", "study.position_tolerance"),
+    ("", "[base.output]\nresults = \"x.nc\"\n", "base.output: a study writes only its store"),
+    ("", "[base.controller]\ntype = \"euler_pid\"\n[saddles]\n", "saddles: the saddles of Lemma 1"),
+])
+def test_study_nonsense_is_refused_before_any_run(extra, base_extra, message):
+    from auvtrack.studies.study import parse_study
+
+    text = STUDY.replace("@META@\n", extra).replace("@BASE@\n", base_extra)
+    with pytest.raises(ConfigError) as info:
+        parse_study(text, "st.toml")
+    assert message in str(info.value), str(info.value)
+
+
+# -- results -----------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def result():
+    veh = A.load_vehicle("bluerov2_heavy")
+    ctrl = A.GeometricController(veh, A.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+    from auvtrack.trajectories import StationKeeping
+
+    return A.simulate(veh, ctrl, StationKeeping(np.zeros(3)), A.VehicleState.make(p_n=[0.5, 0, 0]), 0.2)
+
+
+def test_result_indexing_keeps_time_order_and_range(result):
+    n = len(result.t)
+    for key, exc in [([10 ** 6], ParameterError), ([-n - 1], ParameterError), ([3, 1], ParameterError),
+                     ([2, 2], ParameterError), (slice(0, 3, 0), ParameterError), (slice(None, None, -1), ParameterError),
+                     (slice(0.5, 2), ConfigError), ([[0, 1]], ConfigError)]:
+        with pytest.raises(exc):
+            result[key]
+    assert np.array_equal(result[[-1]].t, result.t[-1:]) and np.array_equal(result[::2].t, result.t[::2])
+
+
+@pytest.mark.parametrize("update, message", [
+    (dict(dt="fast"), "metadata['dt']: expected a number"), (dict(duration=-1.0), "non-negative"),
+    (dict(vehicle=None), "metadata['vehicle']: expected text"), (dict(note=b"x"), "expected None, a bool"),
+    (dict(note=np.arange(3)), "expected None, a bool"), (dict(note=10 ** 30), "within int64"),
+    (dict(note="a\0b"), "NUL")])
+def test_metadata_that_a_file_cannot_give_back_is_refused(result, update, message):
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        result.with_metadata(**update)
+
+
+def test_with_metadata_rebuilds_info_and_round_trips(result, tmp_path):
+    from auvtrack.sim import SimulationResult
+
+    r = result.with_metadata(dt=0.01, note="n", seed=np.int64(3), flag=True)
+    assert r.info.dt == 0.01 and r.metadata["seed"] == 3 and type(r.metadata["seed"]) is int
+    r.save(tmp_path / "r.nc")
+    back = SimulationResult.load(tmp_path / "r.nc")
+    assert back.info.dt == r.info.dt and {k: back.metadata[k] for k in ("note", "seed", "flag")} == \
+        {"note": "n", "seed": 3, "flag": True}
+
+
+# -- library messages ----------------------------------------------------------------------------
+def test_messages_name_the_argument_given():
+    from auvtrack.control import SaturatedPotential
+    from auvtrack.control.baselines import EulerPIDController
+    from auvtrack.geometry import cross
+    from auvtrack.trajectories import helix_with_attitude
+
+    with pytest.raises(ParameterError, match=r"^speed / radius: 0.4 m/s on a radius of 5e-324 m"):
+        helix_with_attitude(radius=5e-324)
+    with pytest.raises(AuvtrackError, match=r"^pole_att: expected a pole in \[0.0001, 10000\]"):
+        EulerPIDController.default_gains(A.load_vehicle("bluerov2_heavy"), pole_att=5e-324)
+    with pytest.raises(AuvtrackError, match=r"for_force_bound.force: 5e-324 N"):
+        SaturatedPotential.for_force_bound(5e-324, 20.0)
+    with pytest.raises(DimensionError, match=r"cross: a: expected shape \(\.\.\., 3\), got \(2, 4\)"):
+        cross(np.ones((2, 4)), np.ones((2, 4)))  # the 4th column had been dropped silently
+    with pytest.raises(DimensionError, match=r"do not broadcast"):
+        cross(np.ones((2, 3)), np.ones((3, 3)))
+
+
+@pytest.mark.parametrize("kind", ["euler_pid", "quaternion", "sliding_mode", "open_loop"])
+def test_rival_rate_bounds_check_plant_and_speed(kind):
+    from auvtrack.control.baselines import CONTROLLERS
+
+    veh = A.load_vehicle("bluerov2_heavy")
+    ctl = CONTROLLERS[kind].default_gains(veh)
+    assert ctl.rate_bound(veh, 1.0) > 0
+    with pytest.raises(ConfigError, match=r"rate_bound: plant: expected a VehicleParams"):
+        ctl.rate_bound(None)
+    with pytest.raises(ParameterError, match=r"rate_bound: speed_scale"):
+        ctl.rate_bound(veh, 10 ** 400)
+
+
+def test_compensator_methods_check_their_arguments():
+    import auvtrack.control as C
+    import auvtrack.disturbances as D
+
+    veh = A.load_vehicle("bluerov2_heavy")
+    im = D.InternalModel(D.ConingChannel(P=np.eye(3) * 0.01, estimate0=[5.0, -3.0, 2.0]),
+                         D.ConingChannel(P=1.0, estimate0=[0, 0, 0.2], eps=0.05, name="torque"))
+    Z3, E3 = np.zeros(3), np.eye(3)
+    for comp in (C.PaperRejection(im), C.ObserverCompensation(C.MomentumObserver(veh, 2.0, 2.0))):
+        xi = comp.initial_state(Z3, E3, Z3, Z3)
+        name = type(comp).__name__
+        with pytest.raises(DimensionError, match=rf"{name}.derivative: xi: expected shape \({comp.size},\)"):
+            comp.derivative(0.0, xi[:-1], Z3, E3, Z3, Z3, Z3, Z3)
+        with pytest.raises(ConfigError, match=rf"{name}.output: t"):
+            comp.output(None, xi, Z3, E3, Z3, Z3)
+        with pytest.raises(ConfigError, match=r"vbar_weights: gains: expected a GeometricGains"):
+            comp.vbar_weights(None)
+    for call in (lambda: im.force.rates(None, Z3), lambda: im.force.from_eta(None),
+                 lambda: im.force.ellipsoid_ratio([np.nan, 0, 0])):
+        with pytest.raises(AuvtrackError, match=r"^force\."):
+            call()
+
+
+# -- the report folder -------------------------------------------------------------------------
+def test_report_folder_checks_name_the_argument_and_keep_foreign_files(tmp_path):
+    from auvtrack.report import MARKER, check_output_folder
+    from auvtrack.report.build import _write_marker
+
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(ResultFileError, match=r"^out: "):
+        check_output_folder(tmp_path / "f")
+    with pytest.raises(ResultFileError, match=r"^--out: "):
+        check_output_folder(tmp_path / "f", "--out")
+    fake = tmp_path / "fake"
+    (fake / MARKER).mkdir(parents=True)  # a folder named like the marker is no report
+    (fake / "notes.txt").write_text("mine")
+    with pytest.raises(ResultFileError, match="is not an auvtrack report"):
+        check_output_folder(fake)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "report.html").write_text("r")
+    _write_marker(old)
+    assert check_output_folder(old) == old  # a report as written
+    (old / "notes.txt").write_text("mine")
+    with pytest.raises(ResultFileError, match="holds 1 file\\(s\\) the report did not write"):
+        check_output_folder(old)
