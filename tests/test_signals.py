@@ -210,3 +210,66 @@ def test_a_signal_in_the_burst_of_the_first_is_noted_not_raised():
     with pytest.raises(KeyboardInterrupt):
         raise_for_signal(signal.SIGINT, None)
     SIGNALS.reset()
+
+
+def test_the_signal_that_arrived_first_decides_though_python_runs_sigint_first():
+    """Two signals pending at once run their handlers in signal-number order (SIGINT 2
+    before SIGTERM 15): SIGTERM then SIGINT 1 ms apart ended 130 in 6 of 12 fuzz trials.
+    The wakeup-fd pipe keeps the arrival order; here it is written as the C handler does."""
+    import os
+
+    from auvtrack import _signal_order
+    from auvtrack.io.atomic import SIGNALS, Terminated, raise_for_signal
+
+    assert _signal_order.arm()
+    try:
+        SIGNALS.reset()
+        os.write(_signal_order._state["w"], bytes([signal.SIGTERM, signal.SIGINT]))
+        with pytest.raises(Terminated):
+            raise_for_signal(signal.SIGINT, None)  # SIGINT's handler runs first ...
+        assert SIGNALS.first == signal.SIGTERM  # ... but SIGTERM came first
+        raise_for_signal(signal.SIGTERM, None)  # the second, in the burst: only noted
+        SIGNALS.reset()  # a new command forgets what the pipe holds
+        os.write(_signal_order._state["w"], bytes([signal.SIGTERM]))
+        SIGNALS.reset()
+        with pytest.raises(KeyboardInterrupt):
+            raise_for_signal(signal.SIGINT, None)
+    finally:
+        SIGNALS.reset()
+        _signal_order.disarm()
+    assert not _signal_order._state and signal.set_wakeup_fd(-1) == -1  # given back
+
+
+def test_sigterm_then_sigint_one_ms_apart_exits_143(tmp_path):
+    """``plot`` spends its time in matplotlib's C code, where both signals become pending
+    (the fuzz case: 6 of 12 exits were 130)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import numpy as np
+
+    import auvtrack
+    from auvtrack.trajectories import StationKeeping
+
+    veh = auvtrack.load_vehicle("bluerov2_heavy")
+    ctrl = auvtrack.GeometricController(veh, auvtrack.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+    auvtrack.simulate(veh, ctrl, StationKeeping(np.zeros(3)), auvtrack.VehicleState.make(p_n=[0.5, 0, 0]),
+                      2.0).save(tmp_path / "r.nc")
+    src = str(Path(auvtrack.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=src, MPLBACKEND="Agg")
+    codes = []
+    for delay in (0.5, 0.7, 0.9, 1.1, 1.3, 1.5):
+        p = subprocess.Popen([sys.executable, "-m", "auvtrack", "plot", str(tmp_path / "r.nc"), "-o",
+                              str(tmp_path / "p.png")], env=env, stderr=subprocess.PIPE, text=True)
+        try:
+            p.wait(timeout=delay)
+        except subprocess.TimeoutExpired:
+            os.kill(p.pid, signal.SIGTERM)
+            os.kill(p.pid, signal.SIGINT)  # at once: both pending when Python next checks
+        err = p.communicate(timeout=60)[1]
+        codes.append(p.returncode)
+        assert "Traceback" not in err, err
+    assert set(codes) <= {0, 143} and 143 in codes, codes
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]

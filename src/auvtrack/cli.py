@@ -549,7 +549,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .io.atomic import SIGNALS, raise_for_signal
 
     # the handlers first, before numpy loads: a signal from here on is exit 130/143, no traceback
+    from ._signal_order import arm, disarm
+
     main_thread = threading.current_thread() is threading.main_thread()
+    armed = arm()  # the arrival order of two signals (the first decides the exit code)
     SIGNALS.reset()
     old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     try:
@@ -557,6 +560,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        if armed:
+            disarm()
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -20,6 +20,9 @@ def _end_at_once(signum, frame):  # pragma: no cover - runs in the signalled pro
     atomic = sys.modules.get("auvtrack.io.atomic")
     if atomic is not None and atomic.SIGNALS.first is not None:
         return  # the command has ended on an earlier signal: its exit code stands (a late one changes nothing)
+    from ._signal_order import first_arrived
+
+    signum = first_arrived(signum)  # SIGTERM then SIGINT: Python runs SIGINT's handler first
     os.write(2, _MESSAGES.get(signum, b""))
     os._exit(128 + signum)
 
@@ -27,6 +30,9 @@ def _end_at_once(signum, frame):  # pragma: no cover - runs in the signalled pro
 def console_main(argv=None) -> None:
     """Install the provisional handlers, then run :func:`auvtrack.cli.console_main`."""
     if threading.current_thread() is threading.main_thread():
+        from ._signal_order import arm
+
+        arm()
         for s in _MESSAGES:
             signal.signal(s, _end_at_once)
     from .cli import console_main as run

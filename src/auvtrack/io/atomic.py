@@ -29,6 +29,8 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator
 
+from .._signal_order import drain, first_arrived
+
 __all__ = ["Terminated", "deferred_signals", "atomic_write", "AtomicFile", "sweep_stale_temp_files",
            "raise_terminated", "raise_for_signal", "check_interrupted", "SIGNALS", "STALE_AFTER_S"]
 
@@ -56,11 +58,12 @@ class _SignalLedger:
         self.first_time = 0.0
 
     def note(self, signum: int) -> None:
-        if self.first is None:
-            self.first = int(signum)
+        if self.first is None:  # the signal that arrived first, not the first handler Python ran
+            self.first = first_arrived(int(signum))
             self.first_time = time.monotonic()
 
     def reset(self) -> None:
+        drain()
         self.first = None
         self.first_time = 0.0
 
@@ -83,6 +86,7 @@ def raise_for_signal(signum, frame) -> None:
     SIGNALS.note(signum)
     if again and time.monotonic() - SIGNALS.first_time < SIGNAL_BURST_S:
         return
+    signum = SIGNALS.first if not again else signum  # a SIGTERM that came first, though SIGINT's handler runs first
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated(signum)
@@ -108,9 +112,10 @@ class _Pending:
         self.signum: int | None = None
 
     def __call__(self, signum, frame) -> None:
+        fresh = SIGNALS.first is None
         SIGNALS.note(signum)
         if self.signum is None:
-            self.signum = signum
+            self.signum = SIGNALS.first if fresh else signum
 
 
 @contextlib.contextmanager
