@@ -315,6 +315,8 @@ def test_wrong_paths_do_not_fall_back_to_bundled_files(tmp_path):
     (["--figure", "{d}/fig.txt"], EXIT_CONFIG, r"fig\.txt"),
     (["--figure", "{d}/fig"], EXIT_CONFIG, r"no suffix"),
     (["--figure", "{d}/r.png", "--results", "{d}/r.png"], EXIT_CONFIG, r"same file as the results file"),
+    (["--results", "{d}/r.txt"], EXIT_CONFIG, r"expected a file name ending in one of \.nc, \.nc4 .*got '\.txt'"),
+    (["--results", "{d}/r"], EXIT_CONFIG, r"got no suffix"),
     (["--results", "{d}/missing/r.nc"], EXIT_IO, r"results file .*folder .*missing.* does not exist"),
     (["--results", "{d}"], EXIT_IO, r"results file .*is a directory"),
     (["--figure", "{d}/missing/f.png"], EXIT_IO, r"figure .*does not exist"),

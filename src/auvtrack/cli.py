@@ -392,6 +392,10 @@ def _input_files(sc, scenario_arg) -> list[Path]:
     return found
 
 
+#: the names a results file may have (it is always netCDF-4, docs/results.md)
+RESULTS_FORMATS = {"nc": "netCDF-4", "nc4": "netCDF-4"}
+
+
 def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[Path] = ()) -> None:
     """Before any work: the results file and the figure can be written, in a format the
     figure backend knows, are not the same file, and are none of the run's ``inputs``."""
@@ -412,6 +416,11 @@ def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[P
             if out is not None and _same_path(out, src):
                 raise ConfigError(f"{what} {str(out)!r}: is a file this run reads ({str(src)!r}); writing it would "
                                   "destroy it: give another name")
+    suffix = results.suffix.lower().lstrip(".") if results is not None else "nc"
+    if suffix not in RESULTS_FORMATS:  # netCDF-4 under a .txt name ("--results r.txt") had been written silently
+        raise ConfigError(f"results file {str(results)!r}: expected a file name ending in one of "
+                          f"{', '.join('.' + k for k in RESULTS_FORMATS)} (the file is netCDF-4), got "
+                          + (f"'.{suffix}'" if suffix else "no suffix"))
 
 
 def _has_disturbances(result) -> bool:

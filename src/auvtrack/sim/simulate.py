@@ -124,13 +124,24 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
     """:func:`check_step_sizes` for a run from ``initial`` on ``trajectory``: the speed
     scale is the reference's speed at t = 0 plus the initial speed plus 0.5 m/s."""
     ref0 = trajectory.sample(0.0)
-    speed = float(np.linalg.norm(ref0.nu_r0) + np.linalg.norm(initial.nu_b) + 0.5)
+    u_ref, u_init = float(np.linalg.norm(ref0.nu_r0)), float(np.linalg.norm(initial.nu_b))
+    speed = u_ref + u_init + 0.5
     sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
     fastest = max(sources, key=sources.get) if sources else None
-    check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
-                     compensator.rate_bound() if compensator is not None else 0.0,
-                     float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
-                     compensator_source=fastest)
+    try:
+        check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
+                         compensator.rate_bound() if compensator is not None else 0.0,
+                         float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
+                         compensator_source=fastest)
+    except StabilityError as exc:
+        if "speed scale" not in str(exc):
+            raise
+        # say where the speed comes from: a 1 m offset from a frame turning at 100 rad/s starts at 100 m/s
+        w_r = float(np.linalg.norm(ref0.omega_r))
+        turning = (f"; the initial velocity includes Omega_r x x, the motion of the initial offset with the "
+                   f"reference frame turning at |Omega_r| = {w_r:.3g} rad/s" if u_init > u_ref and w_r > 0 else "")
+        raise StabilityError(f"{exc}. The speed scale is |nu_r0(0)| = {u_ref:.3g} m/s + |initial nu_b| = "
+                             f"{u_init:.3g} m/s + 0.5 m/s{turning}") from None
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:

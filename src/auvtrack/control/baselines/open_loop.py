@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -120,8 +122,11 @@ def _body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams
 
 def check_rate_args(owner: str, plant, speed_scale) -> tuple[VehicleParams, float]:
     """The arguments of a controller's ``rate_bound(plant, speed_scale)``: a VehicleParams
-    and a speed [m/s, rad/s] that is a non-negative finite number."""
+    and a speed [m/s, rad/s] that is a non-negative number; ``inf`` passes (a speed of
+    1e308 m/s: the step checks then say that no step is stable)."""
     checks_params(owner, plant, "plant")
+    if isinstance(speed_scale, (float, np.floating)) and speed_scale == math.inf:
+        return plant, math.inf
     return plant, as_float(f"{owner}: speed_scale", speed_scale, nonnegative=True)
 
 
