@@ -366,6 +366,25 @@ def _quiet():
 
 # -- a chunk ------------------------------------------------------------------------------
 
+def _check_study(name: str, study) -> None:
+    """ConfigError unless ``study`` is a :class:`Study` whose sections have their types
+    (``model_copy(update=...)`` skips pydantic's validation)."""
+    from .study import SaddleSpec, StudyMeta, VarySpec
+
+    if not isinstance(study, Study):
+        raise ConfigError(f"{name}: expected a Study (auvtrack.studies.load_study), got {describe(study)}")
+    for key, ok, expected in (("study", isinstance(study.study, StudyMeta), "a StudyMeta ([study])"),
+                              ("base", isinstance(study.base, dict), "a table (the base scenario)"),
+                              ("vary", isinstance(study.vary, list) and all(isinstance(v, VarySpec)
+                                                                            for v in study.vary),
+                               "a list of VarySpec ([[vary]])"),
+                              ("saddles", study.saddles is None or isinstance(study.saddles, SaddleSpec),
+                               "None or a SaddleSpec ([saddles])")):
+        if not ok:
+            raise ConfigError(f"{name}.{key}: expected {expected}, got {describe(getattr(study, key))} (a Study "
+                              f"changed with model_copy(update=...), which skips validation?)")
+
+
 def _check_engine(engine) -> None:
     if not isinstance(engine, str) or engine not in ("auto", "compiled", "reference"):
         raise ConfigError(f"engine: expected 'auto', 'compiled' or 'reference', got {describe(engine)}")
@@ -378,8 +397,7 @@ def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads
     from ..sim.scenario import build_run
     from ..validation import as_int
 
-    if not isinstance(study, Study):
-        raise ConfigError(f"run_chunk: study: expected a Study (auvtrack.studies.load_study), got {describe(study)}")
+    _check_study("run_chunk: study", study)
     _check_engine(engine)
     if threads is not None:
         as_int("threads", threads, minimum=1)
@@ -560,6 +578,10 @@ def run_saddles(study: Study, engine: str = "auto") -> dict:
     from ..kernels.packing import RECORD_COLUMNS, pack_state
     from ..sim.scenario import build_run
 
+    _check_study("run_saddles: study", study)
+    _check_engine(engine)
+    if study.saddles is None or not study.saddles.enabled:
+        raise ConfigError("run_saddles: study: has no [saddles] section (or it is disabled)")
     meta = study.study
     cells = grid_cells(study)
     rows: dict[str, list] = {}
@@ -656,16 +678,22 @@ def _client(scheduler: str | None):
         raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
 
 
+def _store_attributes(study, meta, fp, fpn, compare: bool = False) -> dict:
+    """The root attributes of ``study``'s store; ``compare``: only those a resumed store must
+    have the same (not the description, the text or the version that wrote it)."""
+    a = {"study_name": meta.name, "runs": study.n_runs, "chunk_size": meta.chunk_size, "seed": meta.seed,
+         "study_fingerprint_numbers": fpn, "position_tolerance": meta.position_tolerance,
+         "attitude_tolerance_deg": meta.attitude_tolerance_deg}
+    if compare:
+        return a
+    return {**a, "description": meta.description, "study_fingerprint": fp, "study_toml": study.text,
+            "auvtrack_version": _version(), "status_codes": "0 completed, 1 diverged, 2 failed",
+            "path_codes": "0 reference (numpy simulate), 1 compiled (numba batch kernel)"}
+
+
 def _create_store(st, study, meta, fp, fpn) -> None:
     """A new store for ``study`` with its attributes and the run index."""
-    st.create(_groups(study), {"study_name": meta.name, "description": meta.description, "runs": study.n_runs,
-                               "chunk_size": meta.chunk_size, "seed": meta.seed, "study_fingerprint": fp,
-                               "study_fingerprint_numbers": fpn, "study_toml": study.text,
-                               "auvtrack_version": _version(),
-                               "status_codes": "0 completed, 1 diverged, 2 failed",
-                               "path_codes": "0 reference (numpy simulate), 1 compiled (numba batch kernel)",
-                               "position_tolerance": meta.position_tolerance,
-                               "attitude_tolerance_deg": meta.attitude_tolerance_deg},
+    st.create(_groups(study), _store_attributes(study, meta, fp, fpn),
               initial={"run": np.arange(study.n_runs, dtype="i8")})
 
 
@@ -684,8 +712,7 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
     from ..io.files import as_path
     from ..validation import as_bool, as_int
 
-    if not isinstance(study, Study):
-        raise ConfigError(f"study: expected a Study (auvtrack.studies.load_study), got {describe(study)}")
+    _check_study("study", study)
     _check_engine(engine)
     if progress is not None:
         as_bool("progress", progress)
@@ -708,15 +735,20 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
     if st.exists():
         if not path.is_dir():
             raise ResultFileError(f"store {str(path)!r}: exists and is not a folder")
-        st.check_compatible(fp, fpn, meta.chunk_size)
+        from .store import _layout_to_json
+
+        st.check_compatible(fp, fpn, meta.chunk_size, expected=_store_attributes(study, meta, fp, fpn, compare=True),
+                            layout=_layout_to_json(_groups(study)))
+        st.validate()  # attributes, layout and array metadata against each other: ResultFileError naming them
         st.clean_temporaries()
         if not (path / ".progress").is_dir():
             raise ResultFileError(f"store {str(path)!r}: its .progress folder is missing (the record of finished "
                                   f"chunks); remove the store and run the study again")
-        for k, what in sorted(st.incomplete_chunks(st.done_chunks()).items()):  # damaged: computed again
-            warnings.warn(f"store {str(path)!r}: chunk {k} is marked done but {what} is missing; it is computed "
-                          f"again", stacklevel=2)
-            st.forget(k)
+        # a chunk file missing or damaged (truncated...): computed again, to the same numbers
+        for key, what in sorted(st.incomplete_chunks(st.done_chunks(), st.is_done("saddles")).items()):
+            label = "the saddle runs are" if key == "saddles" else f"chunk {int(key[6:])} is"
+            warnings.warn(f"store {str(path)!r}: {label} marked done but {what}; computed again", stacklevel=2)
+            st.forget(key)
     else:
         try:
             _create_store(st, study, meta, fp, fpn)
@@ -749,6 +781,7 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
 
         messages.extend(res.pop("_messages", []))
         a, b = ranges[k]
+        res["run"] = np.arange(a, b, dtype="i8")  # also rewritten: a damaged run index is repaired with its chunk
         with deferred_signals():
             st.write(f"chunk-{k:06d}", "", a, res)
         computed += b - a

@@ -93,25 +93,75 @@ class StudyStore:
                                   f"{type(a).__name__}, expected a table)")
         return a
 
-    def check_compatible(self, fingerprint: str, numbers: str, chunk_size: int) -> None:
-        """The store holds this very study (same numbers and chunking), else an error."""
+    def check_compatible(self, fingerprint: str, numbers: str, chunk_size: int, expected: dict | None = None,
+                         layout: dict | None = None) -> None:
+        """The store holds this very study (same numbers and chunking), else an error.
+
+        ``expected``: the root attributes this study writes (``study_name``, ``runs``, ``seed``,
+        ...) and ``layout`` its ``.layout.json`` table: when the store's fingerprint is this
+        study's, an attribute or a layout that differs is damage (ResultFileError, naming it),
+        not another study. A store whose ``study_fingerprint_numbers`` and ``chunk_size`` are this
+        study's but whose ``study_fingerprint`` is not, is damaged too (the fingerprint is a
+        function of those)."""
         a = self.attrs()
         fmt = a.get("auvtrack_study_format")
-        if isinstance(fmt, int) and 0 < fmt < FORMAT_VERSION:
+        if _int(fmt) and 0 < fmt < FORMAT_VERSION:
             raise ResultFileError(f"store {str(self.path)!r}: written by an older auvtrack (study store format {fmt}, "
                                   f"this version writes {FORMAT_VERSION} with the thruster summaries); it is still "
                                   f"readable, but cannot be resumed: give another --out or remove it")
-        if fmt != FORMAT_VERSION:
-            raise ResultFileError(f"store {str(self.path)!r}: not an auvtrack study store (format "
-                                  f"{a.get('auvtrack_study_format')!r}); give another --out or remove it")
-        if a.get("study_fingerprint") == fingerprint:
+        self.check_format(a)
+        from .integrity import check_attributes
+
+        check_attributes(self.path, a, self.layout())
+        where = f"store {str(self.path)!r}"
+        if a["study_fingerprint"] == fingerprint:
+            for key, want in (expected or {}).items():
+                if a.get(key) != want:
+                    raise ResultFileError(f"{where}: attribute {key} = {describe(a.get(key))} contradicts its "
+                                          f"study_fingerprint {fingerprint}, which is this study's (with {key} = "
+                                          f"{describe(want)}); the store is damaged: remove it and run the study "
+                                          f"again")
+            if layout is not None and json.loads(json.dumps(layout)) != self._layout_json():
+                raise ResultFileError(f"{where}: .layout.json does not describe the study of its study_fingerprint "
+                                      f"{fingerprint} (this study); the store is damaged: remove it and run the "
+                                      f"study again")
             return
-        if a.get("study_fingerprint_numbers") == numbers:
-            raise ConfigError(f"--chunk-size: {chunk_size}, but the store {str(self.path)!r} was started with "
-                              f"chunk_size {a.get('chunk_size')}; resume with that (or remove the store)")
+        if a["study_fingerprint_numbers"] == numbers:
+            if a["chunk_size"] != chunk_size:
+                raise ConfigError(f"--chunk-size: {chunk_size}, but the store {str(self.path)!r} was started with "
+                                  f"chunk_size {a['chunk_size']}; resume with that (or remove the store)")
+            raise ResultFileError(f"{where}: attribute study_fingerprint = {a['study_fingerprint']!r} contradicts its "
+                                  f"study_fingerprint_numbers and chunk_size {chunk_size}, which are this study's "
+                                  f"(fingerprint {fingerprint}); the store is damaged: remove it and run the study "
+                                  f"again")
         raise ConfigError(f"store {str(self.path)!r}: holds another study (name {a.get('study_name')!r}, "
                           f"{a.get('runs')} runs, fingerprint {a.get('study_fingerprint_numbers')}); it is not "
                           f"resumed: give another --out or remove the store")
+
+    def check_format(self, a: dict, readable=(FORMAT_VERSION,)) -> None:
+        """``auvtrack_study_format`` is one of ``readable``, else a ResultFileError."""
+        fmt = a.get("auvtrack_study_format")
+        if "auvtrack_study_format" not in a:
+            raise ResultFileError(f"store {str(self.path)!r}: not an auvtrack study store (no attribute "
+                                  f"auvtrack_study_format); give another --out or remove it")
+        if not (_int(fmt) and fmt in readable):
+            newer = " (a newer auvtrack?)" if _int(fmt) and fmt > FORMAT_VERSION else ""
+            raise ResultFileError(f"store {str(self.path)!r}: not an auvtrack study store of format "
+                                  f"{' or '.join(map(str, readable))}: attribute auvtrack_study_format = "
+                                  f"{describe(fmt)}{newer}; give another --out or remove it")
+
+    def validate(self, readable=(FORMAT_VERSION,)) -> dict:
+        """Attributes, layout and every array's metadata checked against each other
+        (:mod:`.integrity`); returns the layout. ResultFileError (naming the attribute or
+        array) for a damaged store."""
+        from .integrity import check_attributes, check_metadata
+
+        a = self.attrs()
+        self.check_format(a, readable)
+        lay = self.layout()
+        check_attributes(self.path, a, lay)
+        check_metadata(self.path, lay, a)
+        return lay
 
     def create(self, groups: dict, attrs: dict, initial: dict[str, np.ndarray] | None = None) -> None:
         if self.path.exists():
@@ -135,38 +185,44 @@ class StudyStore:
                 shutil.rmtree(tmp, ignore_errors=True)
             raise
 
-    def layout(self) -> dict:
+    def _layout_json(self):
         try:
-            return _layout_from_json(json.loads((self.path / ".layout.json").read_text()))
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            return json.loads((self.path / ".layout.json").read_text())
+        except (OSError, ValueError) as exc:
             raise ResultFileError(f"store {str(self.path)!r}: damaged .layout.json ({exc}); remove the store "
                                   f"and run the study again") from None
 
-    def incomplete_chunks(self, done: set[int]) -> dict[int, str]:
-        """The chunks marked done whose files are not all there (a file removed or replaced by
-        a folder): ``{chunk: first missing file}``. An array no done chunk has written (one
-        written only at creation) is not asked for; a missing array folder is an error."""
-        if not done:
-            return {}
-        n, chunk, variables, _ = self.layout()[""]
-        missing: dict[int, str] = {}
-        for v in variables:
-            folder = self.path / v.name
-            if not folder.is_dir():
-                raise ResultFileError(f"store {str(self.path)!r}: array {v.name!r} is missing; remove the store "
-                                      f"and run the study again")
-            tail = ".0" * len(v.tail)
-            have = {k for k in done if (folder / f"{k}{tail}").is_file()}
-            if not have:  # not one of the chunks' arrays
-                continue
-            for k in done - have:
-                missing.setdefault(k, f"{v.name}/{k}{tail}")
-        return missing
+    def layout(self) -> dict:
+        """The groups of ``.layout.json``: ``{'' | 'saddles': (length, chunk, [Var], attrs)}``."""
+        d = self._layout_json()
+        try:
+            out = _layout_from_json(d)
+            problem = _layout_problem(out)
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            problem = f"{type(exc).__name__}: {exc}"
+        if problem:
+            raise ResultFileError(f"store {str(self.path)!r}: damaged .layout.json ({problem}); remove the store "
+                                  f"and run the study again") from None
+        return out
 
-    def forget(self, chunk: int) -> None:
-        """Remove a chunk's marker, so that the chunk is computed again."""
+    def incomplete_chunks(self, done: set[int], saddles_done: bool = False) -> dict[str, str]:
+        """The finished chunks whose files are not all there or damaged (a file removed,
+        truncated; :func:`.integrity.damaged_chunks`): ``{marker key: 'file: why'}`` (``chunk-K``
+        of the runs, ``saddles`` for the saddle group). A missing array folder, or a chunk
+        file that is a folder, is an error."""
+        from .integrity import damaged_chunks
+
+        lay = self.layout()
+        out = {f"chunk-{k:06d}": why for k, why in damaged_chunks(self.path, lay, "", done).items()}
+        if saddles_done and "saddles" in lay:
+            for why in damaged_chunks(self.path, lay, "saddles", {0}).values():
+                out["saddles"] = why
+        return out
+
+    def forget(self, key: str) -> None:
+        """Remove a marker (``chunk-K``, ``saddles``), so that its runs are computed again."""
         with contextlib.suppress(FileNotFoundError):
-            self._marker(f"chunk-{chunk:06d}").unlink()
+            self._marker(key).unlink()
 
     # -- progress ---------------------------------------------------------------------
     def _marker(self, key: str) -> Path:
@@ -219,6 +275,15 @@ class StudyStore:
         try:
             dest = self.path / group if group else self.path
             moves = []
+            where = f"{group}/" if group else ""
+            for name in arrays:  # checked before any file is moved: a failed write leaves the store as it was
+                meta = self._array_meta(group, name)
+                for k in range(start // meta[1][0], -(-(start + len(arrays[name])) // meta[1][0])):
+                    ck = ".".join([str(k)] + ["0"] * (len(meta[1]) - 1))
+                    if (dest / name / ck).is_dir() or not (dest / name).is_dir():
+                        what = "is a folder" if (dest / name / ck).is_dir() else "has no array folder"
+                        raise ResultFileError(f"store {str(self.path)!r}: chunk file {where}{name}/{ck} {what}; "
+                                              f"nothing of {key} was written (remove it, or the store)")
             for name, data in arrays.items():
                 tmp.mkdir(exist_ok=True)
                 for ck, blob in _encoded_chunks(name, self._array_meta(group, name), start, data):
@@ -296,6 +361,27 @@ def _layout_to_json(groups):
             for g, (n, c, vs, ga) in groups.items()}
 
 
+def _int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _layout_problem(lay: dict) -> str | None:
+    """What is wrong with a layout read from ``.layout.json`` (None: nothing)."""
+    if "" not in lay:
+        return "no root group"
+    for g, (n, c, vs, ga) in lay.items():
+        if g not in ("", *GROUPS):
+            return f"unknown group {g!r}"
+        if not (_int(n) and n >= 1 and _int(c) and c >= 1) or not isinstance(ga, dict) or not vs:
+            return f"group {g!r}: length {n!r}, chunk {c!r}, {len(vs)} arrays"
+        for v in vs:
+            if not (isinstance(v.name, str) and v.name and "/" not in v.name and not v.name.startswith(".")) \
+                    or not all(_int(t) and t >= 1 for t in v.tail) or len(v.dims) != 1 + len(v.tail):
+                return f"group {g!r}: array {v.name!r}"
+            np.dtype(v.dtype)
+    return None
+
+
 def _layout_from_json(d):
     out = {}
     for g, (n, c, vs, ga) in d.items():
@@ -319,12 +405,20 @@ def open_results(path: str | Path, group: str | None = None, completed_only: boo
 
     p = as_path("store", path, error=InputFileError, kind="folder")
     completed_only = as_bool("completed_only", completed_only)
-    if group is not None and group not in GROUPS:
+    if group is not None and (not isinstance(group, str) or group not in GROUPS):
         raise ConfigError(f"group: expected None or one of {GROUPS}, got {describe(group)}")
     if not (p / ".zattrs").is_file():
         raise ResultFileError(f"store {str(p)!r}: not a study store (no .zattrs)")
     if group is not None and not (p / group / ".zgroup").is_file():
         raise ResultFileError(f"store {str(p)!r}: has no {group!r} group (the study has no saddle runs)")
+    from .integrity import damaged_chunks
+
+    st = StudyStore(p)
+    lay = st.validate(readable=tuple(range(1, FORMAT_VERSION + 1)))
+    done = {"": st.done_chunks(), "saddles": {0} if st.is_done("saddles") else set()}
+    for g in lay:
+        for k, why in sorted(damaged_chunks(p, lay, g, done.get(g, set()), present=True).items()):
+            raise ResultFileError(f"store {str(p)!r}: chunk file {why}; resume the sweep to compute it again")
     try:
         ds = xr.open_zarr(str(p), group=group, consolidated=True)
     except Exception as exc:  # noqa: BLE001 - a damaged store: zarr and xarray raise many kinds
