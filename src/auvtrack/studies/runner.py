@@ -747,7 +747,7 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
         # a chunk file missing or damaged (truncated...): computed again, to the same numbers
         for key, what in sorted(st.incomplete_chunks(st.done_chunks(), st.is_done("saddles")).items()):
             label = "the saddle runs are" if key == "saddles" else f"chunk {int(key[6:])} is"
-            warnings.warn(f"store {str(path)!r}: {label} marked done but {what}; computed again", stacklevel=2)
+            warnings.warn(f"store {str(path)!r}: {label} marked done but {what}; it is computed again", stacklevel=2)
             st.forget(key)
     else:
         try:
