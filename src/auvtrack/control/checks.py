@@ -131,10 +131,20 @@ def check_protocol_call(owner: str, t: Any, meas: Any, ref: Any, xi: Any = None,
     ``demand(t, meas, ref, xi, ...)``, ``derivative(t, meas, ref, xi)``): ``t`` a time [s],
     ``meas`` a measurement, ``ref`` a ReferenceSample and, with ``size``, ``xi`` of shape
     ``(size,)``. Returns ``(meas, ref, xi)`` checked (``xi`` None without ``size``)."""
+    global _last_checked
     time(owner, t)
-    meas = measurement(owner, meas)
-    ref = reference(owner, ref)
+    last_meas, last_ref = _last_checked
+    if meas is not last_meas or ref is not last_ref:  # the loop passes one (meas, ref) to every stage
+        meas, ref = measurement(owner, meas), reference(owner, ref)
+        _last_checked = (meas, ref)  # kept alive, so identity cannot be an id reused by a new object
     return meas, ref, (None if size is None else controller_state(owner, xi, size))
+
+
+#: the last (meas, ref) pair :func:`check_protocol_call` accepted: within a control period
+#: the loop hands the same tuple and sample to ``demand`` and to each stage's ``derivative``
+#: (tuples are immutable; a float array keeps its dtype, and reshaping one in place is not
+#: a protocol anyone follows)
+_last_checked: tuple = (None, None)
 
 
 def compensator_call(owner: str, t: Any, xi: Any, size: int, state: tuple) -> tuple:

@@ -39,7 +39,8 @@ from .checks import check_protocol_call
 from .errors import TrackingErrors, _tracking_errors
 from .gains import GeometricGains, check_gains, morse_gradient_max
 from ..validation import as_float, real_array, shaped_array
-from .lyapunov import (_dissipation_rate, _lyapunov_function, attitude_potential_argument, dissipation_rate,
+from .lyapunov import (_dissipation_rate, _lyapunov_function, _lyapunov_rate, attitude_potential_argument,
+                       dissipation_rate,
                        lyapunov_function, lyapunov_rate)
 
 __all__ = ["morse_gradient", "geometric_control", "ControlOutput", "GeometricController", "GeometricCertificate",
@@ -312,7 +313,11 @@ class GeometricCertificate:
         return _dissipation_rate(checks.errors("GeometricCertificate.dissipation", err), self.gains)
 
     def rate(self, err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref) -> float:
-        return lyapunov_rate(err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref, self.M, self.J, self.gains)
+        err = checks.errors("GeometricCertificate.rate", err)
+        return _lyapunov_rate(err, *(checks.array("GeometricCertificate.rate", n, a, s) for n, a, s in (
+            ("R_nb", R_nb, (3, 3)), ("nu_b", nu_b, (3,)), ("omega_b", omega_b, (3,)), ("dp_n", dp_n, (3,)),
+            ("dnu_b", dnu_b, (3,)), ("domega_b", domega_b, (3,)))),
+            checks.reference("GeometricCertificate.rate", ref), self.M, self.J, self.gains)
 
 
 def _state_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:

@@ -86,6 +86,11 @@ def lyapunov_rate(
     R_nb, M, J = (checks.array(fn, n, a, (3, 3)) for n, a in (("R_nb", R_nb), ("M", M), ("J", J)))
     nu_b, omega_b, dp_n, dnu_b, domega_b = (checks.array(fn, n, a, (3,)) for n, a in (
         ("nu_b", nu_b), ("omega_b", omega_b), ("dp_n", dp_n), ("dnu_b", dnu_b), ("domega_b", domega_b)))
+    return _lyapunov_rate(err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref, M, J, gains)
+
+
+def _lyapunov_rate(err, R_nb, nu_b, omega_b, dp_n, dnu_b, domega_b, ref, M, J, gains) -> float:
+    """:func:`lyapunov_rate` on checked arguments (the recorder's path)."""
     x, Q, v, w = err.x, err.Q, err.v, err.w
     R_r = ref.R_nr
     dx = -cross(ref.omega_r, x) + R_r.T @ (dp_n - R_r @ ref.nu_r0)
