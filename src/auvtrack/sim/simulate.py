@@ -31,7 +31,7 @@ from ..actuators import IdealActuation
 from ..control.errors import tracking_errors
 from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, describe
 from ..geometry import rotation_angle
-from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step
+from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
 from ..trajectories.base import Trajectory
@@ -113,9 +113,11 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
 
 def _rate(name: str, value) -> float:
     """A rate [1/s] or speed [m/s]: a non-negative number, ``inf`` allowed (a zero time constant)."""
-    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, (bool, np.bool_)) \
-            and float(value) == math.inf:
+    if isinstance(value, (float, np.floating)) and value == math.inf:  # float(10**400) overflows: not here
         return math.inf
+    if type(value) is int and abs(value) >= 2 ** 1024:  # as float() rounds it: an OverflowError
+        raise ParameterError(f"check_step_sizes: {name}: expected a non-negative number (float inf allowed), got an "
+                             f"integer beyond the float range ({len(str(abs(value)))} digits)")
     return as_float(name, value, nonnegative=True)
 
 

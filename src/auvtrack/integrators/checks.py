@@ -1,0 +1,86 @@
+"""Entry checks of the integrators: each bad argument is an auvtrack error naming the
+function, the argument, the value and what was expected (issue 7: no bare exception, no
+hang). Values that pass are returned unchanged in number (a rotation is not re-projected,
+so results stay bit for bit)."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
+from ..geometry import is_rotation
+from ..validation import as_float, as_int, real_array
+
+__all__ = ["MAX_FIXED_STEPS", "ROTATION_TOL", "check_field", "check_real", "check_steps", "check_rotation",
+           "check_state_vector"]
+
+#: steps of one ``integrate_fixed`` call at most: 1e7 numpy RKMK4 steps are already minutes
+MAX_FIXED_STEPS = 10_000_000
+
+#: how far from SO(3) a given rotation may be (max |R^T R - I| and |det R - 1|); the
+#: tolerance of :func:`auvtrack.validation.as_rotation`
+ROTATION_TOL = 1e-6
+
+
+def check_field(fn: str, field: Any) -> None:
+    """``field(t, R, z) -> (omega, dz)`` must be callable (a class is not a field)."""
+    if isinstance(field, type) or not callable(field):
+        raise ArgumentTypeError(f"{fn}: field: expected a vector field field(t, R, z) -> (omega, dz), "
+                                f"got {describe(field)}")
+
+
+def check_real(fn: str, name: str, value: Any, *, positive: bool = False) -> float:
+    """A finite (optionally positive) real number: a string, a bool or an object is an
+    ArgumentTypeError, NaN, inf, 10**400 or a sign out of range a ParameterError."""
+    if type(value) is float and math.isfinite(value) and (value > 0.0 or not positive):
+        return value  # the per-step path
+    if isinstance(value, (bool, np.bool_)) or not (
+            isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0
+                                                and value.dtype.kind in "iuf")):
+        what = "a positive finite number" if positive else "a finite number"
+        raise ArgumentTypeError(f"{fn}: {name}: expected {what}, got {describe(value)}")
+    return as_float(f"{fn}: {name}", value, positive=positive)
+
+
+def check_steps(fn: str, n_steps: Any, *, name: str = "n_steps", maximum: int = MAX_FIXED_STEPS) -> int:
+    """A count in ``[0, maximum]`` (an int, not 2.0 or True)."""
+    if isinstance(n_steps, (bool, np.bool_)) or not isinstance(n_steps, numbers.Integral):
+        raise ArgumentTypeError(f"{fn}: {name}: expected an integer >= 0 and <= {maximum}, got {describe(n_steps)}")
+    return as_int(f"{fn}: {name}", n_steps, minimum=0, maximum=maximum)
+
+
+def check_rotation(fn: str, name: str, R: Any) -> NDArray[np.float64]:
+    """``R`` as a (3, 3) float array that is a rotation to :data:`ROTATION_TOL`; a float
+    ndarray is returned as it is (no copy, no re-projection: the numbers stay exact)."""
+    if not (type(R) is np.ndarray and R.shape == (3, 3) and R.dtype == np.float64):
+        try:
+            R = real_array(R)
+        except TypeError:
+            raise ArgumentTypeError(f"{fn}: {name}: expected a 3x3 rotation matrix, got {describe(R)}") from None
+        if R.shape != (3, 3):
+            raise DimensionError(f"{fn}: {name}: expected a 3x3 rotation matrix, got shape {R.shape}")
+    if not is_rotation(R, atol=ROTATION_TOL):
+        raise ParameterError(f"{fn}: {name}: expected a 3x3 rotation matrix (R^T R = I and det R = +1 to "
+                             f"{ROTATION_TOL:g}), got {describe(R.tolist())}")
+    return R
+
+
+def check_state_vector(fn: str, name: str, z: Any) -> NDArray[np.float64]:
+    """``z`` as a 1-D float array of finite numbers (any length, 0 included); a float
+    ndarray is returned as it is."""
+    if not (type(z) is np.ndarray and z.ndim == 1 and z.dtype == np.float64):
+        try:
+            z = real_array(z)
+        except TypeError:
+            raise ArgumentTypeError(f"{fn}: {name}: expected a 1-D array of finite numbers, "
+                                    f"got {describe(z)}") from None
+        if z.ndim != 1:
+            raise DimensionError(f"{fn}: {name}: expected a 1-D array of finite numbers, got shape {z.shape}")
+    if not np.all(np.isfinite(z)):
+        raise ParameterError(f"{fn}: {name}: expected finite numbers, got {describe(z.tolist())}")
+    return z
