@@ -295,3 +295,21 @@ def test_path_figure_stride_beyond_the_run_draws_one_frame(short_run):
 
     assert _frame_indices(31, 10**400, 15).tolist() == _frame_indices(31, 31, 15).tolist() == [0]
     plt.close(path_3d_figure(short_run, frames_every=10**400))
+
+
+def test_fast_rotation_test_agrees_with_geometry_is_rotation(rng):
+    """The per-call test of rkmk4_step (plain floats) decides as geometry.is_rotation at
+    the same tolerance: Haar rotations, perturbations below and above 1e-6, reflections,
+    a non-finite entry."""
+    from auvtrack.geometry import is_rotation, random_rotations
+    from auvtrack.integrators.checks import ROTATION_TOL, _is_rotation
+
+    Rs = random_rotations(100, rng)
+    cases = (list(Rs) + [Q + 1e-8 * rng.standard_normal((3, 3)) for Q in Rs]
+             + [Q + 1e-5 * rng.standard_normal((3, 3)) for Q in Rs] + [-Q for Q in Rs])
+    bad = Rs[0].copy()
+    bad[1, 2] = np.inf
+    cases.append(bad)
+    got = [_is_rotation(Q) for Q in cases]
+    assert got == [is_rotation(Q, atol=ROTATION_TOL) for Q in cases]
+    assert sum(got) == 200  # the exact and the slightly perturbed ones, no other

@@ -13,7 +13,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
-from ..geometry import is_rotation
 from ..validation import as_float, as_int, real_array
 
 __all__ = ["MAX_FIXED_STEPS", "ROTATION_TOL", "check_field", "check_real", "check_steps", "check_rotation",
@@ -64,10 +63,23 @@ def check_rotation(fn: str, name: str, R: Any) -> NDArray[np.float64]:
             raise ArgumentTypeError(f"{fn}: {name}: expected a 3x3 rotation matrix, got {describe(R)}") from None
         if R.shape != (3, 3):
             raise DimensionError(f"{fn}: {name}: expected a 3x3 rotation matrix, got shape {R.shape}")
-    if not is_rotation(R, atol=ROTATION_TOL):
+    if not _is_rotation(R):
         raise ParameterError(f"{fn}: {name}: expected a 3x3 rotation matrix (R^T R = I and det R = +1 to "
                              f"{ROTATION_TOL:g}), got {describe(R.tolist())}")
     return R
+
+
+def _is_rotation(R: NDArray[np.float64]) -> bool:
+    """``geometry.is_rotation(R, ROTATION_TOL)`` for one (3, 3) float array in plain
+    floats (4 us instead of 15: rkmk4_step checks it at every call): every entry finite,
+    max |R^T R - I| and |det R - 1| within the tolerance."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    if not math.isfinite(a + b + c + d + e + f + g + h + i):  # NaN or inf anywhere
+        return False
+    err = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
+              abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return err <= ROTATION_TOL and abs(det - 1.0) <= ROTATION_TOL
 
 
 def check_state_vector(fn: str, name: str, z: Any) -> NDArray[np.float64]:
@@ -81,6 +93,6 @@ def check_state_vector(fn: str, name: str, z: Any) -> NDArray[np.float64]:
                                     f"got {describe(z)}") from None
         if z.ndim != 1:
             raise DimensionError(f"{fn}: {name}: expected a 1-D array of finite numbers, got shape {z.shape}")
-    if not np.all(np.isfinite(z)):
+    if not np.isfinite(z).all():
         raise ParameterError(f"{fn}: {name}: expected finite numbers, got {describe(z.tolist())}")
     return z
