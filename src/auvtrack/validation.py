@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ConfigError, DimensionError, ParameterError, describe
+from .errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
@@ -46,6 +46,36 @@ def real_array(value: Any) -> NDArray[np.float64]:
 def _holds_bool(value) -> bool:
     """A bool anywhere in nested lists/tuples (only int-typed nestings are scanned)."""
     return any(isinstance(v, (bool, np.bool_)) or (isinstance(v, (list, tuple)) and _holds_bool(v)) for v in value)
+
+
+def _bad_option(fn: str, name: str, option: str, value: Any, what: str):
+    """The ArgumentTypeError of a helper called with a malformed option (a programming
+    error of the caller, not a bad value of ``name``)."""
+    raise ArgumentTypeError(f"validation.{fn}({name!r}): {option}: expected {what}, got {describe(value)}")
+
+
+def _flag(fn: str, name: str, option: str, value: Any) -> bool:
+    """An option flag: True or False (numpy's too); the slow path of the identity tests."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    _bad_option(fn, name, option, value, "True or False")
+
+
+def _count_option(fn: str, name: str, option: str, value: Any, *, optional: bool = False) -> int | None:
+    """An integer option (None too when ``optional``); the slow path of ``type(v) is int``."""
+    if value is None and optional:
+        return None
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        return int(value)
+    _bad_option(fn, name, option, value, "an integer or None" if optional else "an integer")
+
+
+def _bound_option(fn: str, name: str, option: str, value: Any) -> None:
+    """A time bound of :func:`check_time` that would not compare: the error path only."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        return
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        _bad_option(fn, name, option, value, "a real number (a time in s)")
 
 
 def shaped_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool = False) -> NDArray[np.float64]:
@@ -81,7 +111,14 @@ def readonly(a: Any) -> NDArray[np.float64]:
 
 def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
              nonzero: bool = False) -> float:
-    """A finite float, optionally positive / non-negative / non-zero."""
+    """A finite float, optionally positive / non-negative / non-zero (flags: True or
+    False, else an ArgumentTypeError naming the flag)."""
+    if positive is not False and positive is not True:  # identity tests: the value path stays fast
+        positive = _flag("as_float", name, "positive", positive)
+    if nonnegative is not False and nonnegative is not True:
+        nonnegative = _flag("as_float", name, "nonnegative", nonnegative)
+    if nonzero is not False and nonzero is not True:
+        nonzero = _flag("as_float", name, "nonzero", nonzero)
     if positive:
         what = "a positive finite number"
     elif nonnegative:
@@ -109,6 +146,12 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
 def as_vector(name: str, value: Any, size: int = 3, *, unit: bool = False) -> NDArray[np.float64]:
     """A finite read-only vector of length ``size``; with ``unit=True`` it is normalised
     (a zero vector is rejected)."""
+    if type(size) is not int or size < 0:
+        size = _count_option("as_vector", name, "size", size)
+        if size < 0:
+            _bad_option("as_vector", name, "size", size, "an integer >= 0")
+    if unit is not False and unit is not True:
+        unit = _flag("as_vector", name, "unit", unit)
     try:
         arr = real_array(value)
     except (TypeError, ValueError):
@@ -144,9 +187,14 @@ def as_rotation(name: str, value: Any) -> NDArray[np.float64]:
 def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
     """``t`` as a float, rejecting values outside ``[t_min, t_max]`` (or non-finite)."""
     x = as_float(name, t) if not isinstance(t, float) else t  # "1" and True are no times
-    if not (t_min <= x <= t_max):  # also rejects NaN
-        raise ConfigError(f"{name}: expected a time in [{t_min:g}, {t_max:g}] s, got {describe(t)}")
-    return x
+    try:  # zero cost unless the bounds do not compare (None, "0", an array): no check on the value path
+        if t_min <= x <= t_max:  # also rejects NaN
+            return x
+    except (TypeError, ValueError):
+        pass
+    _bound_option("check_time", name, "t_min", t_min)
+    _bound_option("check_time", name, "t_max", t_max)
+    raise ConfigError(f"{name}: expected a time in [{t_min:g}, {t_max:g}] s, got {describe(t)}")
 
 
 def as_seed(name: str, value: Any) -> int:
@@ -169,6 +217,10 @@ def as_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | 
     lo = "" if minimum is None else f" >= {minimum}"
     hi = "" if maximum is None else f"{' and' if lo else ''} <= {maximum}"
     what = f"an integer{lo}{hi}"
+    if minimum is not None and type(minimum) is not int:
+        minimum = _count_option("as_int", name, "minimum", minimum, optional=True)
+    if maximum is not None and type(maximum) is not int:
+        maximum = _count_option("as_int", name, "maximum", maximum, optional=True)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
     if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
@@ -187,6 +239,10 @@ def as_text(name: str, value: Any, *, nonempty: bool = True) -> str:
 def as_series(name: str, value: Any, *, min_length: int = 1, increasing: bool = False) -> NDArray[np.float64]:
     """A read-only 1-D array of finite real numbers of any length >= ``min_length``;
     with ``increasing=True`` strictly increasing (sample times)."""
+    if type(min_length) is not int:
+        min_length = _count_option("as_series", name, "min_length", min_length)
+    if increasing is not False and increasing is not True:
+        increasing = _flag("as_series", name, "increasing", increasing)
     what = f"a list of at least {min_length} finite numbers"
     if increasing:
         what += " in strictly increasing order"
