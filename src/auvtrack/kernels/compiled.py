@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import NotCompiledError
+from ..errors import ArgumentTypeError, NotCompiledError, ParameterError, describe
 
 __all__ = ["kernel_supports", "simulate_compiled", "simulate_compiled_chunks", "run_scenario_compiled",
            "run_scenario_compiled_chunks", "run_compiled_batch", "COMPONENTS"]
@@ -162,6 +162,7 @@ def simulate_compiled(plant, controller, trajectory, initial, duration: float, *
 
     The run is one segment of :func:`simulate_compiled_chunks` (all records in one piece).
     """
+    _check_progress("simulate_compiled", progress)
     run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
                    compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
                    derive)
@@ -209,14 +210,21 @@ def simulate_compiled_chunks(plant, controller, trajectory, initial, duration: f
     >>> [len(p.t) for p in pieces], [p.status for p in pieces]
     ([40, 40, 21], ['running', 'running', 'completed'])
     """
-    from ..errors import ParameterError
-
     if isinstance(chunk_records, bool) or not isinstance(chunk_records, (int, np.integer)) or chunk_records < 1:
         raise ParameterError(f"chunk_records: expected a positive integer (samples per piece), got {chunk_records!r}")
+    _check_progress("simulate_compiled_chunks", progress)
     run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
                    compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,
                    derive)
     return _pieces(run, int(chunk_records), progress, final_only=False)
+
+
+def _check_progress(fn: str, progress) -> None:
+    """``progress`` is None or a callable ``progress(fraction)`` (checked at the call,
+    before the loop: not when the first piece is done)."""
+    if progress is not None and (isinstance(progress, type) or not callable(progress)):
+        raise ArgumentTypeError(f"{fn}: progress: expected a callable progress(fraction) or None, "
+                                f"got {describe(progress)}")
 
 
 class _Prepared:
@@ -235,8 +243,8 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
     from .packing import REF_SIZE, pack_actuators, pack_environment, pack_params, pack_reference, reference_is_analytic
     from .rival_packing import pack_controller
 
-    if derive not in ("kernel", "recorder"):
-        raise ValueError(f"kernels: derive: expected 'kernel' or 'recorder', got {derive!r}")
+    if not isinstance(derive, str) or derive not in ("kernel", "recorder"):
+        raise ParameterError(f"kernels: derive: expected 'kernel' or 'recorder', got {describe(derive)}")
     if control_rate is None:
         raise NotCompiledError("kernels: continuous control (control_rate=None) is not compiled")
     from ..sim.simulate import check_components, check_hooks, check_vbar_weights
@@ -450,6 +458,7 @@ def run_scenario_compiled(sc, progress=None, *, controller_type: str | None = No
     ``kernel_unsupported`` (the reason, one line; ``auvtrack run`` prints it). With
     ``fallback=False`` an unsupported scenario raises NotCompiledError (a NotImplementedError).
     """
+    _check_progress("run_scenario_compiled", progress)
     run, why = _scenario_run(sc, controller_type, ideal_actuation, fallback)
     if why:
         return _reference_fallback(sc, progress, controller_type, ideal_actuation, why)
@@ -462,18 +471,25 @@ def run_scenario_compiled_chunks(sc, chunk_records: int = 1000, progress=None, *
     iterator of SimulationResult, see :func:`simulate_compiled_chunks`; the scenario's
     metadata is in every piece). On the reference path (``fallback`` and a scenario the
     kernel does not run) the iterator yields one piece, the whole ``run_scenario`` result."""
-    run, why = _scenario_run(sc, controller_type, ideal_actuation, fallback)
+    _check_progress("run_scenario_compiled_chunks", progress)
+    run, why = _scenario_run(sc, controller_type, ideal_actuation, fallback, "run_scenario_compiled_chunks")
     if why:
         return iter([_reference_fallback(sc, progress, controller_type, ideal_actuation, why)])
     return _scenario_call(simulate_compiled_chunks, sc, run, progress, chunk_records=chunk_records)
 
 
-def _scenario_run(sc, controller_type, ideal_actuation, fallback):
+def _scenario_run(sc, controller_type, ideal_actuation, fallback, fn: str = "run_scenario_compiled"):
     """``(build_run(sc), "")``, or ``(run, reason)`` when the kernel does not run it and
     ``fallback``; NotCompiledError without ``fallback``."""
-    from ..sim.scenario import build_run
+    from ..sim.scenario import CONTROLLER_TYPES, Scenario, build_run
     from ..validation import as_bool
 
+    if not isinstance(sc, Scenario):
+        raise ArgumentTypeError(f"{fn}: sc: expected a Scenario (auvtrack.sim.scenario.load_scenario),"
+                                f" got {describe(sc)}")
+    if controller_type is not None and not isinstance(controller_type, str):
+        raise ArgumentTypeError(f"{fn}: controller_type: expected None or one of "
+                                f"{', '.join(CONTROLLER_TYPES)}, got {describe(controller_type)}")
     ideal_actuation = as_bool("ideal_actuation", ideal_actuation)  # "no" is truthy: not a flag
     fallback = as_bool("fallback", fallback)
     run = build_run(sc, controller_type=controller_type, ideal_actuation=ideal_actuation)

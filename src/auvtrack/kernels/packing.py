@@ -128,8 +128,11 @@ def pack_gains(gains) -> NDArray[np.float64]:
     >>> G[:3].tolist(), G[30:32].tolist()
     ([1.0, 2.0, 3.0], [1.0, 0.5])
     """
-    from ..control.gains import LinearShaping, LogShaping, QuadraticPotential, SaturatedPotential
+    from ..control.gains import GeometricGains, LinearShaping, LogShaping, QuadraticPotential, SaturatedPotential
 
+    if not isinstance(gains, GeometricGains):
+        raise ArgumentTypeError(f"kernels: pack_gains: gains: expected a GeometricGains (auvtrack.control), "
+                                f"got {describe(gains)}")
     G = np.zeros(GAINS_SIZE)
     G[0:3] = np.asarray(gains.K, float)
     G[3:12] = np.asarray(gains.L_nu, float).ravel()
