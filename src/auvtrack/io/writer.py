@@ -30,7 +30,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from ..errors import AuvtrackError, ConfigError, ResultFileError, describe
+from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, ResultFileError, describe
 from ..schema import DIM_SIZES, RESULT_VARIABLES, RUN_VARIABLES
 
 __all__ = ["ResultWriter", "write_pieces", "global_attributes", "variable_attributes", "FORMAT",
@@ -216,10 +216,13 @@ class ResultWriter:
         those already written. Its thrusters must be the first piece's and its first time
         after the previous piece's last; its status, message and metadata replace the
         previous piece's (the last piece's are written at :meth:`close`)."""
+        from ..sim.result import SimulationResult
         from .atomic import deferred_signals
 
         if self.closed:
             raise ResultFileError(f"{_label(self.path)}: the writer is closed")
+        if not isinstance(piece, SimulationResult):  # nothing written yet: the writer stays usable
+            raise ArgumentTypeError(f"ResultWriter.append: piece: expected a SimulationResult, got {describe(piece)}")
         t = np.asarray(piece.t, dtype=float)
         k = len(t)
         names = tuple(str(x) for x in piece.thrusters["names"])
@@ -334,6 +337,11 @@ def write_pieces(pieces: Iterable, path: str | Path, *, compress: bool | int = F
     for name, fn in (("observe", observe), ("metadata", metadata)):
         if fn is not None and not callable(fn):
             raise ConfigError(f"{name}: expected a callable or None, got {describe(fn)}")
+    from ..sim.result import SimulationResult
+
+    if isinstance(pieces, (SimulationResult, str, bytes, Mapping)) or not hasattr(pieces, "__iter__"):
+        raise ArgumentTypeError(f"write_pieces: pieces: expected an iterable of SimulationResult pieces (one "
+                                f"result: [result]), got {describe(pieces)}")
     it = iter(pieces)
     with ResultWriter(path, compress=compress, expected_samples=expected_samples) as w:
         head = [next(it, None)]
