@@ -10,7 +10,10 @@ from typing import Any, Mapping
 from ..errors import ConfigError, describe
 from ..validation import as_int
 
-__all__ = ["check_result", "check_results", "check_title", "positive_int"]
+__all__ = ["check_result", "check_results", "check_title", "positive_int", "MAX_FPS"]
+
+#: the largest frame rate of an animation: a GIF frame lasts int(1000 / fps) ms, 0 beyond it
+MAX_FPS = 1000
 
 
 def check_result(name: str, value: Any):

@@ -20,8 +20,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ..errors import ConfigError, ResultFileError
-from .checks import check_result, check_results, check_title, positive_int
+from ..errors import ConfigError, ResultFileError, describe
+from .checks import MAX_FPS, check_result, check_results, check_title, positive_int
 from .figures import _finite, _pyplot
 
 __all__ = ["path_3d_figure", "overlay_figure", "VIEW_VARIABLES", "animate", "animation_formats", "default_animation_suffix",
@@ -88,7 +88,7 @@ def _frame_indices(n: int, frames_every: int | None, n_frames: int) -> np.ndarra
         frames_every = max(1, int(np.ceil(n / max(n_frames, 1))))
     if int(frames_every) < 1:
         raise ConfigError(f"frames_every: expected a positive integer, got {frames_every}")
-    return np.arange(0, n, int(frames_every))
+    return np.arange(0, n, min(int(frames_every), n))  # a stride beyond n (10**400) is one frame, no overflow
 
 
 def _draw_frames(ax, p_n, R_nb, idx, length: float, gid: str = "body") -> list:
@@ -358,7 +358,9 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
     if fmt not in formats:
         raise ConfigError(f"animation {str(path)!r}: MP4 needs ffmpeg, which was not found on the PATH; "
                           f"install ffmpeg or write a .gif")
-    positive_int("fps", fps)
+    if positive_int("fps", fps) > MAX_FPS:  # 10**400 overflowed the frame stride's float product
+        raise ConfigError(f"fps: expected an integer <= {MAX_FPS} (a GIF frame lasts int(1000 / fps) ms), got "
+                          f"{describe(fps)}")
     positive_int("every", every, optional=True)
     if len(result.t) == 0:
         raise ConfigError("animate: the result has no samples")
@@ -368,7 +370,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
 
     plt = _pyplot()
     t = np.asarray(result.t)
-    stride = int(every) if every is not None else _frame_stride(t, int(fps), max_frames)
+    stride = min(int(every), len(t)) if every is not None else _frame_stride(t, int(fps), max_frames)
     frames = np.arange(0, len(t), stride)
     if frames[-1] != len(t) - 1:
         frames = np.append(frames, len(t) - 1)
