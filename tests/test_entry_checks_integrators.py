@@ -94,9 +94,9 @@ BAD_CALLS = [
     ("fixed n_steps=-5", _fixed, dict(n_steps=-5), AuvtrackError, "integrate_fixed: n_steps: .* got -5"),
     ("fixed n_steps=2.0", _fixed, dict(n_steps=2.0), ArgumentTypeError, "integrate_fixed: n_steps:"),
     ("fixed n_steps=True", _fixed, dict(n_steps=True), ArgumentTypeError, "integrate_fixed: n_steps:"),
-    ("fixed h=nan", _fixed, dict(h=NAN), ParameterError, "integrate_fixed: h: expected a positive finite number"),
-    ("fixed h=0", _fixed, dict(h=0.0), ParameterError, "integrate_fixed: h:"),
-    ("fixed h=-0.01", _fixed, dict(h=-0.01), ParameterError, "integrate_fixed: h:"),
+    ("fixed h=nan", _fixed, dict(h=NAN), ParameterError, "integrate_fixed: h: expected a non-zero finite number"),
+    ("fixed h=0", _fixed, dict(h=0.0), ParameterError, "integrate_fixed: h: expected a non-zero finite number"),
+    ("fixed h=-inf", _fixed, dict(h=-INF), ParameterError, "integrate_fixed: h:"),
     ("fixed t0=inf", _fixed, dict(t0=INF), ParameterError, "integrate_fixed: t0:"),
     ("fixed field=None", _fixed, dict(field=None), ArgumentTypeError, "integrate_fixed: field:"),
     ("fixed R0=[nan,0,0]", _fixed, dict(R0=[NAN, 0, 0]), DimensionError,
@@ -106,7 +106,7 @@ BAD_CALLS = [
     ("fixed R0='I'", _fixed, dict(R0="I"), ArgumentTypeError, "integrate_fixed: R0:"),
     ("fixed z0 2-D", _fixed, dict(z0=np.ones((2, 2))), DimensionError, "integrate_fixed: z0:"),
     ("step R=2I", _step, dict(R=2 * E3), ParameterError, r"rkmk4_step: R: expected a 3x3 rotation matrix .*2\.0"),
-    ("step h='1'", _step, dict(h="1"), ArgumentTypeError, "rkmk4_step: h: expected a positive finite number, got '1'"),
+    ("step h='1'", _step, dict(h="1"), ArgumentTypeError, "rkmk4_step: h: expected a non-zero finite number, got '1'"),
     ("step h=10**400", _step, dict(h=10**400), ParameterError, "rkmk4_step: h:"),
     ("step t=None", _step, dict(t=None), ArgumentTypeError, "rkmk4_step: t:"),
     ("step field=class", _step, dict(field=int), ArgumentTypeError, "rkmk4_step: field:"),
@@ -313,3 +313,14 @@ def test_fast_rotation_test_agrees_with_geometry_is_rotation(rng):
     got = [_is_rotation(Q) for Q in cases]
     assert got == [is_rotation(Q, atol=ROTATION_TOL) for Q in cases]
     assert sum(got) == 200  # the exact and the slightly perturbed ones, no other
+
+
+def test_a_negative_step_integrates_backward():
+    """h < 0 is allowed (a finite difference of V uses it, tests/test_control.py): n steps
+    forward then n back return to the start to the scheme's error, O(h^5) a step."""
+    field = Counted()
+    R0, z0 = exp_so3([0.3, -0.2, 0.5]), np.array([1.0, 0.5])
+    R1, z1 = integrate_fixed(field, 0.0, R0, z0, 0.01, 50)
+    R2, z2 = integrate_fixed(field, 0.5, R1, z1, -0.01, 50)
+    assert np.abs(R2 - R0).max() < 1e-10 and np.abs(z2 - z0).max() < 1e-10
+    assert np.abs(z1 - z0 * np.exp(-0.5)).max() < 1e-10  # dz = -z: the closed form

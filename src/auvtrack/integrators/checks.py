@@ -33,17 +33,18 @@ def check_field(fn: str, field: Any) -> None:
                                 f"got {describe(field)}")
 
 
-def check_real(fn: str, name: str, value: Any, *, positive: bool = False) -> float:
-    """A finite (optionally positive) real number: a string, a bool or an object is an
-    ArgumentTypeError, NaN, inf, 10**400 or a sign out of range a ParameterError."""
-    if type(value) is float and math.isfinite(value) and (value > 0.0 or not positive):
+def check_real(fn: str, name: str, value: Any, *, positive: bool = False, nonzero: bool = False) -> float:
+    """A finite (optionally positive or non-zero) real number: a string, a bool or an
+    object is an ArgumentTypeError, NaN, inf, 10**400 or a value out of range a
+    ParameterError."""
+    if type(value) is float and math.isfinite(value) and (value > 0.0 or not positive) and (value or not nonzero):
         return value  # the per-step path
     if isinstance(value, (bool, np.bool_)) or not (
             isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0
                                                 and value.dtype.kind in "iuf")):
-        what = "a positive finite number" if positive else "a finite number"
+        what = "a positive finite number" if positive else "a non-zero finite number" if nonzero else "a finite number"
         raise ArgumentTypeError(f"{fn}: {name}: expected {what}, got {describe(value)}")
-    return as_float(f"{fn}: {name}", value, positive=positive)
+    return as_float(f"{fn}: {name}", value, positive=positive, nonzero=nonzero)
 
 
 def check_steps(fn: str, n_steps: Any, *, name: str = "n_steps", maximum: int = MAX_FIXED_STEPS) -> int:

@@ -34,8 +34,8 @@ VectorField = Callable[[float, NDArray, NDArray], tuple[NDArray, NDArray]]
 
 
 def rkmk4_step(field: VectorField, t: float, R: NDArray, z: NDArray, h: float) -> tuple[NDArray, NDArray]:
-    """One RKMK4 step of size ``h`` > 0 [s] from ``(R, z)`` at time ``t`` [s]; returns the
-    new ``(R, z)``, shapes (3, 3) and (n,).
+    """One RKMK4 step of size ``h`` != 0 [s] (negative: backward in time) from ``(R, z)``
+    at time ``t`` [s]; returns the new ``(R, z)``, shapes (3, 3) and (n,).
 
     ``R`` must be a rotation to 1e-6, ``z`` finite, ``field`` callable (else an
     ArgumentTypeError, DimensionError or ParameterError naming ``rkmk4_step`` and the
@@ -43,7 +43,7 @@ def rkmk4_step(field: VectorField, t: float, R: NDArray, z: NDArray, h: float) -
     """
     fn = "rkmk4_step"
     check_field(fn, field)
-    t, h = check_real(fn, "t", t), check_real(fn, "h", h, positive=True)
+    t, h = check_real(fn, "t", t), check_real(fn, "h", h, nonzero=True)
     return rkmk4_step_unchecked(field, t, check_rotation(fn, "R", R), check_state_vector(fn, "z", z), h)
 
 
@@ -68,7 +68,7 @@ def rkmk4_step_unchecked(field: VectorField, t: float, R: NDArray, z: NDArray, h
 
 def integrate_fixed(field: VectorField, t0: float, R0: NDArray, z0: NDArray, h: float, n_steps: int
                     ) -> tuple[NDArray, NDArray]:
-    """``n_steps`` (0 to ``checks.MAX_FIXED_STEPS``) RKMK4 steps of size ``h`` > 0 [s] from
+    """``n_steps`` (0 to ``checks.MAX_FIXED_STEPS``) RKMK4 steps of size ``h`` != 0 [s] from
     ``(R0, z0)`` at ``t0`` [s]; returns the final ``(R, z)``, shapes (3, 3) and (n,).
 
     The arguments are checked as in :func:`rkmk4_step` (and ``n_steps`` is an integer in
@@ -76,7 +76,7 @@ def integrate_fixed(field: VectorField, t0: float, R0: NDArray, z0: NDArray, h: 
     """
     fn = "integrate_fixed"
     check_field(fn, field)
-    t0, h = check_real(fn, "t0", t0), check_real(fn, "h", h, positive=True)
+    t0, h = check_real(fn, "t0", t0), check_real(fn, "h", h, nonzero=True)
     n_steps = check_steps(fn, n_steps)
     R = np.array(check_rotation(fn, "R0", R0), dtype=float)
     z = np.array(check_state_vector(fn, "z0", z0), dtype=float)
