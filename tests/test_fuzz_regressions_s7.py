@@ -233,3 +233,52 @@ def test_report_folder_checks_name_the_argument_and_keep_foreign_files(tmp_path)
     (old / "notes.txt").write_text("mine")
     with pytest.raises(ResultFileError, match="holds 1 file\\(s\\) the report did not write"):
         check_output_folder(old)
+
+
+# -- results files given to the readers ---------------------------------------------------------
+def _damaged(result, tmp_path, edit) -> Path:
+    import json
+
+    import netCDF4
+
+    f = tmp_path / "r.nc"
+    result.save(f)
+    with netCDF4.Dataset(str(f), "a") as d:
+        edit(d, json)
+    return f
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d, json: d["time"].__setitem__(3, np.nan), "time: expected finite, strictly increasing"),
+    (lambda d, json: d["time"].__setitem__(3, float(d["time"][2])), "time: expected finite, strictly increasing"),
+    (lambda d, json: d.setncattr("status", "exploded"), "attribute status: expected one of"),
+    (lambda d, json: d.setncattr("metadata_json", json.dumps({"dt": "x"})), "metadata['dt']: expected a number"),
+    (lambda d, json: d.setncattr("metadata_json", json.dumps({"vehicle": 5})), "metadata['vehicle']: expected text"),
+])
+def test_every_reader_refuses_the_same_bad_file(result, tmp_path, capsys, edit, message):
+    """read_result checked ``time`` only on the samples it kept (max_points), so ``plot``
+    drew a file ``animate`` refused; ``status`` and the metadata were not checked at all."""
+    from auvtrack.io import read_result
+
+    f = _damaged(result, tmp_path, edit)
+    for kw in ({}, {"max_points": 5}):
+        with pytest.raises(ResultFileError, match=re.escape(message)):
+            read_result(f, **kw)
+    for cmd in (["plot", str(f), "-o", str(tmp_path / "p.png")], ["plot", str(f), "--3d", "-o", str(tmp_path / "q.png")]):
+        assert main(cmd) == 4
+        assert message in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_positions_beyond_the_plot_range_are_left_out_like_inf(result, tmp_path, capsys):
+    """+-1e308 m: animate had printed a traceback (axis limits -inf, inf), plot --3d blamed
+    its own output ('arange: cannot compute length')."""
+    def edit(d, json):
+        p = d["p_n"][:]
+        d["p_n"][:] = np.where(np.arange(p.shape[0])[:, None] % 2 == 0, 1e308, -1e308)
+
+    f = _damaged(result, tmp_path, edit)
+    for cmd in (["plot", str(f), "-o", str(tmp_path / "p.png")], ["plot", str(f), "--3d", "-o", str(tmp_path / "q.png")],
+                ["animate", str(f), "-o", str(tmp_path / "a.gif"), "--every", "10", "-q"]):
+        assert main(cmd) == 0, capsys.readouterr().err
+    assert (tmp_path / "q.png").stat().st_size > 0 and (tmp_path / "a.gif").stat().st_size > 0

@@ -187,6 +187,14 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{label}: attribute metadata_json: expected a JSON object, "
                                   f"got {type(metadata).__name__}")
+        from ..sim.result import STATUSES, check_metadata
+
+        try:  # what a result accepts: the same check as SimulationResult's (dt a number, vehicle text, ...)
+            metadata = check_metadata("metadata_json", metadata)
+        except ConfigError as exc:
+            raise ResultFileError(f"{label}: attribute {exc}") from None
+        if not isinstance(attrs["status"], str) or attrs["status"] not in STATUSES:
+            raise ResultFileError(f"{label}: attribute status: expected one of {STATUSES}, got {describe(attrs['status'])}")
         n = ds["time"].shape[0] if ds["time"].ndim == 1 else -1
         bad = [name for name in RESULT_VARIABLES if name in ds.variables
                and (ds[name].ndim == 0 or ds[name].shape[0] != n or ds[name].dimensions[0] != "time")]
@@ -198,9 +206,10 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         step, last = thin_indices(n, max_points)
         if np.dtype(ds["time"].dtype).kind != "f":
             raise ResultFileError(f"{label}: time: expected floating-point seconds, got {ds['time'].dtype}")
-        t = _read(ds["time"], n, step, last)
-        if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
+        t_all = np.asarray(ds["time"][:], dtype=float)  # all of it: a thinned check missed a NaN between samples
+        if not (np.all(np.isfinite(t_all)) and np.all(np.diff(t_all) > 0)):
             raise ResultFileError(f"{label}: time: expected finite, strictly increasing sample times")
+        t = _read(ds["time"], n, step, last)
         arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
         thrusters = {}
         if "thruster" in ds.variables:

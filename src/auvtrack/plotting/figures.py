@@ -252,10 +252,17 @@ def disturbance_figure(result, title: str | None = None):
     return fig
 
 
+#: values beyond this magnitude are left out of figures like inf and NaN: matplotlib cannot
+#: place ticks on an axis that spans +-1e308 ("arange: cannot compute length", "Axis limits
+#: -inf, inf"); a run that diverges passes through such values before it overflows
+PLOT_LIMIT = 1e15
+
+
 def _finite(a):
-    """``a`` with inf replaced by NaN (matplotlib cannot scale an axis to inf)."""
+    """``a`` with inf, and values beyond :data:`PLOT_LIMIT`, replaced by NaN."""
     a = np.asarray(a, dtype=float)
-    return np.where(np.isfinite(a), a, np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(a) <= PLOT_LIMIT, a, np.nan)
 
 
 def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:

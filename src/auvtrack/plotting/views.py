@@ -50,7 +50,7 @@ def _plot_xyz(p_n):
 def _setup_3d(ax, points, min_span: float = 1.0) -> float:
     """Cube limits around the finite ``points`` (n, 3 NED), equal aspect, Down axis
     inverted and labelled. Returns the cube's side [m]."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = _finite(np.asarray(points, dtype=float).reshape(-1, 3))
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts):
         lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -94,7 +94,7 @@ def _frame_indices(n: int, frames_every: int | None, n_frames: int) -> np.ndarra
 def _draw_frames(ax, p_n, R_nb, idx, length: float, gid: str = "body") -> list:
     """Body axes at samples ``idx`` as three quiver collections (x red, y green, z blue);
     samples with non-finite values are skipped."""
-    p = np.asarray(p_n, dtype=float)[idx]
+    p = _finite(np.asarray(p_n, dtype=float)[idx])
     R = np.asarray(R_nb, dtype=float)[idx]
     ok = np.all(np.isfinite(p), axis=1) & np.all(np.isfinite(R), axis=(1, 2))
     p, R = p[ok], R[ok]
