@@ -167,7 +167,7 @@ def test_allocator_regularization_lower_bound(veh):
 
 def test_euler_pid_pole_bound(veh):
     for kw in ({"pole_pos": 1e308}, {"pole_att": 1e5}):
-        with pytest.raises(A.errors.GainError, match=rf"{next(iter(kw))}: expected a pole in \(0, 10000\]"):
+        with pytest.raises(A.errors.GainError, match=rf"{next(iter(kw))}: expected a pole in \[0.0001, 10000\]"):
             EulerPIDController.default_gains(veh, **kw)
     EulerPIDController.default_gains(veh, pole_pos=1e4)
 

@@ -209,12 +209,12 @@ def test_check_output_folder_refuses_non_paths_and_undecodable_names(tmp_path):
     from auvtrack.report import check_output_folder
 
     for value in (b"/tmp/rep", None, 1):
-        with pytest.raises(ResultFileError, match=r"--out: expected a folder path \(a str or os.PathLike\)"):
+        with pytest.raises(ResultFileError, match=r"^out: expected a folder path \(a str or os.PathLike\)"):
             check_output_folder(value)
     with pytest.raises(ResultFileError, match="in UTF-8"):
         check_output_folder(os.fsdecode(bytes(tmp_path / "rep")) + os.fsdecode(b"\xff"))
-    with pytest.raises(ConfigError, match="--out: expected a folder path, got an empty string"):
-        check_output_folder("")
+    with pytest.raises(ConfigError, match="^--out: expected a folder path, got an empty string"):
+        check_output_folder("", "--out")  # the CLI's name for the argument
     assert check_output_folder(tmp_path / "rep") == tmp_path / "rep"
 
 

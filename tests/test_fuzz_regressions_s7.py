@@ -282,3 +282,57 @@ def test_positions_beyond_the_plot_range_are_left_out_like_inf(result, tmp_path,
                 ["animate", str(f), "-o", str(tmp_path / "a.gif"), "--every", "10", "-q"]):
         assert main(cmd) == 0, capsys.readouterr().err
     assert (tmp_path / "q.png").stat().st_size > 0 and (tmp_path / "a.gif").stat().st_size > 0
+
+
+# -- the second fuzz run of the library API ------------------------------------------------------
+def test_second_api_run_findings():
+    import dataclasses
+
+    import auvtrack.control as C
+    import auvtrack.disturbances as D
+    from auvtrack import validation as V
+    from auvtrack.integrators import integrate_reference
+    from auvtrack.sim import RunInfo
+
+    lam, s = 20.0, 1.0
+    assert C.SaturatedPotential(s).gradient_bound(lam * np.eye(3), 1e308) == pytest.approx(np.sqrt(lam) * s)  # overflow
+    assert C.SaturatedPotential(s).gradient_bound(lam * np.eye(3), 2.0) == pytest.approx(lam * 2 / np.sqrt(81.0))
+    with pytest.raises(ParameterError, match=r"LogShaping.dphi: s: expected the argument tr\(K - KQ\) >= 0"):
+        C.LogShaping().dphi(-1.0)  # ZeroDivisionError
+    field = lambda t, R, z: (np.array([0.0, 0.0, 0.1]), np.zeros(0))  # noqa: E731
+    t, R, z = integrate_reference(field, 0.0, np.eye(3), [], 1.0)  # an empty state: a reshape error
+    assert z.shape == (len(t), 0) and np.allclose(R[-1], A.geometry.exp_so3([0, 0, 0.1]), atol=1e-8)
+    with pytest.raises(ParameterError, match=r"\|t\| <= 1e\+12"):
+        integrate_reference(field, 0.0, np.eye(3), [], 1e308)  # 34 s until the evaluation cap
+    with pytest.raises(DimensionError, match=r"field: expected \(omega \(3,\), dz \(0,\)\)"):
+        integrate_reference(lambda t, R, z: (np.zeros(3), np.zeros(2)), 0.0, np.eye(3), [], 1.0)
+    ch = D.ConingChannel(P=np.eye(3) * 0.01, estimate0=[5.0, -3.0, 2.0])
+    with pytest.raises(ValueError, match="read-only"):
+        ch.sqrtP[...] = 0  # had changed the channel's closed form
+    for call, match in [(lambda: RunInfo(bounds=None), "RunInfo.bounds"), (lambda: RunInfo(dt="x"), "RunInfo.dt"),
+                        (lambda: A.load_vehicle("bluerov2_heavy").replace(nope=1), "VehicleParams.replace: nope"),
+                        (lambda: V.spd_matrix("x", np.eye(3), semi=np.ones(2)), "semi"),
+                        (lambda: V.as_text("x", "a", nonempty=np.ones(2)), "nonempty"),
+                        (lambda: V.shaped_array("x", [1, 2], shape=np.array([2, 0])), "shape"),
+                        (lambda: V.shaped_array("x", [1, 2], (2,), finite=np.ones(2)), "finite"),
+                        (lambda: V.readonly(1 + 0j), "readonly"), (lambda: V.readonly(10 ** 400), "readonly")]:
+        with pytest.raises(ConfigError, match=match):
+            call()
+    with pytest.raises(ConfigError, match=r"expected a time in \[1e\+400|expected a time in \[1000"):
+        V.check_time("t", 1.0, 10 ** 400, 2.0)
+
+
+def test_result_replace_and_thruster_use_name_the_bad_keyword(result):
+    import dataclasses
+
+    from auvtrack.sim.result import ThrusterUse
+
+    with pytest.raises(ConfigError, match=r"SimulationResult.replace: foo: not a result variable"):
+        result.replace(foo=1)
+    with pytest.raises(AttributeError):  # as it always was
+        result.replace(t=result.t)
+    tu = ThrusterUse(("a", "b"), (1.0, 2.0), (-1.0, 0.0), (5.0, 5.0), (-5.0, -5.0), 0.0, 0.4)
+    for change, match in [(dict(saturated_fraction=None), "saturated_fraction"), (dict(saturated_fraction=2.0), r"\[0, 1\]"),
+                          (dict(peak_forward=(1.0,)), "peak_forward: expected 2 real numbers"), (dict(names="ab"), "names")]:
+        with pytest.raises(ConfigError, match=match):
+            dataclasses.replace(tu, **change)

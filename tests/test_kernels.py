@@ -859,7 +859,9 @@ def test_generator_steps_are_rkmk4s_stages(with_eta):
 
     def field(t, R, z):
         if with_eta:
-            d = comp.derivative(t, np.concatenate([z, np.zeros(6)]), None, None, None, None, None, None)[:6]
+            # the generator's estimates read no measurement: any state gives the same derivative
+            z3 = np.zeros(3)
+            d = comp.derivative(t, np.concatenate([z, np.zeros(6)]), z3, np.eye(3), z3, z3, z3, z3)[:6]
         else:
             d = np.concatenate([np.zeros(3), gcross(ch.zeta, z[3:6])])
         return np.zeros(3), d

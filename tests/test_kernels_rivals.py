@@ -330,6 +330,7 @@ def _short(name, duration, seconds, continuous=False):
     if continuous:
         assert text.count("control_rate_hz = 100.0") == 1
         text = text.replace("control_rate_hz = 100.0", 'control_rate_hz = "continuous"')
+    text = text.replace("t_start = 5.0", f"t_start = {min(5.0, float(seconds) / 2)}")  # the flip within the run
     return parse_scenario(text.replace(f"duration = {duration}", f"duration = {seconds}"))
 
 

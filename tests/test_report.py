@@ -237,6 +237,8 @@ def test_a_previous_report_is_replaced_as_a_whole(tmp_path):
     first = write_report(out, quick=True, log=lines.append, only=["lemma1"])
     assert first.files and (out / "lemma1_great_circles.pdf").is_file()
     (out / "stale.txt").write_text("from an older report")
+    with (out / MARKER).open("a") as marker:  # a file the older report wrote (its marker lists it)
+        marker.write("stale.txt\n")
     second = write_report(out, quick=True, log=lines.append, only=["lemma1"])
     assert not (out / "stale.txt").exists() and (out / MARKER).is_file()
     assert set(p.name for p in out.iterdir()) == set(second.files) | {MARKER}

@@ -86,12 +86,16 @@ def shaped_array(name: str, value: Any, shape: tuple[int, ...], *, finite: bool 
     if type(value) is np.ndarray and value.shape == shape and value.dtype.kind == "f":
         a = value
     else:
+        if type(shape) is not tuple or not all(type(n) is int and n >= 0 for n in shape):
+            _bad_option("shaped_array", name, "shape", shape, "a tuple of non-negative integers")
         try:
             a = real_array(value)
         except TypeError:
             raise ConfigError(f"{name}: expected real numbers of shape {shape}, got {describe(value)}") from None
         if a.shape != shape:
             raise DimensionError(f"{name}: expected shape {shape}, got {describe(value)} of shape {a.shape}")
+    if finite is not False and finite is not True:
+        finite = _flag("shaped_array", name, "finite", finite)
     if finite and not np.all(np.isfinite(a)):
         raise ParameterError(f"{name}: expected finite numbers, got {describe(a.tolist())}")
     return a
@@ -103,8 +107,11 @@ def set_field(obj: object, name: str, value: Any) -> None:
 
 
 def readonly(a: Any) -> NDArray[np.float64]:
-    """A float copy of ``a`` with the write flag cleared."""
-    arr = np.array(a, dtype=float)
+    """A float copy of ``a`` (real numbers) with the write flag cleared."""
+    try:
+        arr = np.array(a, dtype=float)
+    except (TypeError, ValueError, OverflowError):  # complex, text, an int beyond float (10**400)
+        raise ArgumentTypeError(f"validation.readonly: expected real numbers, got {describe(a)}") from None
     arr.setflags(write=False)
     return arr
 
@@ -194,7 +201,8 @@ def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
         pass
     _bound_option("check_time", name, "t_min", t_min)
     _bound_option("check_time", name, "t_max", t_max)
-    raise ConfigError(f"{name}: expected a time in [{t_min:g}, {t_max:g}] s, got {describe(t)}")
+    lo, hi = (f"{b:g}" if isinstance(b, float) else describe(b) for b in (t_min, t_max))  # 10**400 has no :g
+    raise ConfigError(f"{name}: expected a time in [{lo}, {hi}] s, got {describe(t)}")
 
 
 def as_seed(name: str, value: Any) -> int:
@@ -230,6 +238,8 @@ def as_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | 
 
 def as_text(name: str, value: Any, *, nonempty: bool = True) -> str:
     """A string (optionally non-empty after stripping blanks)."""
+    if nonempty is not True and nonempty is not False:
+        nonempty = _flag("as_text", name, "nonempty", nonempty)
     if not isinstance(value, str) or (nonempty and not value.strip()):
         what = "a non-empty string" if nonempty else "a string"
         raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
@@ -264,6 +274,8 @@ def spd_matrix(name: str, value: Any, *, semi: bool = False, error: type = Param
     """A read-only symmetric positive (semi-)definite 3x3 matrix from a scalar (times I),
     3 diagonal entries or a 3x3 nested list; raises ``error`` (a ParameterError subclass)
     or DimensionError naming ``name`` otherwise."""
+    if semi is not True and semi is not False:
+        semi = _flag("spd_matrix", name, "semi", semi)
     try:
         a = real_array(value)
     except (TypeError, ValueError):

@@ -34,6 +34,18 @@ _REF_FIELDS = (("p_n", _S3), ("R_nr", _S33), ("nu_r0", _S3), ("omega_r", _S3), (
 _ERR_FIELDS = (("x", _S3), ("Q", _S33), ("v", _S3), ("w", _S3), ("nu_r", _S3), ("dnu_r", _S3))
 
 
+def _float_arrays(items) -> bool:
+    """The six items of a ReferenceSample or TrackingErrors, ``(3,), (3, 3), (3,) x 4``,
+    all float ndarrays of those shapes (the loop's case; written out: a loop over the
+    items costs three times as much, and this runs every control period)."""
+    a, M, b, c, d, e = items
+    return (type(a) is _ND and a.shape == _S3 and a.dtype.kind == "f" and type(M) is _ND and M.shape == _S33
+            and M.dtype.kind == "f" and type(b) is _ND and b.shape == _S3 and b.dtype.kind == "f"
+            and type(c) is _ND and c.shape == _S3 and c.dtype.kind == "f" and type(d) is _ND
+            and d.shape == _S3 and d.dtype.kind == "f" and type(e) is _ND and e.shape == _S3
+            and e.dtype.kind == "f")
+
+
 def array(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """``value`` as a float array of ``shape``; the loop's float ndarray as it is."""
     if type(value) is _ND and value.shape == shape and value.dtype.kind == "f":
@@ -81,12 +93,7 @@ def reference(owner: str, ref: Any) -> ReferenceSample:
     """A :class:`~auvtrack.trajectories.base.ReferenceSample` whose fields have their shapes."""
     if not isinstance(ref, ReferenceSample):
         raise ArgumentTypeError(f"{owner}: ref: expected a ReferenceSample (trajectory.sample(t)), got {describe(ref)}")
-    p, R, nu, om, dnu, dom = ref
-    if (type(p) is _ND and p.shape == _S3 and p.dtype.kind == "f" and type(R) is _ND and R.shape == _S33
-            and R.dtype.kind == "f" and type(nu) is _ND and nu.shape == _S3 and nu.dtype.kind == "f"
-            and type(om) is _ND and om.shape == _S3 and om.dtype.kind == "f" and type(dnu) is _ND
-            and dnu.shape == _S3 and dnu.dtype.kind == "f" and type(dom) is _ND and dom.shape == _S3
-            and dom.dtype.kind == "f"):
+    if _float_arrays(ref):
         return ref
     return ReferenceSample(*_fields(owner, "ref", ref, _REF_FIELDS, "a ReferenceSample"))
 
@@ -95,12 +102,7 @@ def errors(owner: str, err: Any):
     """A :class:`~auvtrack.control.errors.TrackingErrors` whose fields have their shapes."""
     if not isinstance(err, TrackingErrors):
         raise ArgumentTypeError(f"{owner}: err: expected TrackingErrors (tracking_errors(...)), got {describe(err)}")
-    x, Q, v, w, nu_r, dnu_r = err
-    if (type(x) is _ND and x.shape == _S3 and x.dtype.kind == "f" and type(Q) is _ND and Q.shape == _S33
-            and Q.dtype.kind == "f" and type(v) is _ND and v.shape == _S3 and v.dtype.kind == "f"
-            and type(w) is _ND and w.shape == _S3 and w.dtype.kind == "f" and type(nu_r) is _ND
-            and nu_r.shape == _S3 and nu_r.dtype.kind == "f" and type(dnu_r) is _ND and dnu_r.shape == _S3
-            and dnu_r.dtype.kind == "f"):
+    if _float_arrays(err):
         return err
     return TrackingErrors(*_fields(owner, "err", err, _ERR_FIELDS, "TrackingErrors"))
 

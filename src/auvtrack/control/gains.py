@@ -155,11 +155,19 @@ class LogShaping:
     def __post_init__(self) -> None:
         object.__setattr__(self, "scale", _positive("LogShaping.scale", self.scale, "same unit as K"))
 
+    def _s(self, method: str, s):
+        """``s`` above ``-scale`` (where log(1 + s/a) ends); ``s = tr(K - KQ) >= 0`` up to rounding."""
+        s = _argument(f"LogShaping.{method}", s)
+        if not np.all(np.asarray(s) > -self.scale):
+            raise ParameterError(f"LogShaping.{method}: s: expected the argument tr(K - KQ) >= 0 of Phi (at least "
+                                 f"above -scale = {-self.scale:g}), got {describe(s)}")
+        return s
+
     def phi(self, s):
-        return self.scale * np.log1p(_argument("LogShaping.phi", s) / self.scale)
+        return self.scale * np.log1p(self._s("phi", s) / self.scale)
 
     def dphi(self, s):
-        return 1.0 / (1.0 + _argument("LogShaping.dphi", s) / self.scale)
+        return 1.0 / (1.0 + self._s("dphi", s) / self.scale)
 
     def dphi_max(self, s_max: float) -> float:
         """``Phi'`` is decreasing, so its supremum on ``[0, s_max]`` is ``Phi'(0) = 1``."""
@@ -290,7 +298,8 @@ class SaturatedPotential:
         lam = float(np.linalg.eigvalsh(N)[-1])
         if not math.isfinite(x_max):
             return math.sqrt(lam) * self.scale
-        return lam * x_max / math.sqrt(1.0 + lam * x_max**2 / self.scale**2)
+        u = math.sqrt(lam) * x_max / self.scale  # the bound is sqrt(lam) s u / sqrt(1 + u^2)
+        return math.sqrt(lam) * self.scale * (1.0 if u > 1e150 else u / math.sqrt(1.0 + u * u))
 
 
 def spd_matrix(name: str, value: Any):

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from ..errors import ArgumentTypeError, ConfigError, ParameterError, describe
 from ..geometry import cross, exp_so3, hat
-from ..validation import as_float, as_text, as_vector, shaped_array, spd_matrix
+from ..validation import as_float, as_text, as_vector, readonly, shaped_array, spd_matrix
 from .base import check_call_time
 
 #: accepted decay rates eps [1/s] of the internal model (29), like the gains' range
@@ -71,8 +71,8 @@ class ConingChannel:
         P = spd_matrix(f"{self.name}.P", self.P)
         set_(self, "P", P)
         w, V = np.linalg.eigh(P)
-        set_(self, "_sqrtP", V @ np.diag(np.sqrt(w)) @ V.T)
-        set_(self, "_sqrtP_inv", V @ np.diag(1.0 / np.sqrt(w)) @ V.T)
+        set_(self, "_sqrtP", readonly(V @ np.diag(np.sqrt(w)) @ V.T))  # sqrtP is public: read-only
+        set_(self, "_sqrtP_inv", readonly(V @ np.diag(1.0 / np.sqrt(w)) @ V.T))
         set_(self, "estimate0", as_vector(f"{self.name}.estimate0", self.estimate0))
         with np.errstate(over="ignore", invalid="ignore"):  # an overflow is inf: refused below
             r0 = self.ellipsoid_ratio(self.estimate0)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentTypeError, ParameterError, SimulationError, describe
+from ..errors import ArgumentTypeError, DimensionError, ParameterError, SimulationError, describe
 from ..geometry import hat
 from ..validation import as_series
 from .checks import check_field, check_real, check_rotation, check_state_vector, check_steps
@@ -24,7 +24,7 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 #: evaluations of ``field`` of one call at most (default): a bound so that no span, no
 #: tolerance and no stiff field runs for ever (a DOP853 step costs 12; ~16 us an evaluation
 #: of a small field, so a few seconds; the reference runs of the tests need far fewer)
-MAX_EVALUATIONS = 500_000
+MAX_EVALUATIONS = 100_000  # the bundled references need < 1000; 5e5 had taken 34 s on a loaded machine
 
 #: the smallest relative tolerance: scipy raises anything below 100 * machine epsilon to it
 RTOL_MIN = 100 * np.finfo(float).eps
@@ -59,6 +59,11 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
     t0, t1 = check_real(fn, "t0", t0), check_real(fn, "t1", t1)
     if not (t1 > t0 and np.isfinite(t1 - t0)):
         raise ParameterError(f"{fn}: t1: expected a time after t0 = {t0!r} s (a finite span), got {describe(t1)}")
+    from ..trajectories.base import MAX_TIME
+
+    if not (abs(t0) <= MAX_TIME and abs(t1) <= MAX_TIME):  # t1 = 1e308 had run until the evaluation cap
+        raise ParameterError(f"{fn}: t0, t1: expected times with |t| <= {MAX_TIME:g} s (as every reference), got "
+                             f"{t0!r}, {t1!r}")
     R0 = check_rotation(fn, "R0", R0)
     z0 = check_state_vector(fn, "z0", z0)
     rtol = check_real(fn, "rtol", rtol, positive=True)
@@ -90,6 +95,9 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
         count[1] = t
         R = y[:9].reshape(3, 3)
         om, dz = field(t, R, y[9:])
+        if np.shape(om) != (3,) or np.shape(dz) != (n,):  # else a scipy error from deep inside
+            raise DimensionError(f"{fn}: field: expected (omega (3,), dz ({n},)) from field(t, R, z), got shapes "
+                                 f"{np.shape(om)} and {np.shape(dz)}")
         return np.concatenate([(R @ hat(om)).ravel(), dz])
 
     y0 = np.concatenate([np.asarray(R0, float).ravel(), np.asarray(z0, float)])
@@ -104,4 +112,4 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
     if not sol.success:
         raise SimulationError(f"reference integration failed: {sol.message}")
     Y = sol.y.T
-    return sol.t, Y[:, :9].reshape(-1, 3, 3), Y[:, 9:].reshape(-1, n)
+    return sol.t, Y[:, :9].reshape(-1, 3, 3), Y[:, 9:]  # (k, n), n = 0 included

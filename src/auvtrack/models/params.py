@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import G_STANDARD
-from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..validation import as_bool, as_float, as_text, as_vector, readonly, spd_matrix
 from .frozen_mapping import FrozenMapping
 
@@ -287,6 +287,10 @@ class VehicleParams:
 
     def replace(self, **changes: Any) -> "VehicleParams":
         """A validated copy with some fields changed (the original is untouched)."""
+        fields = [f.name for f in dataclasses.fields(self) if f.init]
+        unknown = sorted(set(changes) - set(fields))
+        if unknown:
+            raise ArgumentTypeError(f"VehicleParams.replace: {unknown[0]}: not a field; expected some of {fields}")
         return dataclasses.replace(self, **changes)
 
     def __repr__(self) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -13,7 +15,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..geometry import rotation_angle
 from ..models.frozen_mapping import FrozenMapping
-from ..validation import as_bool, as_float, as_int, as_text, set_field
+from ..validation import as_bool, as_float, as_int, as_text, real_array, set_field
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
@@ -46,6 +48,16 @@ class DeclaredBound:
 
     source: str
     text: str
+
+    def __post_init__(self) -> None:
+        if self.source not in _BOUND_KEYS:
+            raise ConfigError(f"DeclaredBound.source: expected one of {sorted(_BOUND_KEYS)}, got {describe(self.source)}")
+        if not isinstance(self.text, str):
+            raise ArgumentTypeError(f"DeclaredBound.text: expected text, got {describe(self.text)}")
+
+
+class UnknownVariableError(ConfigError, AttributeError):
+    """A keyword of :meth:`SimulationResult.replace` that names no result variable."""
 
 
 #: metadata key of each DeclaredBound source (the serialised form in result files)
@@ -143,6 +155,22 @@ class RunInfo:
     bounds: tuple[DeclaredBound, ...] = ()
     auvtrack_version: str = ""
 
+    def __post_init__(self) -> None:
+        """Text fields are text, the numbers real (NaN: not known), ``bounds`` DeclaredBounds."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name == "bounds":
+                if isinstance(v, (str, bytes)) or not isinstance(v, (tuple, list)) or \
+                        not all(isinstance(b, DeclaredBound) for b in v):
+                    raise ArgumentTypeError(f"RunInfo.bounds: expected a tuple of DeclaredBound, got {describe(v)}")
+                object.__setattr__(self, "bounds", tuple(v))
+            elif f.name in _INFO_NUMBERS:
+                if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                    raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number, got {describe(v)}")
+                object.__setattr__(self, f.name, float(v))
+            elif not isinstance(v, str):
+                raise ArgumentTypeError(f"RunInfo.{f.name}: expected text, got {describe(v)}")
+
     @property
     def compensated(self) -> bool:
         """True when a compensator ran."""
@@ -218,6 +246,30 @@ class ThrusterUse:
     thrust_min: tuple[float, ...]
     saturated_fraction: float  # fraction of samples where the demand was out of reach
     peak_use: float  # max over thrusters of |thrust| / |limit on that side| (1 = at the limit)
+
+    def __post_init__(self) -> None:
+        """``names`` text; the per-thruster tuples one real number per name; the fraction in
+        [0, 1] and the peak use >= 0 (NaN: an empty run)."""
+        if isinstance(self.names, (str, bytes)) or not isinstance(self.names, (tuple, list)) or \
+                not all(isinstance(n, str) for n in self.names):
+            raise ArgumentTypeError(f"ThrusterUse.names: expected a tuple of thruster names, got {describe(self.names)}")
+        object.__setattr__(self, "names", tuple(self.names))
+        for name in ("peak_forward", "peak_reverse", "thrust_max", "thrust_min"):
+            try:
+                vals = real_array(getattr(self, name))
+            except TypeError:
+                vals = None
+            if vals is None or vals.shape != (len(self.names),):
+                raise ConfigError(f"ThrusterUse.{name}: expected {len(self.names)} real numbers (one per thruster), "
+                                  f"got {describe(getattr(self, name))}")
+            object.__setattr__(self, name, tuple(float(v) for v in vals))
+        for name, hi in (("saturated_fraction", 1.0), ("peak_use", math.inf)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ArgumentTypeError(f"ThrusterUse.{name}: expected a number, got {describe(v)}")
+            if not (0.0 <= v <= hi or v != v):
+                raise ParameterError(f"ThrusterUse.{name}: expected a number in [0, {hi:g}] (or NaN), got {v!r}")
+            object.__setattr__(self, name, float(v))
 
     @property
     def demand_exceeded(self) -> bool:
@@ -648,8 +700,9 @@ class SimulationResult:
         changed (new ``metadata`` without ``info`` rebuilds ``info`` from it)."""
         meta = {k: changes.pop(k) for k in ("status", "message", "metadata", "info") if k in changes}
         unknown = sorted(set(changes) - set(RESULT_VARIABLES))
-        if unknown:
-            raise AttributeError(f"SimulationResult has no variable {unknown[0]!r}; see auvtrack.schema.RESULT_VARIABLES")
+        if unknown:  # a ConfigError (a wrong keyword), and an AttributeError as it always was
+            raise UnknownVariableError(f"SimulationResult.replace: {unknown[0]}: not a result variable nor status, "
+                                       f"message, metadata or info; see auvtrack.schema.RESULT_VARIABLES")
         arrays = {**self.arrays, **changes}
         return SimulationResult(self.t, arrays, thrusters=self.thrusters,
                                 status=meta.get("status", self.status), message=meta.get("message", self.message),
