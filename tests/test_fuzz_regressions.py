@@ -69,7 +69,7 @@ def test_step_message_names_the_cause_gains_or_speed(tmp_path, capsys):
 @pytest.mark.parametrize("extra, key", [
     ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [5.0, 0, 0]\nfrequency_hz = 1e6\n',
      "disturbance[0].frequency_hz"),
-    ('[[disturbance]]\ntype = "constant"\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
+    ('[[disturbance]]\ntype = "constant"\nforce = [1.0, 0, 0]\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
      'frequency_hz = 21.0\n', "disturbance[1].frequency_hz"),
 ])
 def test_disturbances_faster_than_the_step_are_refused(extra, key):
@@ -182,13 +182,15 @@ def _traj(t):
     (_traj('type = "survey"\nlength = 10.0\nwidth = 10.0\nline_spacing = 5.0\ndepth = 1e308'),
      "trajectory.depth:"),
     (BASE.replace("[initial]\n", "[initial]\nquaternion_wxyz = [0.0, 0.0, 0.0, 0.0]\n"), "initial.quaternion_wxyz:"),
-    (BASE + '[[disturbance]]\ntype = "constant"\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
+    (BASE + '[[disturbance]]\ntype = "constant"\nforce = [1.0, 0, 0]\n[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\n'
             'frequency_hz = -0.1\n', "disturbance[1].frequency_hz:"),
 ])
 def test_library_errors_are_named_by_the_scenario_key(text, key):
     """Library parameter names (angular_rate, pitch, positions, quaternion) had led the
-    messages; now the key of the file does, with the disturbance's index."""
-    assert _error(text).startswith(key)
+    messages; now the key of the file does, with the disturbance's index (or the schema's
+    line for it, when the schema already refuses the value)."""
+    msg = _error(text)
+    assert msg.startswith(key) or f"invalid scenario:\n  {key}" in msg, msg
 
 
 def test_keyed_message_leaves_other_messages_alone():

@@ -336,3 +336,105 @@ def test_result_replace_and_thruster_use_name_the_bad_keyword(result):
                           (dict(peak_forward=(1.0,)), "peak_forward: expected 2 real numbers"), (dict(names="ab"), "names")]:
         with pytest.raises(ConfigError, match=match):
             dataclasses.replace(tu, **change)
+
+
+def test_a_results_file_without_thruster_names_is_refused_by_every_reader(tmp_path, capsys):
+    from auvtrack.io import read_result
+    from auvtrack.sim import SimulationResult
+
+    src = tmp_path / "full.nc"  # a short run of the default vehicle, which has 8 thrusters
+    (tmp_path / "s.toml").write_text(BASE)
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "--results", str(src)]) == 0
+    capsys.readouterr()
+    import xarray as xr
+
+    ds = xr.open_dataset(src).load()
+    ds.drop_vars("thruster").to_netcdf(tmp_path / "nonames.nc")
+    f = tmp_path / "nonames.nc"
+    with pytest.raises(ResultFileError, match=r"missing variable 'thruster' \(the names of the 8 thrusters"):
+        read_result(f)
+    with pytest.raises(ResultFileError, match=r"missing variable 'thruster'"):
+        SimulationResult.load(f)
+    for cmd in (["plot", str(f), "-o", str(tmp_path / "p.png")], ["plot", str(f), "--3d", "-o", str(tmp_path / "q.png")],
+                ["animate", str(f), "-o", str(tmp_path / "a.gif"), "--every", "10", "-q"]):
+        assert main(cmd) == 4
+        assert "missing variable 'thruster'" in capsys.readouterr().err
+
+
+def test_the_provisional_handler_copes_with_a_half_imported_atomic_module(monkeypatch):
+    """A signal while auvtrack.io.atomic was being imported: the console handler read
+    atomic.SIGNALS from the half-initialised module (AttributeError traceback, exit 1)."""
+    import sys
+    import types
+
+    from auvtrack import console
+
+    half = types.ModuleType("auvtrack.io.atomic")  # no SIGNALS yet
+    monkeypatch.setitem(sys.modules, "auvtrack.io.atomic", half)
+    ended = []
+    monkeypatch.setattr(console.os, "_exit", lambda code: ended.append(code))
+    monkeypatch.setattr(console.os, "write", lambda fd, data: None)
+    import signal
+
+    console._end_at_once(signal.SIGINT, None)
+    assert ended == [130]
+
+
+# -- the second fuzz run of scenario files --------------------------------------------------------
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                         'type = "helix_attitude"\nradius = 1e308'), "trajectory.radius"),
+    (lambda t: t.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                         'type = "figure_eight"\nperiod = 1e308'), "trajectory.period"),
+    (lambda t: t + '[[disturbance]]\ntype = "tether"\ndiameter = 0.01\nlength = 1e30\nmax_speed = 1.0\n',
+     "disturbance[0].length"),
+    (lambda t: t + '[[disturbance]]\ntype = "sinusoid"\nfrequency_hz = 0.1\n', "every force and torque of this wrench"),
+    (lambda t: t + '[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0, 0]\nfrequency_hz = 0.0\n',
+     "disturbance[0].frequency_hz"),
+    (lambda t: t + '[[disturbance]]\ntype = "constant"\n', "every force and torque"),
+    (lambda t: t + '[[disturbance]]\ntype = "steps"\nsteps = [{t = 0.0}]\n', "every force and torque"),
+    (lambda t: t + '[current]\ntype = "constant"\nvelocity = [0.0, 0.0, 0.0]\n', "current.velocity: [0, 0, 0]"),
+    (lambda t: t + '[current]\ntype = "constant"\nvelocity = [0.2, 0.1, 0.0]\nmax_speed = 0.01\n',
+     "current.max_speed: the declared bound 0.01 m/s is below"),
+    (lambda t: t + '[current]\ntype = "depth_profile"\ndepths = [0.0, 10.0]\nvelocities = [[0.3, 0, 0], [0.1, 0, 0]]\n'
+                   'max_speed = 0.001\n', "current.max_speed: the declared bound 0.001"),
+    (lambda t: t.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                         'type = "flip"\nangle_deg = 0.0\nduration = 0.1'), "trajectory.angle_deg: 0 is no flip"),
+    (lambda t: t.replace("[controller]\n", "[controller.sliding_mode]\nlambda_poss = 1.0\n[controller]\n"),
+     "controller.sliding_mode.lambda_poss: unknown key"),
+    (lambda t: t + '[actuators]\nallocation = "pseudo_inverse"\ntorque_weight = 2.0\n', "actuators.torque_weight"),
+    (lambda t: t.replace('[trajectory]\ntype = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                         '[trajectory]\ntype = "csv"\nfile = ""'), "trajectory.file: expected a file name, got ''"),
+    (lambda t: t.replace('[scenario]', '[vehicle]\nname = "' + "x" * 100_000 + '"\n[scenario]'),
+     "vehicle.name 'xxx"),
+])
+def test_second_scenario_run_findings(tmp_path, capsys, edit, message):
+    (tmp_path / "s.toml").write_text(edit(BASE))
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and "(got {" not in err, err
+    assert not list(tmp_path.glob("*.nc"))
+
+
+def test_b_amplitude_is_a_rate_checked_against_the_step():
+    text = (BUNDLED / "internal_model_rejection.toml").read_text()
+    assert "[[disturbance]]" in text
+    text = re.sub(r"duration = [0-9.]+", "duration = 0.2", text)
+    assert text.count("b_amplitude = 0.3") == 1
+    text = text.replace("b_amplitude = 0.3", "b_amplitude = 1e30")
+    msg = _error(text, AuvtrackError)
+    assert "b_amplitude: |b| = 1e+30 1/s" in msg and "<= 20 1/s" in msg, msg
+
+
+def test_compare_and_sweep_never_overwrite_their_inputs(tmp_path, capsys):
+    """compare's <name>_compare.csv / .png and sweep's <name>.png had replaced the scenario,
+    the track or the study file of the same name (exit 0)."""
+    (tmp_path / "t_compare.csv").write_text(BASE)  # a scenario named like compare's table
+    assert main(["compare", str(tmp_path / "t_compare.csv"), "--no-figure", "--controllers", "geometric",
+                 "-o", str(tmp_path)]) == EXIT_CONFIG
+    assert "table" in capsys.readouterr().err and (tmp_path / "t_compare.csv").read_text() == BASE
+    study = STUDY.replace("@META@\n", "").replace("@BASE@\n", "").replace('name = "st"', 'name = "st"')
+    (tmp_path / "st.png").write_text(study)
+    assert main(["sweep", str(tmp_path / "st.png"), "--scheduler", "serial", "-q", "-o", str(tmp_path)]) == EXIT_CONFIG
+    assert "is a file this run reads" in capsys.readouterr().err and (tmp_path / "st.png").read_text() == study
+    assert not list(tmp_path.glob("*.zarr"))

@@ -438,12 +438,12 @@ def test_damaged_results_file_exits_4(tmp_path, capsys, result, damage):
     ("duration = 0.2", "duration = 0.2\nrecord_dt = true", "simulation.record_dt"),
     ('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
      'type = "circle"\nradius = 1.0\nspeed = 0.1\nclockwise = "yes"', "trajectory.clockwise"),
-    ("position = [0.0, 0.0, 2.0]", 'position = [0.0, "0", 2.0]', "trajectory.position.1"),
+    ("position = [0.0, 0.0, 2.0]", 'position = [0.0, "0", 2.0]', "trajectory.position[1]"),
     ("L_nu = 30.0", "L_nu = true", "controller.L_nu"),
     ('name = "t"', "name = 5", "scenario.name"),
 ])
 def test_values_must_have_the_documented_type(old, new, key):
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+    with pytest.raises(ConfigError, match=re.escape(key)):
         parse_scenario(BASE.replace(old, new, 1), "t.toml")
 
 

@@ -369,9 +369,27 @@ def _disturbance_path(path: Path) -> Path:
 def _input_files(sc, scenario_arg) -> list[Path]:
     """The files a run reads: the scenario file, and every string of the scenario that names
     an existing file beside it (a CSV track, a vehicle file, a depth profile)."""
-    found = []
-    if scenario_arg is not None and Path(scenario_arg).is_file():
-        found.append(Path(scenario_arg))
+    found = [Path(scenario_arg)] if scenario_arg is not None and Path(scenario_arg).is_file() else []
+    return found + _files_named(sc.model_dump(), sc.folder)
+
+
+def _study_inputs(study, study_arg) -> list[Path]:
+    """The files a sweep reads: the study file, its base scenario file, and every file the
+    base names (the figure ``<name>.png`` in ``-o`` had replaced any of them)."""
+    found = [Path(study_arg)] if Path(study_arg).is_file() else []
+    from .io.files import parse_toml
+
+    try:
+        raw = parse_toml(study.text, "study") if study.text else {}
+    except ConfigError:
+        raw = {}
+    return found + _files_named(raw, study.folder) + _files_named(study.base, study.folder)
+
+
+def _files_named(tables, folder) -> list[Path]:
+    """Every string in ``tables`` (nested dicts and lists) that names an existing file
+    relative to ``folder``."""
+    found: list[Path] = []
 
     def walk(value) -> None:
         if isinstance(value, dict):
@@ -382,13 +400,13 @@ def _input_files(sc, scenario_arg) -> list[Path]:
                 walk(v)
         elif isinstance(value, str) and value and len(value) < 4096:
             try:
-                p = Path(sc.folder) / value
+                p = Path(folder) / value
                 if p.is_file():
                     found.append(p)
             except (OSError, ValueError):  # not a path (a description): nothing to protect
                 pass
 
-    walk(sc.model_dump())
+    walk(tables)
     return found
 
 
@@ -396,7 +414,8 @@ def _input_files(sc, scenario_arg) -> list[Path]:
 RESULTS_FORMATS = {"nc": "netCDF-4", "nc4": "netCDF-4"}
 
 
-def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[Path] = ()) -> None:
+def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[Path] = (),
+                   others: Sequence[tuple[str, Path]] = ()) -> None:
     """Before any work: the results file and the figure can be written, in a format the
     figure backend knows, are not the same file, and are none of the run's ``inputs``."""
     from .io.files import check_output_path, figure_formats
@@ -409,8 +428,10 @@ def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[P
         if results is not None and (_same_path(figure, results) or _same_path(_disturbance_path(figure), results)):
             raise ConfigError(f"figure {str(figure)!r}: is the same file as the results file {str(results)!r}; "
                               f"give a different --figure or [output].figure")
+    for what, path in others:  # further outputs of a command (compare's table)
+        check_output_path(path, what)
     outputs = [("results file", results), ("figure", figure),
-               ("disturbance figure", _disturbance_path(figure) if figure is not None else None)]
+               ("disturbance figure", _disturbance_path(figure) if figure is not None else None), *others]
     for what, out in outputs:
         for src in inputs:
             if out is not None and _same_path(out, src):
@@ -527,6 +548,10 @@ def _cmd_compare(args) -> int:
     sc = load_scenario(args.scenario)
     out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name
+    csv_path = out / f"{name}_compare.csv"
+    # before any run: the table and the figure can be written and are none of the inputs
+    _check_outputs(None, None if args.no_figure else out / f"{name}_compare.png", _input_files(sc, args.scenario),
+                   others=[("table", csv_path)])
     print(f"scenario   {name}: {sc.scenario.description}")
     cmp_ = compare_controllers(sc, args.controllers.split(","))
     print(cmp_.table())
@@ -534,7 +559,6 @@ def _cmd_compare(args) -> int:
     if saturated:
         _warn(f"the demanded wrench exceeded the thrusters' limits for {', '.join(saturated)}: those runs lie "
               f"outside the paper's guarantee (Theorem 1 assumes the demand is applied)")
-    csv_path = out / f"{name}_compare.csv"
     if not args.no_figure:  # the figure first: a figure that fails leaves no table behind
         from .plotting import comparison_figure, save_figure
 
@@ -696,7 +720,7 @@ def _cmd_sweep(args) -> int:
     name = study.study.name
     fig_path = None if args.no_figure else out / f"{name}.png"
     if fig_path is not None:
-        _check_outputs(None, fig_path)
+        _check_outputs(None, fig_path, _study_inputs(study, args.study))
     res = run_study(study, out, runs=args.runs, chunk_size=args.chunk_size, scheduler=args.scheduler,
                     engine=args.engine, progress=False if args.quiet else None)
     print(f"study      {name}: {study.study.description}")

@@ -18,7 +18,8 @@ def _end_at_once(signum, frame):  # pragma: no cover - runs in the signalled pro
     import sys
 
     atomic = sys.modules.get("auvtrack.io.atomic")
-    if atomic is not None and atomic.SIGNALS.first is not None:
+    ledger = getattr(atomic, "SIGNALS", None)  # None while the module is still being imported
+    if ledger is not None and ledger.first is not None:
         return  # the command has ended on an earlier signal: its exit code stands (a late one changes nothing)
     from ._signal_order import first_arrived
 

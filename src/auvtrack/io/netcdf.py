@@ -212,6 +212,10 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         t = _read(ds["time"], n, step, last)
         arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
         thrusters = {}
+        n_thr = len(ds.dimensions["thruster"]) if "thruster" in ds.dimensions else 0
+        if n_thr and "thruster" not in ds.variables:  # readers had disagreed: some drew it, others refused
+            raise ResultFileError(f"{label}: missing variable 'thruster' (the names of the {n_thr} thrusters its "
+                                  f"thrusts are for); not a complete auvtrack result")
         if "thruster" in ds.variables:
             thrusters = {"names": tuple(str(x) for x in ds["thruster"][:])}
             thrusters.update({name: np.asarray(ds[name][:]) for name in RUN_VARIABLES if name in ds.variables})

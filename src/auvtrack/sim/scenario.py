@@ -52,6 +52,8 @@ RateDeg = Annotated[float, Field(ge=-RATE_LIMIT_DEG_S, le=RATE_LIMIT_DEG_S)]
 Position3 = Annotated[tuple[Coordinate, Coordinate, Coordinate], Strict(False)]
 Velocity3 = Annotated[tuple[Speed, Speed, Speed], Strict(False)]
 Rate3Deg = Annotated[tuple[RateDeg, RateDeg, RateDeg], Strict(False)]
+Length = Annotated[float, Field(gt=0, le=POSITION_LIMIT)]  # a positive size [m]: a radius, an amplitude
+TimeS = Annotated[float, Field(ge=0, le=1e12)]  # a time within a run [s] (trajectories.base.MAX_TIME)
 Matrix3 = Union[float, Vec3, Annotated[tuple[Vec3, Vec3, Vec3], Strict(False)]]
 
 
@@ -146,7 +148,7 @@ class CircleSpec(_Section):
 
 class HelixSpec(CircleSpec):
     type: Literal["helix"]  # type: ignore[assignment]
-    climb_rate: float = 0.0
+    climb_rate: Speed = 0.0
 
     def build(self, ctx):
         return ConstantTwist.helix(np.array(self.center), self.radius, self.speed, self.climb_rate,
@@ -168,7 +170,7 @@ class _Oscillations(_Section):
     """Tangent yaw plus an offset, sinusoidal roll and pitch (degrees and Hz at this edge)."""
 
     roll_amplitude_deg: AngleDeg = 12.0
-    pitch_amplitude_deg: float = 10.0
+    pitch_amplitude_deg: AngleDeg = 10.0
     roll_frequency_hz: float = Field(default=0.02, ge=0)
     pitch_frequency_hz: float = Field(default=0.03, ge=0)
     yaw_offset_deg: AngleDeg = 0.0
@@ -191,9 +193,9 @@ class _Oscillations(_Section):
 
 class HelixAttitudeSpec(_Oscillations):
     type: Literal["helix_attitude"]
-    radius: float = 3.0
-    speed: float = 0.4
-    climb_rate: float = 0.05
+    radius: Length = 3.0
+    speed: Speed = 0.4
+    climb_rate: Speed = 0.05
     center: Annotated[tuple[float, float], Strict(False)] = (0.0, 0.0)
     z0: float = 2.0
     clockwise: bool = True
@@ -205,13 +207,13 @@ class HelixAttitudeSpec(_Oscillations):
 
 class FigureEightSpec(_Oscillations):
     type: Literal["figure_eight"]
-    amplitude_x: float = 8.0
-    amplitude_y: float = 8.0
-    period: float = Field(default=2 * math.pi / 0.04, gt=0)
+    amplitude_x: Length = 8.0
+    amplitude_y: Length = 8.0
+    period: float = Field(default=2 * math.pi / 0.04, gt=0, le=1e7)  # 1e7 s: 116 days per loop
     center: Vec3 = (0.0, 0.0, 5.0)
-    depth_amplitude: float = 1.0
+    depth_amplitude: Coordinate = 1.0
     roll_amplitude_deg: AngleDeg = 10.0
-    pitch_amplitude_deg: float = 8.0
+    pitch_amplitude_deg: AngleDeg = 8.0
     pitch_frequency_hz: float = Field(default=0.015, ge=0)
 
     _KEYS: ClassVar[dict[str, str]] = {**_Oscillations._KEYS, "angular_rate": "period", "center_n": "center"}
@@ -229,10 +231,17 @@ class FlipSpec(_Attitude):
     type: Literal["flip"]
     position: Vec3 = (0.0, 0.0, 0.0)
     axis: Vec3 = (1.0, 0.0, 0.0)
-    angle_deg: float = 180.0
-    duration: float
-    t_start: float = 0.0
+    angle_deg: float = Field(default=180.0, ge=-1e9, le=1e9)
+    duration: Annotated[float, Field(gt=0, le=1e12)]
+    t_start: TimeS = 0.0
     velocity: Vec3 = (0.0, 0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _a_flip(self):
+        if self.angle_deg == 0.0:
+            raise ValueError("angle_deg: 0 is no flip (the reference keeps station); expected a non-zero angle, or "
+                             "type = 'station_keeping'")
+        return self
 
     def time_scales(self) -> dict[str, float]:
         # the manoeuvre, and the time one turn takes at the mean rate (1e6 deg in 20 s was 1.4 steps a turn)
@@ -248,7 +257,7 @@ class FlipSpec(_Attitude):
 
 
 class ThrustSegment(_Section):
-    t: float
+    t: TimeS
     force: Vec3 = (0.0, 0.0, 0.0)
     torque: Vec3 = (0.0, 0.0, 0.0)
 
@@ -630,6 +639,9 @@ class _Limits(_Section):
     @model_validator(mode="after")
     def _bound_holds(self):
         f, t = self.peaks()
+        if type(self).peaks is not _Limits.peaks and f == 0.0 and t == 0.0:  # set and changing nothing
+            raise ValueError("type: every force and torque of this wrench is 0, so it would change nothing; "
+                             "expected a non-zero wrench (or leave the [[disturbance]] out)")
         for key, peak, bound in (("max_force", f, self.max_force), ("max_torque", t, self.max_torque)):
             if bound is not None and peak > bound * (1 + 1e-12):
                 raise ValueError(f"{key}: the declared bound {bound:g} is below the wrench's own peak {peak:.6g}; "
@@ -690,7 +702,7 @@ class SinusoidSpec(_Limits):
     _KEYS: ClassVar[dict[str, str]] = {"frequency": "frequency_hz", "phase": "phase_deg"}
     force_amplitude: Vec3 = (0.0, 0.0, 0.0)
     torque_amplitude: Vec3 = (0.0, 0.0, 0.0)
-    frequency_hz: float
+    frequency_hz: float = Field(gt=0)  # 0 is a constant wrench (bias + amplitude sin(phase)): use type "constant"
     phase_deg: AngleDeg = 0.0
     bias_force: Vec3 = (0.0, 0.0, 0.0)
     bias_torque: Vec3 = (0.0, 0.0, 0.0)
@@ -715,11 +727,11 @@ class SinusoidSpec(_Limits):
 class TetherSpec(_Section):
     type: Literal["tether"]
     attachment: Position3 = (0.0, 0.0, 0.0)  # m, body
-    diameter: float  # m
-    length: float  # m
-    drag_coefficient: float = 1.2
-    rho: float = 1025.0
-    max_speed: float  # m/s, for the declared bound
+    diameter: Length  # m
+    length: Length  # m (1e30 m had run and diverged)
+    drag_coefficient: float = Field(default=1.2, gt=0, le=100.0)
+    rho: float = Field(default=1025.0, gt=0, le=1e5)  # kg/m^3
+    max_speed: Annotated[float, Field(gt=0, le=SPEED_LIMIT)]  # m/s, for the declared bound
 
     def build(self, ctx):
         from ..disturbances import TetherDrag
@@ -737,7 +749,9 @@ class InternalModelWrenchSpec(_Section):
     margin: float | None = None  # set: violate the declared bound (15) by this margin
 
     def time_scales(self) -> dict[str, float]:
-        return {"b_frequency_hz": 1.0 / self.b_frequency_hz} if self.b_frequency_hz > 0 else {}
+        # |b| is the fastest rate of the cone's axis (|eta| <= 1 in (18)): 1e30 had blown the state up
+        return {**({"b_frequency_hz": 1.0 / self.b_frequency_hz} if self.b_frequency_hz > 0 else {}),
+                **({"b_amplitude": 1.0 / abs(self.b_amplitude)} if self.b_amplitude else {})}
 
     def build(self, ctx):
         from ..disturbances.internal_model import InternalModelDisturbance
@@ -764,10 +778,27 @@ class ConstantCurrentSpec(_Section):
     velocity: Velocity3  # m/s, NED
     max_speed: float | None = None
 
+    @model_validator(mode="after")
+    def _a_current_within_its_bound(self):
+        speed = float(np.linalg.norm(self.velocity))
+        if speed == 0.0:
+            raise ValueError("velocity: [0, 0, 0] is still water, a current that changes nothing; expected a "
+                             "non-zero velocity (or leave [current] out)")
+        _check_speed_bound(self.max_speed, speed)
+        return self
+
     def build(self, ctx):
         from ..disturbances import ConstantCurrent
 
         return ConstantCurrent(self.velocity, max_speed=self.max_speed)
+
+
+def _check_speed_bound(max_speed: float | None, speed: float) -> None:
+    """A current's declared bound must hold for its own speed (as a wrench's, `_Limits`)."""
+    if max_speed is not None and speed > max_speed * (1 + 1e-12):
+        raise ValueError(f"max_speed: the declared bound {max_speed:g} m/s is below the current's own speed "
+                         f"{speed:.6g} m/s; expected a bound >= {speed:.6g} (a bound that does not hold certifies "
+                         f"nothing)")
 
 
 class GMChannelSection(_Section):
@@ -841,11 +872,17 @@ class DepthProfileSpec(_Section):
         if self.file is not None:
             if self.depths is not None or self.velocities is not None:
                 raise ConfigError("current: give 'file' or 'depths' + 'velocities', not both")
-            return DepthProfileCurrent.from_csv(_resolve(self.file, ctx["folder"], "current.file"),
-                                                max_speed=self.max_speed)
-        if self.depths is None or self.velocities is None:
+            cur = DepthProfileCurrent.from_csv(_resolve(self.file, ctx["folder"], "current.file"),
+                                               max_speed=self.max_speed)
+        elif self.depths is None or self.velocities is None:
             raise ConfigError("current: depth_profile needs 'file' or both 'depths' and 'velocities'")
-        return DepthProfileCurrent(np.array(self.depths), np.array(self.velocities), max_speed=self.max_speed)
+        else:
+            cur = DepthProfileCurrent(np.array(self.depths), np.array(self.velocities), max_speed=self.max_speed)
+        try:
+            _check_speed_bound(self.max_speed, float(np.linalg.norm(cur.velocities_n, axis=1).max()))
+        except ValueError as exc:
+            raise ConfigError(f"current.{exc}") from None
+        return cur
 
 
 CurrentSpec = Annotated[Union[ConstantCurrentSpec, GaussMarkovSpec, DepthProfileSpec], Field(discriminator="type")]
@@ -923,6 +960,11 @@ class ActuatorsSection(_Section):
             return None
         if not vehicle.thrusters:
             raise ConfigError(f"actuators.type: 'thrusters', but vehicle {vehicle.key!r} has no [[thrusters]] layout")
+        weights = sorted({"force_weight", "torque_weight"} & self.model_fields_set)
+        if self.allocation == "pseudo_inverse" and weights:  # set and then dropped (the library refuses it)
+            raise ConfigError(f"actuators.{weights[0]}: set, but allocation = 'pseudo_inverse' has no weights (they "
+                              f"weigh the wrench error of the saturating allocation); expected no {', '.join(weights)} "
+                              f"with it")
         from ..actuators import thrusters_from_vehicle
 
         return thrusters_from_vehicle(vehicle, allocation=self.allocation, force_weight=self.force_weight,
@@ -990,6 +1032,8 @@ def _resolve(name: str, folder: str, key: str) -> Path:
     a readable regular file, else :class:`InputFileError` naming ``key``."""
     from ..io.files import check_input_file, check_utf8_name
 
+    if not name.strip():  # Path("") is the scenario's folder: "'.': is a directory" had named neither
+        raise ConfigError(f"{key}: expected a file name, got {name!r}")
     p = Path(name)
     check_utf8_name(p, key, InputFileError)  # before exists(): a 100 KB name raised "[Errno 36]" there
     if not p.is_absolute():
@@ -1003,6 +1047,9 @@ def _resolve(name: str, folder: str, key: str) -> Path:
 
 
 def _load_vehicle(name: str, folder: str, key: str = "vehicle.name") -> VehicleParams:
+    from ..io.files import check_utf8_name
+
+    check_utf8_name(Path(name), key, InputFileError)  # a bare 100 KB name had raised "[Errno 36]" unnamed
     if name.endswith(".toml") or not _is_bare(name):
         return load_vehicle(_resolve(name, folder, key))
     return load_vehicle(name)
@@ -1081,7 +1128,7 @@ def _format_validation_error(exc: ValidationError, origin: str) -> str:
         parts = [str(p) for i, p in enumerate(loc)
                  if not (str(p) in _TAGS and i > 0 and str(loc[i - 1 if not isinstance(loc[i - 1], int) else i - 2])
                          in _UNION_FIELDS)]
-        key = ".".join(parts)
+        key = re.sub(r"\.(\d+)(?=\.|$)", r"[\1]", ".".join(parts))  # disturbance.0.length -> disturbance[0].length
         if err["type"] == "extra_forbidden":
             allowed = _allowed_keys(loc)
             hint = f"; expected one of {allowed}" if allowed else ""
@@ -1099,7 +1146,8 @@ def _format_validation_error(exc: ValidationError, origin: str) -> str:
             sub = re.match(r"([A-Za-z_][\w]*): ", msg)
             if sub and isinstance(err.get("input"), dict):  # a section's check naming one of its keys
                 key, msg = f"{key}.{sub.group(1)}" if key else sub.group(1), msg[sub.end():]
-            lines.append(f"{key}: {msg}" if " got " in f" {msg}" else f"{key}: {msg} (got {describe(err.get('input'))})")
+            plain = " got " in f" {msg}" or isinstance(err.get("input"), dict)  # a section's own check says it all
+            lines.append(f"{key}: {msg}" if plain else f"{key}: {msg} (got {describe(err.get('input'))})")
         else:
             lines.append(f"{key}: {err['msg']} (got {describe(err.get('input'))})")
     return f"{origin}: invalid scenario:\n  " + "\n  ".join(lines)
@@ -1303,6 +1351,11 @@ def _check_time_scales(sc: Scenario) -> None:
     for where, spec in parts:
         for key, T in spec.time_scales().items():
             if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
+                if key == "b_amplitude":  # a rate [1/s]: its time scale is 1/|b|
+                    raise StabilityError(
+                        f"{where}.b_amplitude: |b| = {1.0 / T:g} 1/s turns the cone of (18) faster than simulation.dt "
+                        f"= {dt:g} s resolves; expected at least {MIN_STEPS_PER_TIME_SCALE} steps per 1/|b|, i.e. "
+                        f"|b_amplitude| <= {1.0 / (MIN_STEPS_PER_TIME_SCALE * dt):.4g} 1/s (or a smaller dt)")
                 if key == "angle_deg":  # a flip of many turns: T is the time of one turn
                     raise StabilityError(
                         f"{where}.angle_deg: {spec.angle_deg:g} deg in {spec.duration:g} s is one turn every {T:.3g} s, "
@@ -1406,6 +1459,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
 
 def build_controller(c: ControllerSection, model: VehicleParams, type: str | None = None):
     """The controller of ``[controller]`` (or of ``type``, for comparisons) on ``model``."""
+    _check_rival_blocks(c)
     kind = type or c.type
     if kind == "geometric":
         missing = [k for k in ("K", "L_nu", "L_omega", "N") if getattr(c, k) is None]
@@ -1428,13 +1482,22 @@ def build_controller(c: ControllerSection, model: VehicleParams, type: str | Non
         raise ConfigError(f"controller.type: expected one of {list(CONTROLLER_TYPES)}, got {kind!r}")
     cls = CONTROLLERS[kind]
     overrides = dict(getattr(c, kind, None) or {})
+    return cls.default_gains(model, **overrides) if overrides else cls.default_gains(model)
+
+
+def _check_rival_blocks(c: ControllerSection) -> None:
+    """The keys of every ``[controller.<rival>]`` block, whichever law runs (a misspelt key
+    in a block that ``compare`` reads had passed while the geometric law ran)."""
     import dataclasses
 
-    allowed = sorted(f.name for f in dataclasses.fields(cls) if f.init and f.name != "params")
-    unknown = sorted(set(overrides) - set(allowed))
-    if unknown:
-        raise ConfigError(f"controller.{kind}.{unknown[0]}: unknown key; expected one of {allowed}")
-    return cls.default_gains(model, **overrides) if overrides else cls.default_gains(model)
+    from ..control.baselines import CONTROLLERS
+
+    for kind, cls in CONTROLLERS.items():
+        block = getattr(c, kind, None) or {}
+        allowed = sorted(f.name for f in dataclasses.fields(cls) if f.init and f.name != "params")
+        unknown = sorted(set(block) - set(allowed))
+        if unknown:
+            raise ConfigError(f"controller.{kind}.{unknown[0]}: unknown key; expected one of {allowed}")
 
 
 def _build_compensator(rj: RejectionSection, internal_model, model: VehicleParams):
