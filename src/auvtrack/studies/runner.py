@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import AuvtrackError, ConfigError, NotCompiledError, ResultFileError, describe
 from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices, initial_errors, initial_states,
-                       parameter_variable, sample_run, saddle_states)
+                       parameter_variable, sample_run, saddle_scenario, saddle_states)
 from .store import StudyStore, Var
 from .study import INITIAL_PARAMETERS, Study
 
@@ -587,10 +587,7 @@ def run_saddles(study: Study, engine: str = "auto") -> dict:
     rows: dict[str, list] = {}
     with _quiet():
         for c in range(len(cells)):
-            sc = build_scenario(study, RunSample(0, 0, c, scenario_values=dict(cells[c])))
-            if study.saddles.duration is not None:
-                sc = sc.model_copy(update={"simulation": sc.simulation.model_copy(
-                    update={"duration": study.saddles.duration})})
+            sc = saddle_scenario(study, c)
             run = build_run(sc)
             starts = saddle_states(study, run.trajectory, c)
             X = np.stack([pack_state(st) for st, _, _ in starts])

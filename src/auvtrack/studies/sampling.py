@@ -18,11 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AuvtrackError, ConfigError
+from ..errors import AuvtrackError, ConfigError, describe
 from .study import INITIAL_PARAMETERS, Study, VarySpec
 
 __all__ = ["run_seed_sequence", "run_seed", "grid_cells", "RunSample", "sample_run", "scenario_dict",
-           "build_scenario", "initial_state", "initial_states", "initial_errors", "saddle_states", "SADDLES", "check_design", "parameter_variable"]
+           "build_scenario", "initial_state", "initial_states", "initial_errors", "saddle_states", "saddle_scenario", "SADDLES", "check_design",
+           "parameter_variable"]
 
 #: the three saddle points of tr(K - KQ) on SO(3) (Lemma 1)
 SADDLES = (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]))
@@ -138,15 +139,30 @@ def _set(d: dict, path: str, value: Any, apply: str = "set", origin: str = "") -
     if apply == "scale":
         if keys[-1] not in cur:
             raise ConfigError(f"{origin}{path}: apply = 'scale' needs a value in [base] to scale")
-        base = np.asarray(cur[keys[-1]], float)
-        value = (base * np.asarray(value, float)).tolist()
+        try:
+            base = np.asarray(cur[keys[-1]], float)
+            with np.errstate(over="ignore"):  # an overflow to inf is refused by the scenario, naming the key
+                value = (base * np.asarray(value, float)).tolist()
+        except (TypeError, ValueError) as exc:  # a string, or shapes that do not broadcast
+            raise ConfigError(f"{origin}{path}: apply = 'scale' multiplies the base value {describe(cur[keys[-1]])} "
+                              f"by {describe(value)}, which fails ({exc}); expected numbers of matching shapes") from None
     cur[keys[-1]] = value
 
 
+def _applies(study: Study) -> dict[str, str]:
+    """``{parameter: apply}`` of every ``[[vary]]`` entry (``"set"`` or ``"scale"``)."""
+    return {name: v.apply for v in study.vary for name in ([v.parameter] if v.parameter is not None else v.parameters)}
+
+
 def scenario_dict(study: Study, sample: RunSample) -> dict:
+    """The scenario dict of a run: ``[base]`` with its grid levels and non-initial draws
+    applied (``apply = "scale"``: the base value times the level or draw, for grid and random
+    entries alike)."""
     d = copy.deepcopy(study.base)
+    applies = _applies(study)
     for k, v in sample.scenario_values.items():
-        val, apply = v if isinstance(v, tuple) and len(v) == 2 and v[1] in ("set", "scale") else (v, "set")
+        val, apply = v if isinstance(v, tuple) and len(v) == 2 and v[1] in ("set", "scale") else \
+            (v, applies.get(k, "set"))
         _set(d, k, val, apply)
     return d
 
@@ -288,9 +304,93 @@ def saddle_states(study: Study, trajectory, cell: int):
     return out
 
 
+def saddle_scenario(study: Study, cell: int, origin: str = "study"):
+    """The validated Scenario of the saddle runs of grid ``cell``: the cell's scenario with
+    ``[saddles] duration`` (when given) as its ``simulation.duration``, checked as a scenario
+    file is (a duration the control period does not divide is refused, naming
+    ``saddles.duration``)."""
+    from ..sim.scenario import scenario_from_dict
+
+    sample = RunSample(0, 0, cell, scenario_values=dict(grid_cells(study)[cell]))
+    if study.saddles.duration is None:
+        return build_scenario(study, sample, origin)
+    d = scenario_dict(study, sample)
+    d.setdefault("simulation", {})["duration"] = study.saddles.duration
+    try:
+        return scenario_from_dict(d, f"the saddle runs' scenario", study.folder)
+    except ConfigError as exc:
+        raise ConfigError(_saddle_message(study, cell, exc, origin)) from None
+
+
+def _saddle_message(study: Study, cell: int, exc: Exception, origin: str) -> str:
+    return (f"{origin}: saddles.duration: {study.saddles.duration:g} s does not make a valid saddle run "
+            f"(grid cell {cell}): {exc}")
+
+
+#: the geometric law's keys of ``[controller]``: a rival law reads none of them
+GEOMETRIC_KEYS = frozenset({"K", "L_nu", "L_omega", "N", "shaping", "potential", "variant", "printed"})
+
+
+def _unused_parameter(name: str, controller_type: str) -> bool:
+    """Whether a run with ``controller.type = controller_type`` ignores parameter ``name``."""
+    from ..sim.scenario import CONTROLLER_TYPES
+
+    keys = name.split(".")
+    if keys[0] != "controller" or len(keys) < 2:
+        return False
+    if keys[1] in GEOMETRIC_KEYS:
+        return controller_type != "geometric"
+    return keys[1] in CONTROLLER_TYPES and keys[1] != "geometric" and keys[1] != controller_type
+
+
+def _check_cell_use(study: Study, sc, cell: int, origin: str) -> None:
+    """Every varied parameter is read by the runs of ``cell``, and ``[saddles]`` has the
+    geometric law to start from (Lemma 1's saddles are its potential's critical points)."""
+    kind = sc.controller.type
+    for i, v in enumerate(study.vary):
+        names = [v.parameter] if v.parameter is not None else list(v.parameters)
+        if "controller.type" in names and v.parameters is not None:
+            continue  # levels pair each type with its own values; the others' values are placeholders
+        for name in names:
+            if _unused_parameter(name, kind):
+                raise ConfigError(f"{origin}: vary[{i}].parameter: {name} is not used by controller.type = {kind!r} "
+                                  f"(grid cell {cell}): its runs would all ignore the varied value. Expected a "
+                                  f"parameter of that law, or parameters = ['controller.type', '{name}'] with "
+                                  f"levels pairing each type with its values")
+    if study.saddles is not None and study.saddles.enabled and kind != "geometric":
+        i = next((i for i, v in enumerate(study.vary)
+                  if "controller.type" in ([v.parameter] if v.parameter is not None else v.parameters)), None)
+        where = f"vary[{i}] gives" if i is not None else "has"
+        raise ConfigError(f"{origin}: saddles: the saddles of Lemma 1 are critical points of the geometric law's "
+                          f"attitude potential; grid cell {cell} {where} controller.type = {kind!r}, which has none. "
+                          f"Expected controller.type = 'geometric' in every cell or no [saddles] table")
+
+
+def _bound_samples(study: Study, s0: RunSample):
+    """``(key, sample)`` for the ends ``low`` and ``high`` of every uniform and log-uniform
+    entry (the others at run 0's draws): every value a run can draw lies between them."""
+    for i, v in enumerate(study.vary):
+        if v.distribution not in ("uniform", "log_uniform"):
+            continue
+        vec = v.parameter in INITIAL_PARAMETERS or any(isinstance(x, tuple) for x in (v.low, v.high))
+        for end in ("low", "high"):
+            val = np.broadcast_to(np.asarray(getattr(v, end), float), (3,)).copy() if vec else \
+                float(getattr(v, end))
+            s = copy.copy(s0)
+            if v.parameter in INITIAL_PARAMETERS:  # also as the [initial] key, so its range is checked
+                s.initial_values = {**s0.initial_values, v.parameter: np.asarray(val, float)}
+                s.scenario_values = {**s0.scenario_values, v.parameter: (val, "set")}
+            else:
+                s.scenario_values = {**s0.scenario_values, v.parameter: (val, v.apply)}
+            yield f"vary[{i}].{end}", s
+
+
 def check_design(study: Study, origin: str) -> None:
-    """Build every grid cell (with run 0's draws for the random entries) so that an invalid
-    combination is reported before any run starts."""
+    """Build every grid cell (with run 0's draws for the random entries, and with each
+    uniform or log-uniform entry at its ``low`` and its ``high``) and the saddle runs'
+    scenario of every cell, so that an invalid combination, a bound outside a parameter's
+    range, a varied parameter the runs ignore or a bad ``saddles.duration`` is reported
+    before any run starts."""
     from ..sim.scenario import build_run
 
     cells = grid_cells(study)
@@ -299,9 +399,31 @@ def check_design(study: Study, origin: str) -> None:
         s = RunSample(index=0, seed=s0.seed, cell=c, scenario_values={**cells[c], **{
             k: v for k, v in s0.scenario_values.items() if k not in cells[0]}},
             initial_values=s0.initial_values, random_values=s0.random_values)
+        sc = _build_checked(study, s, origin, f"base (grid cell {c})", build_run)
+        _check_cell_use(study, sc, c, origin)
+        for key, sb in _bound_samples(study, s):
+            _build_checked(study, sb, origin, f"{key} (grid cell {c})", build_run)
+        if study.saddles is not None and study.saddles.enabled:
+            sc_s = saddle_scenario(study, c, origin)
+            try:
+                run = build_run(sc_s)
+                saddle_states(study, run.trajectory, c)
+            except AuvtrackError as exc:
+                raise ConfigError(_saddle_message(study, c, exc, origin) if study.saddles.duration is not None
+                                  else f"{origin}: saddles (grid cell {c}): {exc}") from None
+
+
+def _build_checked(study: Study, s: RunSample, origin: str, where: str, build_run):
+    """The scenario of sample ``s``, its run and initial state built, or a ConfigError naming ``where``."""
+    try:
         sc = build_scenario(study, s, origin)
-        try:
-            run = build_run(sc)
-            initial_state(sc, run.trajectory, s.initial_values)
-        except AuvtrackError as exc:
-            raise ConfigError(f"{origin}: base (grid cell {c}): {exc}") from None
+    except ConfigError as exc:
+        if where.startswith("base"):
+            raise
+        raise ConfigError(f"{origin}: {where}: {exc}") from None
+    try:
+        run = build_run(sc)
+        initial_state(sc, run.trajectory, s.initial_values)
+    except AuvtrackError as exc:
+        raise ConfigError(f"{origin}: {where}: {exc}") from None
+    return sc

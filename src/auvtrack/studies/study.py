@@ -18,6 +18,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from ..errors import ConfigError, InputFileError, describe
@@ -35,6 +36,10 @@ NumOrVec = Union[float, Vec]
 INITIAL_PARAMETERS = {"initial.attitude": 4, "initial.position": 3, "initial.velocity": 3,
                       "initial.angular_velocity_deg_s": 3}
 
+
+#: the largest |z| numpy's ziggurat standard normal returns: its tail draw is
+#: r - log(u) / r with r = 3.6541528853610088 and u >= 2**-53, so |z| < 3.66 + 36.8 / 3.65 < 14
+NORMAL_Z_MAX = 14.0
 
 #: runs of one study at most (the store is created in ~10 s for 1e8 runs) and per chunk
 MAX_RUNS = 100_000_000
@@ -193,10 +198,19 @@ def _check_entry(i: int, v: VarySpec, sc_dict: dict) -> None:
         hi = v.high if isinstance(v.high, tuple) else (v.high,) * 3
         if any(h < l for l, h in zip(lo, hi)):
             raise ConfigError(f"{key}.high: expected >= low, got low {describe(v.low)}, high {describe(v.high)}")
+        if any(not math.isfinite(h - l) for l, h in zip(lo, hi)):  # numpy's uniform draws low + (high - low) u
+            raise ConfigError(f"{key}.high: high - low overflows (low {describe(v.low)}, high {describe(v.high)}); "
+                              f"expected a finite range")
     if v.distribution == "normal":
         stds = v.std if isinstance(v.std, tuple) else (v.std,)
         if min(stds) < 0:
             raise ConfigError(f"{key}.std: expected >= 0, got {describe(v.std)}")
+        mean = (0.0,) * 3 if v.mean is None else v.mean if isinstance(v.mean, tuple) else (v.mean,) * 3
+        sd = v.std if isinstance(v.std, tuple) else (v.std,) * 3
+        if any(not math.isfinite(abs(m) + NORMAL_Z_MAX * s) for m, s in zip(mean, sd)):
+            raise ConfigError(f"{key}.std: a draw mean + std z (|z| up to {NORMAL_Z_MAX:g}) overflows for mean "
+                              f"{describe(v.mean if v.mean is not None else 0.0)}, std {describe(v.std)}; expected "
+                              f"|mean| + {NORMAL_Z_MAX:g} std to be a finite number")
     if v.distribution == "grid":
         vals = v.values if v.values is not None else v.levels
         if not vals:
@@ -206,6 +220,57 @@ def _check_entry(i: int, v: VarySpec, sc_dict: dict) -> None:
                 if len(lev) != len(v.parameters):
                     raise ConfigError(f"{key}.levels[{j}]: expected {len(v.parameters)} values (one per parameter "
                                       f"{v.parameters}), got {len(lev)}")
+
+
+def _numeric(x: Any) -> bool:
+    """A number or a (nested) list of numbers, not a boolean or a string."""
+    if isinstance(x, (list, tuple)):
+        return len(x) > 0 and all(_numeric(e) for e in x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_scale(key: str, v: VarySpec, base: dict) -> None:
+    """``apply = "scale"`` multiplies a numeric ``[base]`` value by the draw or grid level:
+    the base value must be given and numeric, and so must every grid level."""
+    if v.apply != "scale":
+        return
+    names = [v.parameter] if v.parameter is not None else list(v.parameters)
+    for pi, name in enumerate(names):
+        cur: Any = base
+        for k in name.split("."):
+            cur = cur.get(k) if isinstance(cur, dict) else None
+        if cur is None:
+            raise ConfigError(f"{key}.apply: 'scale' multiplies the base value of {name}, but [base] gives none; "
+                              f"expected {name} in [base] or apply = 'set'")
+        if not _numeric(cur):
+            raise ConfigError(f"{key}.apply: 'scale' needs a numeric parameter; {name} is {describe(cur)} in [base]")
+        shape = _shape(cur)
+        if v.values is not None:
+            levels = [(f"values[{j}]", val) for j, val in enumerate(v.values)]
+        elif v.levels is not None:
+            levels = [(f"levels[{j}][{pi}]", lev[pi]) for j, lev in enumerate(v.levels) if len(lev) == len(names)]
+        else:  # a draw: a number, or a 3-vector with vector bounds
+            levels = [(k, getattr(v, k)) for k in ("low", "high", "mean", "std") if getattr(v, k) is not None]
+        for where, val in levels:
+            if not _numeric(val):
+                raise ConfigError(f"{key}.{where}: apply = 'scale' multiplies {name} by this level; expected a "
+                                  f"number (or a list of numbers), got {describe(val)}")
+            if shape is not None and _shape(val) is not None:
+                try:
+                    np.broadcast_shapes(shape, _shape(val))
+                    continue
+                except ValueError:
+                    pass
+            raise ConfigError(f"{key}.{where}: apply = 'scale' multiplies {name} = {describe(cur)} (shape {shape}) "
+                              f"by {describe(val)}; expected a factor of a shape that broadcasts to it")
+
+
+def _shape(x: Any) -> tuple[int, ...] | None:
+    """The array shape of a number or a nested list, None when ragged."""
+    try:
+        return np.shape(np.asarray(x, float))
+    except (TypeError, ValueError):
+        return None
 
 
 def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".", text: str = "") -> Study:
@@ -237,6 +302,7 @@ def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".
     seen = set()
     for i, v in enumerate(st.vary):
         _check_entry(i, v, base)
+        _check_scale(f"{origin}: vary[{i}]", v, base)
         for name in ([v.parameter] if v.parameter else v.parameters):
             if name in seen:
                 raise ConfigError(f"{origin}: vary[{i}].parameter: {name!r} is varied twice")
