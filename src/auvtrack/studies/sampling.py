@@ -22,8 +22,8 @@ from ..errors import AuvtrackError, ConfigError, describe
 from .study import INITIAL_PARAMETERS, Study, VarySpec
 
 __all__ = ["run_seed_sequence", "run_seed", "grid_cells", "RunSample", "sample_run", "scenario_dict",
-           "build_scenario", "initial_state", "initial_states", "initial_errors", "saddle_states", "saddle_scenario", "SADDLES", "check_design",
-           "parameter_variable"]
+           "build_scenario", "initial_state", "initial_states", "initial_errors", "saddle_states", "saddle_scenario",
+           "SADDLES", "check_design", "parameter_variable"]
 
 #: the three saddle points of tr(K - KQ) on SO(3) (Lemma 1)
 SADDLES = (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]))
@@ -311,13 +311,15 @@ def saddle_scenario(study: Study, cell: int, origin: str = "study"):
     ``saddles.duration``)."""
     from ..sim.scenario import scenario_from_dict
 
+    if study.saddles is None:
+        raise ConfigError(f"{origin}: saddles: the study has no [saddles] table")
     sample = RunSample(0, 0, cell, scenario_values=dict(grid_cells(study)[cell]))
     if study.saddles.duration is None:
         return build_scenario(study, sample, origin)
     d = scenario_dict(study, sample)
     d.setdefault("simulation", {})["duration"] = study.saddles.duration
     try:
-        return scenario_from_dict(d, f"the saddle runs' scenario", study.folder)
+        return scenario_from_dict(d, "the saddle runs' scenario", study.folder)
     except ConfigError as exc:
         raise ConfigError(_saddle_message(study, cell, exc, origin)) from None
 
