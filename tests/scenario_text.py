@@ -15,3 +15,15 @@ def station_keeping_text(duration: float, *, name: str = "t", description: str |
     return (f'[scenario]\nname = "{name}"\n{desc}[trajectory]\ntype = "station_keeping"\n'
             f"position = [0.0, 0.0, 2.0]\n[controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\n"
             f"N = 15.0\n{init}[simulation]\nduration = {duration}\n")
+
+
+def study_head(name: str, runs: int, seed: int, chunk_size: int, *, controller: str = "") -> str:
+    """The ``[study]`` table and the ``[base]`` of a small station-keeping study (ideal
+    actuation follows the caller's ``[base.simulation]``): the tests append the
+    simulation, the ``[[vary]]`` entries and ``[saddles]``. ``controller`` is added to
+    ``[base.controller]`` (e.g. ``type = "euler_pid"``)."""
+    return (f'[study]\nname = "{name}"\nruns = {runs}\nseed = {seed}\nchunk_size = {chunk_size}\n\n'
+            f'[base.scenario]\nname = "{name}_base"\n\n'
+            f'[base.trajectory]\ntype = "station_keeping"\nposition = [0.0, 0.0, 3.0]\n\n'
+            f"[base.controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n{controller}\n\n"
+            f'[base.initial]\nframe = "reference"\n\n')

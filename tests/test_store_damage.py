@@ -17,32 +17,9 @@ from auvtrack.studies import parse_study
 from auvtrack.studies.runner import run_chunk, run_saddles, run_study
 from auvtrack.studies.store import open_results
 
-STUDY = textwrap.dedent("""
-    [study]
-    name = "dmg"
-    runs = 4
-    seed = 5
-    chunk_size = 2
+from scenario_text import study_head  # tests/scenario_text.py
 
-    [base.scenario]
-    name = "dmg_base"
-
-    [base.vehicle]
-    name = "bluerov2_heavy"
-
-    [base.trajectory]
-    type = "station_keeping"
-    position = [0.0, 0.0, 3.0]
-
-    [base.controller]
-    K = [1.0, 1.5, 2.0]
-    L_nu = 30.0
-    L_omega = 1.5
-    N = 15.0
-
-    [base.initial]
-    frame = "reference"
-
+STUDY = study_head("dmg", 4, 5, 2) + textwrap.dedent("""
     [base.simulation]
     duration = 1.0
     dt = 0.01

@@ -14,30 +14,9 @@ from auvtrack.errors import ConfigError
 from auvtrack.studies import parse_study
 from auvtrack.studies import sampling
 
-BASE = textwrap.dedent("""
-    [study]
-    name = "st"
-    runs = 4
-    seed = 1
-    chunk_size = 2
+from scenario_text import study_head  # tests/scenario_text.py
 
-    [base.scenario]
-    name = "b"
-
-    [base.trajectory]
-    type = "station_keeping"
-    position = [0.0, 0.0, 3.0]
-
-    [base.controller]
-    K = [1.0, 1.5, 2.0]
-    L_nu = 30.0
-    L_omega = 1.5
-    N = 15.0
-    {controller}
-
-    [base.initial]
-    frame = "reference"
-
+BASE = study_head("st", 4, 1, 2, controller="{controller}") + textwrap.dedent("""
     [base.simulation]
     duration = 0.2
     dt = 0.01
