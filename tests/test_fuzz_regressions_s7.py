@@ -438,3 +438,40 @@ def test_compare_and_sweep_never_overwrite_their_inputs(tmp_path, capsys):
     assert main(["sweep", str(tmp_path / "st.png"), "--scheduler", "serial", "-q", "-o", str(tmp_path)]) == EXIT_CONFIG
     assert "is a file this run reads" in capsys.readouterr().err and (tmp_path / "st.png").read_text() == study
     assert not list(tmp_path.glob("*.zarr"))
+
+
+# -- the third fuzz run of the library API ---------------------------------------------------------
+def test_third_api_run_findings(result, tmp_path):
+    from auvtrack.io import write_pieces
+    from auvtrack.plotting import animate
+    from auvtrack.sim import SimulationResult
+    from auvtrack.sim.compare import ComparisonRow, compare_controllers
+    from auvtrack.sim.scenario import build_run, bundled_scenario_path, load_scenario, run_scenario
+    from auvtrack.studies import load_study, run_study
+
+    sc = load_scenario("station_keeping")
+    for call, match in [
+        (lambda: run_scenario(None), "run_scenario: sc: expected a Scenario"),
+        (lambda: build_run("line.toml"), "build_run: sc: expected a Scenario"),
+        (lambda: bundled_scenario_path(None), "bundled_scenario_path: name"),
+        (lambda: run_scenario(sc, controller_type=0), "controller_type: expected None or one of"),
+        (lambda: run_scenario(sc, controller_type=["geometric"]), "controller_type"),
+        (lambda: run_scenario(sc, ideal_actuation="no"), "ideal_actuation: expected true or false"),
+        (lambda: run_scenario(sc, progress=int), "progress: expected a callable progress(fraction) or None, got the class"),
+        (lambda: compare_controllers(sc, None), "compare_controllers: controllers"),
+        (lambda: compare_controllers(sc, ["geometric"], progress="x"), "compare_controllers: progress"),
+        (lambda: ComparisonRow.from_result("g", None), "from_result: res"),
+        (lambda: write_pieces([result], tmp_path / "w.nc", observe=SimulationResult), "got the class SimulationResult"),
+        (lambda: animate(result, tmp_path / "a.gif", progress=int), "got the class int"),
+        (lambda: animate(result, tmp_path / "a.gif", dpi=10 ** 400), "dpi"),
+        (lambda: run_study(load_study("almost_global"), tmp_path, scheduler=0, runs=2), "scheduler: expected None"),
+        (lambda: A.simulate(result.plant if False else A.load_vehicle("bluerov2_heavy"),
+                            A.GeometricController(A.load_vehicle("bluerov2_heavy"),
+                                                  A.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20)),
+                            __import__("auvtrack.trajectories", fromlist=["x"]).StationKeeping(np.zeros(3)),
+                            A.VehicleState.make(), 0.3, control_rate=1e308),
+         "simulation.control_rate_hz: expected a control period 1/rate between dt"),
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(match)):
+            call()
+    assert not list(tmp_path.iterdir())  # nothing written by a refused call

@@ -18,7 +18,7 @@ from .errors import ArgumentTypeError, ConfigError, DimensionError, ParameterErr
 from .geometry import is_rotation, project_so3
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
-           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array"]
+           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array", "as_callback"]
 
 
 def real_array(value: Any) -> NDArray[np.float64]:
@@ -297,3 +297,16 @@ def spd_matrix(name: str, value: Any, *, semi: bool = False, error: type = Param
         what = "positive semi-definite" if semi else "positive definite"
         raise error(f"{name}: expected a {what} matrix, got eigenvalues {np.round(eig, 12).tolist()}")
     return readonly(a)
+
+
+def as_callback(name: str, value: Any, signature: str):
+    """``value`` if it is None or a callable object that is not a class (``int`` is
+    callable, and calling it with a progress fraction "works"), else ArgumentTypeError
+    naming ``name`` and the expected ``signature`` (e.g. ``"progress(fraction)"``)."""
+    if value is None:
+        return None
+    if isinstance(value, type):
+        raise ArgumentTypeError(f"{name}: expected a callable {signature} or None, got the class {value.__name__}")
+    if not callable(value):
+        raise ArgumentTypeError(f"{name}: expected a callable {signature} or None, got {describe(value)}")
+    return value

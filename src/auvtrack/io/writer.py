@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, ResultFileError, describe
 from ..schema import DIM_SIZES, RESULT_VARIABLES, RUN_VARIABLES
+from ..validation import as_callback
 
 __all__ = ["ResultWriter", "write_pieces", "global_attributes", "variable_attributes", "FORMAT",
            "MIN_CHUNK_SAMPLES", "MAX_CHUNK_SAMPLES"]
@@ -334,9 +335,8 @@ def write_pieces(pieces: Iterable, path: str | Path, *, compress: bool | int = F
     Without ``expected_samples`` the second piece is asked for before the first is
     written (two pieces in memory at most): a run of one piece (a whole result) is then
     written as exactly one chunk."""
-    for name, fn in (("observe", observe), ("metadata", metadata)):
-        if fn is not None and not callable(fn):
-            raise ConfigError(f"{name}: expected a callable or None, got {describe(fn)}")
+    as_callback("write_pieces: observe", observe, "observe(piece)")
+    as_callback("write_pieces: metadata", metadata, "metadata(piece)")
     from ..sim.result import SimulationResult
 
     if isinstance(pieces, (SimulationResult, str, bytes, Mapping)) or not hasattr(pieces, "__iter__"):

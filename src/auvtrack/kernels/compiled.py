@@ -24,6 +24,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..errors import ArgumentTypeError, NotCompiledError, ParameterError, describe
+from ..validation import as_callback
 
 __all__ = ["kernel_supports", "simulate_compiled", "simulate_compiled_chunks", "run_scenario_compiled",
            "run_scenario_compiled_chunks", "run_compiled_batch", "COMPONENTS"]
@@ -222,9 +223,7 @@ def simulate_compiled_chunks(plant, controller, trajectory, initial, duration: f
 def _check_progress(fn: str, progress) -> None:
     """``progress`` is None or a callable ``progress(fraction)`` (checked at the call,
     before the loop: not when the first piece is done)."""
-    if progress is not None and (isinstance(progress, type) or not callable(progress)):
-        raise ArgumentTypeError(f"{fn}: progress: expected a callable progress(fraction) or None, "
-                                f"got {describe(progress)}")
+    as_callback(f"{fn}: progress", progress, "progress(fraction)")
 
 
 class _Prepared:

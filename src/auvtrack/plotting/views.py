@@ -20,9 +20,12 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ..errors import ConfigError, ResultFileError, describe
+from ..errors import ArgumentTypeError, ConfigError, ResultFileError, describe
 from .checks import MAX_FPS, check_result, check_results, check_title, positive_int
 from .figures import _finite, _pyplot
+
+#: the finest animation [dots per inch]: a frame of the default 7x6 in at 1000 dpi is 42 megapixels
+MAX_DPI = 1000
 
 __all__ = ["path_3d_figure", "overlay_figure", "VIEW_VARIABLES", "animate", "animation_formats", "default_animation_suffix",
            "FRAME_COLOURS"]
@@ -345,11 +348,15 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
 
     check_result("result", result)
     path = as_path("animation", path)
+    if isinstance(progress, type):  # a class is callable, but no progress callback
+        raise ArgumentTypeError(f"animate: progress: expected True, False or a callable, got the class "
+                                f"{progress.__name__}")
     if progress is not None and not callable(progress):
         as_bool("progress", progress)
     check_title(title)
     positive_int("max_frames", max_frames)
-    positive_int("dpi", dpi)
+    if positive_int("dpi", dpi) > MAX_DPI:  # 10**400 had overflowed inside matplotlib, 1e5 ran out of memory
+        raise ConfigError(f"dpi: expected at most {MAX_DPI} dots per inch, got {describe(dpi)}")
     fmt = path.suffix.lower().lstrip(".")
     formats = animation_formats()
     if fmt not in ("gif", "mp4"):

@@ -25,7 +25,7 @@ from typing import Callable
 
 from ..errors import ArgumentTypeError, ConfigError, ResultFileError, describe
 from .document import NUMBERS_FILE, Section, numbers_table, render_html, write_csv
-from ..validation import as_bool, as_text
+from ..validation import as_bool, as_callback, as_text
 from .runs import FULL, QUICK, ReportContext, ReportSettings
 
 __all__ = ["SECTIONS", "MARKER", "REPORT_FILE", "ReportOutcome", "check_output_folder", "write_report"]
@@ -189,8 +189,7 @@ def write_report(out: str | os.PathLike = "report", *, quick: bool = False,
     import sys
 
     quick = as_bool("write_report: quick", quick)
-    if log is not None and not callable(log):
-        raise ArgumentTypeError(f"write_report: log: expected a callable log(line) or None, got {describe(log)}")
+    as_callback("write_report: log", log, "log(line)")
     wanted = list(SECTIONS) if only is None else _section_keys(only)
     emit = log or (lambda line: print(line, file=sys.stderr, flush=True))
     target = check_output_folder(out, _option)

@@ -18,7 +18,7 @@ import io
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-from ..errors import ConfigError
+from ..errors import ArgumentTypeError, ConfigError, describe
 from .result import SimulationResult
 
 __all__ = ["ComparisonRow", "Comparison", "compare_controllers", "run_with_engine", "COLUMNS"]
@@ -61,6 +61,11 @@ class ComparisonRow:
 
     @classmethod
     def from_result(cls, name: str, res: SimulationResult) -> "ComparisonRow":
+        """The row of controller ``name`` for its result ``res``."""
+        if not isinstance(res, SimulationResult):
+            raise ArgumentTypeError(f"ComparisonRow.from_result: res: expected a SimulationResult, got {describe(res)}")
+        if not isinstance(name, str):
+            raise ArgumentTypeError(f"ComparisonRow.from_result: name: expected a controller name, got {describe(name)}")
         s = res.summary()
         th = s.thrusters
         if th is not None:
@@ -126,8 +131,8 @@ def run_with_engine(sc, progress: Callable[[float], None] | None = None, *, cont
     """
     from .scenario import run_scenario
 
-    if engine not in ("auto", "reference", "compiled"):
-        raise ConfigError(f"engine: expected 'auto', 'reference' or 'compiled', got {engine!r}")
+    if not isinstance(engine, str) or engine not in ("auto", "reference", "compiled"):
+        raise ConfigError(f"engine: expected 'auto', 'reference' or 'compiled', got {describe(engine)}")
     if engine == "reference":
         return run_scenario(sc, progress=progress, controller_type=controller_type)
     from ..kernels import available
@@ -158,6 +163,15 @@ def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str,
     """
     from .scenario import CONTROLLER_TYPES
 
+    from ..validation import as_callback
+
+    as_callback("compare_controllers: progress", progress, "progress(name, fraction)")  # before any run
+    if isinstance(controllers, (bytes, dict)) or not isinstance(controllers, (str, list, tuple)) or \
+            not all(isinstance(c, str) for c in (controllers.split(",") if isinstance(controllers, str) else controllers)):
+        raise ArgumentTypeError(f"compare_controllers: controllers: expected a list of names from "
+                                f"{list(CONTROLLER_TYPES)}, got {describe(controllers)}")
+    if isinstance(controllers, str):
+        controllers = controllers.split(",")
     names = [c.strip() for c in controllers if c.strip()]
     if not names:
         raise ConfigError(f"--controllers: expected a comma-separated list of {list(CONTROLLER_TYPES)}, got nothing")

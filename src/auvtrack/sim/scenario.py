@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
-from ..errors import AuvtrackError, ConfigError, InputFileError, StabilityError, describe
+from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
@@ -1230,7 +1230,11 @@ def bundled_scenarios() -> list[str]:
 
 
 def bundled_scenario_path(name: str, must_exist: bool = True) -> Path:
+    """The path of the bundled scenario ``name`` (``"helix_default"`` or ``"helix_default.toml"``)."""
     from importlib import resources
+
+    if not isinstance(name, str) or not name:
+        raise ArgumentTypeError(f"bundled_scenario_path: name: expected a bundled scenario name, got {describe(name)}")
 
     fname = name if "." in name else f"{name}.toml"
     p = Path(str(resources.files("auvtrack") / "scenarios" / fname))
@@ -1383,6 +1387,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
 
     ``controller_type`` replaces ``[controller] type`` (for comparisons);
     ``ideal_actuation`` applies the demanded wrench whatever ``[actuators]`` says."""
+    sc, controller_type, ideal_actuation = check_run_arguments("build_run", sc, controller_type, ideal_actuation)
     def section(name, fn, spec=None):
         try:
             return fn()
@@ -1455,6 +1460,22 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     x0 = section("initial", initial, sc.initial)
     return Run(scenario=sc, plant=veh, controller=ctrl, trajectory=traj, initial=x0, disturbance=disturbance,
                current=current, noise=noise, compensator=compensator, actuators=actuators)
+
+
+def check_run_arguments(fn: str, sc, controller_type, ideal_actuation) -> tuple:
+    """The arguments of :func:`build_run` / :func:`run_scenario`: a Scenario (load_scenario),
+    None or a controller type name, a bool (``controller_type=0`` had run the geometric law,
+    ``ideal_actuation="no"`` had been true)."""
+    from ..validation import as_bool
+
+    if not isinstance(sc, Scenario):
+        raise ArgumentTypeError(f"{fn}: sc: expected a Scenario (auvtrack.sim.scenario.load_scenario), got "
+                                f"{describe(sc)}")
+    if controller_type is not None and (not isinstance(controller_type, str) or
+                                        controller_type not in CONTROLLER_TYPES):
+        raise ArgumentTypeError(f"{fn}: controller_type: expected None or one of {list(CONTROLLER_TYPES)}, got "
+                                f"{describe(controller_type)}")
+    return sc, controller_type, as_bool(f"{fn}: ideal_actuation", ideal_actuation)
 
 
 def build_controller(c: ControllerSection, model: VehicleParams, type: str | None = None):
@@ -1540,6 +1561,10 @@ def run_scenario(sc: Scenario, progress=None, *, controller_type: str | None = N
 
     ``controller_type`` runs another ``[controller] type``; ``ideal_actuation`` ignores the
     thrusters (the demanded wrench is applied), as the paper's analysis assumes."""
+    from ..validation import as_callback
+
+    check_run_arguments("run_scenario", sc, controller_type, ideal_actuation)
+    as_callback("run_scenario: progress", progress, "progress(fraction)")
     run = build_run(sc, controller_type=controller_type, ideal_actuation=ideal_actuation)
     sim = sc.simulation
     rate = None if sim.control_rate_hz == "continuous" else sim.control_rate_hz

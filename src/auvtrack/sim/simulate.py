@@ -35,7 +35,7 @@ from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as r
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
 from ..trajectories.base import Trajectory
-from ..validation import as_float
+from ..validation import as_callback, as_float
 from .layout import StateLayout
 from .recorder import Recorder
 from .result import DeclaredBound, RunInfo, SimulationResult
@@ -239,8 +239,7 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
                         f"PaperRejection), got {type(compensator).__name__}")
     if noise is not None and not callable(getattr(noise, "sampler", None)):
         raise ArgumentTypeError(f"simulate: noise: expected a MeasurementNoise, got {type(noise).__name__}")
-    if progress is not None and not callable(progress):
-        raise ArgumentTypeError(f"simulate: progress: expected a callable progress(fraction), got {type(progress).__name__}")
+    as_callback("simulate: progress", progress, "progress(fraction)")
     if metadata is not None and not isinstance(metadata, Mapping):
         raise ArgumentTypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
 
@@ -341,7 +340,12 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
     if continuous:
         period, n_sub = dt, 1
     else:
-        period = 1.0 / as_float("simulation.control_rate_hz", control_rate, positive=True)
+        rate = as_float("simulation.control_rate_hz", control_rate, positive=True)
+        period = 1.0 / rate
+        if not dt * (1.0 - 1e-9) <= period <= duration * (1.0 + 1e-9):  # 1e308 Hz had blamed dt, 5e-324 Hz "inf s"
+            raise ParameterError(
+                f"simulation.control_rate_hz: expected a control period 1/rate between dt = {dt:g} s and the "
+                f"duration {duration:g} s (a rate in [{1.0 / duration:g}, {1.0 / dt:g}] Hz), got {rate:g} Hz")
         n_sub = _count("simulation.dt", period, dt, "step")
         if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
             raise ParameterError(

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AuvtrackError, ConfigError, NotCompiledError, ResultFileError, describe
+from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, NotCompiledError, ResultFileError, describe
 from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices, initial_errors, initial_states,
                        parameter_variable, sample_run, saddle_scenario, saddle_states)
 from .store import StudyStore, Var
@@ -650,6 +650,9 @@ def _client(scheduler: str | None):
     """(client, cluster or None, label); ``scheduler``: None/'local' (LocalCluster, one
     single-threaded worker process per core, unless Dask's configuration names a
     scheduler), an address, or 'serial' (no Dask)."""
+    if scheduler is not None and not isinstance(scheduler, str):  # 0, b"serial", ["serial"]: distributed's TypeError
+        raise ArgumentTypeError(f"scheduler: expected None, 'local', 'serial' or a scheduler address (a string), got "
+                                f"{describe(scheduler)}")
     if scheduler == "serial":
         return None, None, "serial"
     try:
