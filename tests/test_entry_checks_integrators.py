@@ -123,13 +123,16 @@ def test_bad_argument_is_refused_before_any_evaluation(label, maker, kwargs, err
 
 
 def test_reference_evaluation_budget_ends_an_endless_span():
-    """t1 = 1e308 is finite, yet no adaptive method reaches it: the evaluations are bounded
-    (here 600), and the error names the bound and the time reached."""
+    """A span no adaptive method covers in the budget: the evaluations are bounded (here
+    600), and the error names the bound and the time reached. (t1 = 1e308 is refused up
+    front: |t| <= 1e12 s, as every reference.)"""
     field = Counted()
     with pytest.raises(SimulationError, match=r"^integrate_reference: max_evaluations: 600 evaluations of the field "
                                               r"reached only t = "):
-        integrate_reference(field, 0.0, E3, Z2, 1e308, max_evaluations=600)
+        integrate_reference(field, 0.0, E3, Z2, 1e12, max_evaluations=600)
     assert field.calls == 600
+    with pytest.raises(ParameterError, match=r"\|t\| <= 1e\+12"):
+        integrate_reference(field, 0.0, E3, Z2, 1e308)
 
 
 def test_checked_step_is_the_unchecked_one_bit_for_bit():

@@ -475,3 +475,19 @@ def test_third_api_run_findings(result, tmp_path):
         with pytest.raises(ConfigError, match=re.escape(match)):
             call()
     assert not list(tmp_path.iterdir())  # nothing written by a refused call
+
+
+# -- the third fuzz run of scenario files ----------------------------------------------------------
+def test_third_scenario_run_findings():
+    from auvtrack.studies.study import parse_study
+
+    centred = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                           'type = "circle"\ncenter = [0.0, 0.0, 2e6]\nradius = 2.0\nspeed = 0.5')
+    assert "trajectory.center[2]" in _error(centred)  # it had run and ended "diverged" at the first step
+    wp = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                      'type = "waypoints"\npositions = [[0, 0, 2], [5, 0, 2], [5, 5, 2]]\nspeeds = [2.0, 0.2]')
+    assert "trajectory.speeds: leg 0's 2 m/s is above max_speed = 0.5 m/s" in _error(wp)
+    grid = STUDY.replace("@META@\n", "").replace("@BASE@\n", '[[vary]]\nparameter = "controller.N"\n'
+                                                              'distribution = "grid"\nvalues = [10.0, 10.0]\n')
+    with pytest.raises(ConfigError, match=r"vary\[0\]\.values\[1\]: 10\.0 is given twice"):
+        parse_study(grid, "st.toml")

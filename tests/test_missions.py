@@ -441,7 +441,7 @@ def test_a_current_that_is_not_constant_is_left_out_of_the_check_and_said():
     ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0], [5, 5, 0]]\nturn_radius = 9.0',
      r"trajectory\.turn_radius: 9 m makes the turn at waypoint 1"),
     ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0]]\nmax_speed = "fast"', r"trajectory\.max_speed"),
-    ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0]]\nspeeds = [1.0, 2.0]', r"trajectory\.speeds: expected"),
+    ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0]]\nspeeds = [0.1, 0.2]', r"trajectory\.speeds: expected"),
     ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0]]\nheadings_deg = [0.0]',
      r"trajectory\.headings_deg: expected one per waypoint \(2\), got 1"),
     ('type = "waypoints"\npositions = [[0, 0, 0], [5, 0, 0]]\nheadings_deg = [0, 0]\nheading = "path"',

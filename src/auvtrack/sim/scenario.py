@@ -45,7 +45,9 @@ AngleDeg = Annotated[float, Field(ge=-360.0, le=360.0)]
 Angles3Deg = Annotated[tuple[AngleDeg, AngleDeg, AngleDeg], Strict(False)]
 #: the scale of the world and of a vehicle's motion: beyond these a value is no vehicle's
 #: (1e308 m had reached the integrator and ended as "diverged", naming no key)
-POSITION_LIMIT, SPEED_LIMIT, RATE_LIMIT_DEG_S = 1e7, 1e3, 1e5  # m, m/s, deg/s
+#: positions stay well inside the loops' divergence limit (|state| <= 1e6, sim.simulate._DIVERGENCE_LIMIT):
+#: a circle centred 2e6 m away had ended "diverged" at its first step
+POSITION_LIMIT, SPEED_LIMIT, RATE_LIMIT_DEG_S = 1e5, 1e3, 1e5  # m, m/s, deg/s
 Coordinate = Annotated[float, Field(ge=-POSITION_LIMIT, le=POSITION_LIMIT)]
 Speed = Annotated[float, Field(ge=-SPEED_LIMIT, le=SPEED_LIMIT)]
 RateDeg = Annotated[float, Field(ge=-RATE_LIMIT_DEG_S, le=RATE_LIMIT_DEG_S)]
@@ -389,13 +391,21 @@ class _MissionSpec(_Section):
 class WaypointsSpec(_MissionSpec):
     type: Literal["waypoints"]
     positions: list[Vec3] = Field(min_length=2)  # NED [m]
-    speeds: list[float] | None = None  # per leg [m/s], capped by max_speed
+    speeds: list[float] | None = None  # per leg [m/s], at most max_speed
     headings_deg: list[AngleDeg] | None = None  # per waypoint (level attitude)
     attitudes_rpy_deg: list[Angles3Deg] | None = None  # per waypoint
     quaternions_wxyz: list[Annotated[tuple[float, float, float, float], Strict(False)]] | None = None
     heading: Literal["path", "fixed", "towards", "waypoints"] | None = None  # default: "waypoints" with attitudes
     _KEYS: ClassVar[dict[str, str]] = {**_MissionSpec._KEYS, "quaternion": "quaternions_wxyz",
                                        "quaternions": "quaternions_wxyz"}
+
+    @model_validator(mode="after")
+    def _leg_speeds_within_max_speed(self):
+        fast = [i for i, v in enumerate(self.speeds or []) if v > self.max_speed]
+        if fast:  # the cap had silently replaced them
+            raise ValueError(f"speeds: leg {fast[0]}'s {self.speeds[fast[0]]:g} m/s is above max_speed = "
+                             f"{self.max_speed:g} m/s, which caps every leg; expected leg speeds <= max_speed")
+        return self
 
     @model_validator(mode="after")
     def _heading_offset_used(self):

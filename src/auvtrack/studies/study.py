@@ -57,7 +57,7 @@ class StudyMeta(_Section):
     seed: int = Field(default=0, ge=0)
     chunk_size: int = Field(default=500, ge=1, le=MAX_CHUNK_SIZE)
     trajectories_every: int = Field(default=0, ge=0)  # keep every n-th recorded row (0: summaries only)
-    position_tolerance: float = Field(default=0.05, gt=0, le=1e7)  # m, settling / convergence (POSITION_LIMIT)
+    position_tolerance: float = Field(default=0.05, gt=0, le=1e5)  # m, settling / convergence (POSITION_LIMIT)
     attitude_tolerance_deg: float = Field(default=2.0, gt=0, lt=180)  # an attitude error is at most 180 deg
 
 
@@ -213,8 +213,13 @@ def _check_entry(i: int, v: VarySpec, sc_dict: dict) -> None:
                               f"|mean| + {NORMAL_Z_MAX:g} std to be a finite number")
     if v.distribution == "grid":
         vals = v.values if v.values is not None else v.levels
+        what = "values" if v.values is not None else "levels"
         if not vals:
-            raise ConfigError(f"{key}.{'values' if v.values is not None else 'levels'}: expected a non-empty list")
+            raise ConfigError(f"{key}.{what}: expected a non-empty list")
+        seen = [repr(x) for x in vals]
+        dup = next((j for j, x in enumerate(seen) if x in seen[:j]), None)
+        if dup is not None:  # two identical cells, run and reported twice
+            raise ConfigError(f"{key}.{what}[{dup}]: {describe(vals[dup])} is given twice; expected distinct levels")
         if v.levels is not None:
             for j, lev in enumerate(v.levels):
                 if len(lev) != len(v.parameters):
