@@ -98,7 +98,7 @@ def test_close_with_good_arguments_round_trips(tmp_path):
 
 def test_write_pieces_refuses_non_callable_hooks(tmp_path):
     for name in ("observe", "metadata"):
-        with pytest.raises(ConfigError, match=f"{name}: expected a callable or None, got 'x'"):
+        with pytest.raises(ConfigError, match=rf"write_pieces: {name}: expected a callable {name}\(piece\) or None, got 'x'"):
             write_pieces([_result()], tmp_path / "r.nc", **{name: "x"})
     assert os.listdir(tmp_path) == []
 

@@ -491,3 +491,14 @@ def test_third_scenario_run_findings():
                                                               'distribution = "grid"\nvalues = [10.0, 10.0]\n')
     with pytest.raises(ConfigError, match=r"vary\[0\]\.values\[1\]: 10\.0 is given twice"):
         parse_study(grid, "st.toml")
+
+
+def test_gauss_markov_step_and_yaw_rate_are_checked_against_the_run():
+    gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = STEP\n[current.speed]\nmean = 0.2\n'
+                 'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n')
+    assert _error(gm.replace("STEP", "1e5")).startswith("current.step: 100000 s is not shorter than")
+    assert "expected at most 1e+06" in _error(gm.replace("STEP", "1e-7"))
+    build_run(parse_scenario(gm.replace("STEP", "0.05"), "s.toml"))
+    wp = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                      'type = "waypoints"\npositions = [[0, 0, 2], [5, 0, 2], [5, 5, 2]]\nmax_yaw_rate_deg_s = 1e-9')
+    assert "trajectory.max_yaw_rate_deg_s" in _error(wp)  # had blamed "trajectory: dt"

@@ -126,7 +126,8 @@ class ThrusterLayout:
         v = as_text("ThrusterLayout.vehicle", self.vehicle)
         pos = _matrix(f"{v}: thruster positions", self.positions, None, 3)
         n = pos.shape[0]
-        far = np.flatnonzero(np.linalg.norm(pos, axis=1) > MAX_LEVER_ARM) if n else []
+        with np.errstate(over="ignore"):  # |1e308 m| overflows to inf, which is also too far
+            far = np.flatnonzero(np.linalg.norm(pos, axis=1) > MAX_LEVER_ARM) if n else []
         if len(far):  # 1e308 m had been reported as "B has rank 1" (the torque rows swamp the force rows)
             raise ParameterError(f"{v}: thruster {far[0]} position: expected within {MAX_LEVER_ARM:g} m of the body "
                                  f"origin, got {pos[far[0]].tolist()} m")

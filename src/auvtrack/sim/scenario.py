@@ -331,7 +331,7 @@ class _MissionSpec(_Section):
     max_speed: float = Field(default=0.5, gt=0)  # m/s
     max_acceleration: float = Field(default=0.1, gt=0)  # m/s^2, along the path
     max_lateral_acceleration: float | None = Field(default=None, gt=0)  # m/s^2 in turns (default max_acceleration)
-    max_yaw_rate_deg_s: float | None = Field(default=None, gt=0)
+    max_yaw_rate_deg_s: float | None = Field(default=None, ge=1e-3, le=RATE_LIMIT_DEG_S)  # 1e-3: 50 h a half turn
     tolerance: float = Field(default=0.5, gt=0)  # m, largest distance of the path from the polygon / waypoints
     turn_radius: float | None = Field(default=None, gt=0)  # m, minimum radius of curvature (default: from tolerance)
     heading: Literal["path", "fixed", "towards"] = "path"
@@ -822,6 +822,10 @@ class GMChannelSection(_Section):
         return {"mu": 1.0 / self.mu} if self.mu > 0 else {}
 
 
+#: samples of a Gauss-Markov current's precomputed path at most (its step against the run)
+MAX_GM_SAMPLES = 1e6
+
+
 class GaussMarkovSpec(_Section):
     type: Literal["gauss_markov"]
     speed: GMChannelSection  # m/s; sigma in m/s/sqrt(s)
@@ -852,6 +856,14 @@ class GaussMarkovSpec(_Section):
 
     def build(self, ctx):
         from ..disturbances import GaussMarkovChannel, GaussMarkovCurrent
+
+        duration = float(ctx["duration"])
+        if self.step >= duration:  # one sample for the whole run: sigma and mu set and never used
+            raise ConfigError(f"current.step: {self.step:g} s is not shorter than simulation.duration = {duration:g} s, "
+                              f"so the current would be constant; expected a step below the duration")
+        if duration / self.step > MAX_GM_SAMPLES:  # step = 1e-7 s had precomputed for 36 s
+            raise ConfigError(f"current.step: {self.step:g} s is {duration / self.step:.3g} samples of the "
+                              f"{duration:g} s run; expected at most {MAX_GM_SAMPLES:g} (a larger step)")
 
         def ch(c, label):
             f = math.radians if label.endswith("_deg") else float
