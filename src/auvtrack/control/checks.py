@@ -11,6 +11,7 @@ the value and the expected shape. NaN passes (a diverging run is detected by the
 
 from __future__ import annotations
 
+import math
 import numbers
 from typing import Any
 
@@ -20,11 +21,11 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
 from ..models.params import VehicleParams
 from ..trajectories.base import MAX_TIME, ReferenceSample
-from ..validation import shaped_array
+from ..validation import as_float, shaped_array
 from .errors import TrackingErrors
 
 __all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
-           "controller_state", "check_protocol_call", "compensator_call", "MEAS_FIELDS"]
+           "controller_state", "check_protocol_call", "compensator_call", "check_rate_args", "MEAS_FIELDS"]
 
 _ND = np.ndarray
 _S3, _S33 = (3,), (3, 3)
@@ -110,8 +111,7 @@ def errors(owner: str, err: Any):
 def params(owner: str, value: Any, name: str = "params") -> VehicleParams:
     """A :class:`~auvtrack.models.params.VehicleParams` (auvtrack.load_vehicle)."""
     if not isinstance(value, VehicleParams):
-        raise ArgumentTypeError(f"{owner}: {name}: expected a VehicleParams (auvtrack.load_vehicle), "
-                                f"got {describe(value)}")
+        raise ArgumentTypeError(f"{owner}: {name}: expected a VehicleParams, got {describe(value)}")
     return value
 
 
@@ -147,6 +147,16 @@ def check_protocol_call(owner: str, t: Any, meas: Any, ref: Any, xi: Any = None,
 #: (tuples are immutable; a float array keeps its dtype, and reshaping one in place is not
 #: a protocol anyone follows)
 _last_checked: tuple = (None, None)
+
+
+def check_rate_args(owner: str, plant, speed_scale) -> tuple[VehicleParams, float]:
+    """The arguments of a controller's ``rate_bound(plant, speed_scale)``: a VehicleParams
+    and a speed [m/s, rad/s] that is a non-negative number; ``inf`` passes (a speed of
+    1e308 m/s: the step checks then say that no step is stable)."""
+    params(owner, plant, "plant")
+    if isinstance(speed_scale, (float, np.floating)) and speed_scale == math.inf:
+        return plant, math.inf
+    return plant, as_float(f"{owner}: speed_scale", speed_scale, nonnegative=True)
 
 
 def compensator_call(owner: str, t: Any, xi: Any, size: int, state: tuple) -> tuple:

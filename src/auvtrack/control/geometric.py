@@ -408,9 +408,7 @@ class GeometricController:
         return np.zeros(0)
 
     def rate_bound(self, plant, speed_scale: float = 1.0) -> float:
-        from .baselines.open_loop import check_rate_args
-
-        check_rate_args("GeometricController.rate_bound", plant, speed_scale)  # (speed not used: drag cancelled)
+        checks.check_rate_args("GeometricController.rate_bound", plant, speed_scale)  # (speed not used: drag cancelled)
         return linearised_rate(plant.M_inv, plant.J_inv, self.gains)
 
     def wrench_bound(self, v_max: float, w_max: float, ref_bounds: ReferenceBounds | None = None,

@@ -206,10 +206,12 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         step, last = thin_indices(n, max_points)
         if np.dtype(ds["time"].dtype).kind != "f":
             raise ResultFileError(f"{label}: time: expected floating-point seconds, got {ds['time'].dtype}")
-        t_all = np.asarray(ds["time"][:], dtype=float)  # all of it: a thinned check missed a NaN between samples
+        t_all = np.asarray(ds["time"][:])  # all of it: a thinned check missed a NaN between samples
         if not (np.all(np.isfinite(t_all)) and np.all(np.diff(t_all) > 0)):
             raise ResultFileError(f"{label}: time: expected finite, strictly increasing sample times")
-        t = _read(ds["time"], n, step, last)
+        t = t_all[0:n:step] if step > 1 else t_all
+        if last:  # as _read: the thinned samples and the last one
+            t = np.concatenate([t, t_all[n - 1:n]])
         arrays = {name: _read(ds[name], n, step, last) for name in wanted if name in ds.variables}
         thrusters = {}
         n_thr = len(ds.dimensions["thruster"]) if "thruster" in ds.dimensions else 0

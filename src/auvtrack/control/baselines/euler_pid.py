@@ -57,7 +57,8 @@ from ...validation import spd_matrix as _spd
 from ..gains import spd_matrix
 
 from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
-from .open_loop import check_rate_args, _body_feedforward, block_rate, check_params, drag_rate
+from ..checks import check_rate_args
+from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["EulerPIDController", "euler_zyx", "euler_rate_matrix", "wrap_angle"]
 

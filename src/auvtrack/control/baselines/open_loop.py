@@ -26,25 +26,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import ConfigError, describe
 from ...models.params import VehicleParams
 from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
-from ...validation import as_float, shaped_array
-from ..checks import array, check_protocol_call, compensation as _compensation, params as checks_params, reference
+from ...validation import shaped_array
+from ..checks import (array, check_protocol_call, check_rate_args, compensation as _compensation,
+                      params as checks_params, reference)
 
 __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_params", "drag_rate", "block_rate"]
 
 
 def check_params(owner: str, params) -> None:
-    """Raise TypeError naming ``owner`` unless ``params`` is a VehicleParams."""
-    if not isinstance(params, VehicleParams):
-        raise ConfigError(f"{owner}: params: expected a VehicleParams, got {describe(params)}")
+    """Raise ArgumentTypeError (a ConfigError and a TypeError) naming ``owner`` unless
+    ``params`` is a VehicleParams (:func:`auvtrack.control.checks.params`)."""
+    checks_params(owner, params)
 
 
 def reference_wrench(ref: ReferenceSample, params: VehicleParams,
@@ -118,16 +116,6 @@ def _body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams
     f_rest, t_rest = restoring_wrench(R_nb, params)
     # reference_wrench = dynamic part - restoring(R_r); swap in the measured restoring terms
     return Qt @ (f_ref + f_rest_r) - f_rest, Qt @ (t_ref + t_rest_r) - t_rest
-
-
-def check_rate_args(owner: str, plant, speed_scale) -> tuple[VehicleParams, float]:
-    """The arguments of a controller's ``rate_bound(plant, speed_scale)``: a VehicleParams
-    and a speed [m/s, rad/s] that is a non-negative number; ``inf`` passes (a speed of
-    1e308 m/s: the step checks then say that no step is stable)."""
-    checks_params(owner, plant, "plant")
-    if isinstance(speed_scale, (float, np.floating)) and speed_scale == math.inf:
-        return plant, math.inf
-    return plant, as_float(f"{owner}: speed_scale", speed_scale, nonnegative=True)
 
 
 def drag_rate(plant: VehicleParams, speed_scale: float = 1.0) -> float:

@@ -55,7 +55,8 @@ from ...trajectories.base import ReferenceSample
 from ...validation import as_float, set_field
 from ..gains import spd_matrix
 from ..checks import check_protocol_call, compensation as _compensation, controller_state, measurement, reference
-from .open_loop import check_rate_args, _body_feedforward, block_rate, check_params, drag_rate
+from ..checks import check_rate_args
+from .open_loop import _body_feedforward, block_rate, check_params, drag_rate
 
 __all__ = ["QuaternionController", "quat_mul", "quat_conj", "lift_quaternion"]
 

@@ -50,7 +50,8 @@ from ...validation import as_vector, real_array, set_field
 from ..checks import check_protocol_call, compensation as _compensation, measurement, reference
 from ..errors import _tracking_errors
 from ..gains import spd_matrix
-from .open_loop import check_rate_args, check_params, drag_rate
+from ..checks import check_rate_args
+from .open_loop import check_params, drag_rate
 
 __all__ = ["SlidingModeController"]
 
