@@ -134,8 +134,8 @@ def test_study_run_counts_are_checked(tmp_path):
     from auvtrack.studies import load_study, run_study
 
     st = load_study("almost_global")
-    for kw, key in [(dict(runs=0), "--runs"), (dict(runs=2.5), "--runs"), (dict(runs="3"), "--runs"),
-                    (dict(chunk_size=0), "--chunk-size"), (dict(runs=10**9), "--runs")]:
+    for kw, key in [(dict(runs=0), "runs"), (dict(runs=2.5), "runs"), (dict(runs="3"), "runs"),
+                    (dict(chunk_size=0), "chunk_size"), (dict(runs=10**9), "runs")]:
         with pytest.raises(ConfigError, match=re.escape(key) + ": expected an integer >= 1"):
             run_study(st, tmp_path, scheduler="serial", max_chunks=0, progress=False, **kw)
     # an invalid draw names its run: tests/test_reliability.py::test_a_study_with_invalid_draws_leaves_no_store

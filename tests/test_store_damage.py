@@ -199,7 +199,7 @@ def test_attributes_contradicting_the_fingerprint_are_damage(finished, store):
     assert _run(study, store.parent).resumed == 4  # repaired: resumed
     with pytest.raises(ConfigError) as info:  # the user's chunk size did change: exit 2, and says so
         run_study(study, store.parent, chunk_size=1, scheduler="serial", progress=False)
-    assert "--chunk-size: 1, but the store" in str(info.value) and "with chunk_size 2;" in str(info.value)
+    assert "chunk_size: 1, but the store" in str(info.value) and "with chunk_size 2;" in str(info.value)
 
 
 @pytest.mark.parametrize("key, value, says", [

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import sys
 import threading
@@ -627,7 +628,7 @@ def _main(argv: Sequence[str] | None) -> int:
             _err(str(exc))
             return EXIT_IO
         if isinstance(exc, AuvtrackError):  # ConfigError and the others
-            _err(str(exc))
+            _err(_as_options(str(exc)))
             return EXIT_CONFIG
         if isinstance(exc, OSError):
             from .errors import describe
@@ -637,6 +638,17 @@ def _main(argv: Sequence[str] | None) -> int:
         if isinstance(exc, (KeyboardInterrupt, Terminated)):  # raised without a signal (tests, callers)
             return _interrupted(signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
         raise
+
+
+#: library keywords the command line sets through an option: a message led by one names the option
+_OPTIONS = {"runs": "--runs", "chunk_size": "--chunk-size", "controllers": "--controllers", "scheduler": "--scheduler"}
+
+
+def _as_options(message: str) -> str:
+    """``message`` with a leading library keyword (``chunk_size: 0 ...``) named as its option
+    (``--chunk-size: 0 ...``): ``run_study`` and ``compare_controllers`` name their arguments."""
+    m = re.match(r"(runs|chunk_size|controllers|scheduler)(?=[: ])", message)
+    return _OPTIONS[m.group(1)] + message[m.end():] if m else message
 
 
 def _interrupted(signum: int) -> int:

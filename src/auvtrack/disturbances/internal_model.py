@@ -124,6 +124,35 @@ class ConingChannel:
         """``P^-1/2 eta`` (3,): the signal of the normalised state ``eta`` (16)."""
         return self._sqrtP_inv @ _vec3(self, "from_eta", "eta", eta)  # type: ignore[attr-defined]
 
+    def peak_ratio(self, t1: float, transient=None) -> tuple[float, float]:
+        """``(ratio, t)``: the largest ellipsoid measure ``sqrt(phi' P phi)`` (15) over
+        ``[0, t1]`` of the model's signal ``phi = P^-1/2 (I + hat(Xi_bar)) eta_bar`` (16),
+        (27) with the generator's closed form (29)-(30), plus ``P^-1/2`` times the
+        transient ``e^{-eps t} exp(t hat(zeta)) e0`` (21) when ``transient = e0`` (3,) is
+        given; and the time it is reached. The ``b eta_bar`` of (18) changes nothing
+        (``eta_bar x eta_bar = 0``). Taken on a grid of at least 2001 times with at least
+        20 per turn of ``zeta`` (at most 1e5 times); the measure is ``|P^1/2 phi|``.
+
+        The paper assumes the model's signal satisfies (15) (Section IV: "the ellipsoidal
+        magnitude bounds given by (15) are also satisfied by the force estimate"); a scenario
+        refuses a model that leaves it (:mod:`auvtrack.sim.scenario`)."""
+        t1 = as_float(f"{self.name}.peak_ratio: t1", t1, nonnegative=True)
+        e0 = None if transient is None else as_vector(f"{self.name}.peak_ratio: transient", transient)
+        turns = t1 * float(np.linalg.norm(self.zeta)) / (2 * math.pi)
+        t = np.linspace(0.0, t1, int(min(max(2001, 20 * turns + 1), 1e5)))
+        E = exp_so3(t[:, None] * self.zeta)  # (n, 3, 3)
+        decay = np.exp(-self.eps * t)[:, None]
+        with np.errstate(all="ignore"):  # Xi0 = 1e300 overflows: inf, reported as such
+            Xi = E @ self.Xi0  # (30)
+            eta = decay * self.eta_bar0 - self.kappa * ((Xi - decay * self.Xi0) @ self._resolvent.T)  # (29), errata
+            x = eta + np.cross(Xi, eta)  # P^1/2 phi of (16)
+            if e0 is not None:
+                x = x + decay * (E @ e0)  # (21)
+            r = np.linalg.norm(x, axis=1)
+        r = np.where(np.isnan(r), np.inf, r)
+        i = int(np.argmax(r))
+        return float(r[i]), float(t[i])
+
     def ellipsoid_ratio(self, value: NDArray) -> float:
         """``sqrt(value' P value)``: <= 1 inside the bound (15); ``value`` (3,) finite."""
         value = shaped_array(f"{self.name}.ellipsoid_ratio: value", value, (3,), finite=True)

@@ -26,6 +26,7 @@ from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
+from ..trajectories.flip import septic_profile
 from .result import SimulationResult
 from .simulate import simulate
 from .state import VehicleState
@@ -229,6 +230,10 @@ class FigureEightSpec(_Oscillations):
                             depth_amplitude=self.depth_amplitude, **self.oscillations())
 
 
+#: the smallest flip [deg]: far below an attitude sensor's resolution (~0.1 deg)
+MIN_FLIP_DEG = 0.01
+
+
 class FlipSpec(_Attitude):
     type: Literal["flip"]
     position: Vec3 = (0.0, 0.0, 0.0)
@@ -240,9 +245,10 @@ class FlipSpec(_Attitude):
 
     @model_validator(mode="after")
     def _a_flip(self):
-        if self.angle_deg == 0.0:
-            raise ValueError("angle_deg: 0 is no flip (the reference keeps station); expected a non-zero angle, or "
-                             "type = 'station_keeping'")
+        if abs(self.angle_deg) < MIN_FLIP_DEG:  # 1.8e-4 deg had been accepted
+            raise ValueError(f"angle_deg: {self.angle_deg:g} deg is no flip (the reference keeps station to below "
+                             f"an attitude sensor's resolution); expected |angle_deg| >= {MIN_FLIP_DEG:g}, or "
+                             f"type = 'station_keeping'")
         return self
 
     def time_scales(self) -> dict[str, float]:
@@ -254,6 +260,18 @@ class FlipSpec(_Attitude):
         if self.t_start >= ctx["duration"]:
             raise ConfigError(f"trajectory.t_start: expected a start time below simulation.duration = "
                               f"{ctx['duration']:g} s, got {self.t_start!r} (the flip would start after the run ends)")
+        within = ctx["duration"] - self.t_start
+        done = septic_profile(within / self.duration)[0]
+        if done < MIN_FLIP_FRACTION:  # 2e7 s in a 40 s run had turned 0.0 deg: a station keeping in disguise
+            lo, hi = 0.0, 1.0  # the tau at which the profile reaches MIN_FLIP_FRACTION
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if septic_profile(mid)[0] < MIN_FLIP_FRACTION else (lo, mid)
+            raise ConfigError(
+                f"trajectory.duration: a flip of {self.duration:g} s from t_start = {self.t_start:g} s has turned "
+                f"{done * abs(self.angle_deg):.3g} deg of its {abs(self.angle_deg):g} deg when the run ends "
+                f"(simulation.duration = {ctx['duration']:g} s); expected at least {100 * MIN_FLIP_FRACTION:g} % of "
+                f"the angle within the run, i.e. duration <= {within / hi:.5g} s (or a longer run)")
         return AttitudeFlip(np.array(self.position), self.rotation(), np.array(self.axis), self.duration,
                             math.radians(self.angle_deg), self.t_start, np.array(self.velocity))
 
@@ -737,8 +755,9 @@ class SinusoidSpec(_Limits):
 class TetherSpec(_Section):
     type: Literal["tether"]
     attachment: Position3 = (0.0, 0.0, 0.0)  # m, body
-    diameter: Length  # m
-    length: Length  # m (1e30 m had run and diverged)
+    # a 7.6 nm or 7.6 km tether, or one of 30 um, had been accepted (docs/failures.md: tether ranges)
+    diameter: Annotated[float, Field(ge=TETHER_DIAMETER[0], le=TETHER_DIAMETER[1])]  # m
+    length: Annotated[float, Field(ge=TETHER_LENGTH[0], le=TETHER_LENGTH[1])]  # m (1e30 m had run and diverged)
     drag_coefficient: float = Field(default=1.2, gt=0, le=100.0)
     rho: float = Field(default=1025.0, gt=0, le=1e5)  # kg/m^3
     max_speed: Annotated[float, Field(gt=0, le=SPEED_LIMIT)]  # m/s, for the declared bound
@@ -746,8 +765,43 @@ class TetherSpec(_Section):
     def build(self, ctx):
         from ..disturbances import TetherDrag
 
-        return TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, self.rho,
-                          max_speed=self.max_speed)
+        veh, dt = ctx["vehicle"], ctx["dt"]
+        size = body_size(veh)
+        reach = math.sqrt(sum(a * a for a in self.attachment))
+        if reach > TETHER_REACH * size:  # 100 m from a 0.5 m vehicle had ended "diverged" at its first step
+            raise ConfigError(
+                f"attachment: {list(self.attachment)} m is {reach:.3g} m from C_G, outside the vehicle "
+                f"({veh.key}: body size {size:.3g} m, the farthest thruster or the cube root of the volume); "
+                f"expected a point on the hull, within {TETHER_REACH:g} body sizes ({TETHER_REACH * size:.3g} m)")
+        td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, self.rho,
+                        max_speed=self.max_speed)
+        # linearised drag of k |v| v at |v| = max_speed: 2 k v; on the rotation through the lever arm
+        k2v = 2.0 * td._k * self.max_speed
+        rates = {"length": k2v / float(np.linalg.eigvalsh(veh.M)[0]),
+                 "attachment": k2v * reach * reach / float(np.linalg.eigvalsh(veh.J)[0])}
+        key = max(rates, key=rates.get)
+        if rates[key] * dt > 2.0:  # RK4's real stability limit 2.785, asked 2.0 as in check_step_sizes
+            raise StabilityError(
+                f"{key}: the tether's drag at max_speed = {self.max_speed:g} m/s damps the "
+                f"{'rotation' if key == 'attachment' else 'motion'} at {rates[key]:.3g} 1/s (2 k v "
+                f"{'|r|^2 / J_min' if key == 'attachment' else '/ M_min'}, k = rho C_d d L / 2 = {td._k:.3g} kg/m), too "
+                f"fast for simulation.dt = {dt:g} s; expected dt * rate <= 2 (a shorter or thinner tether, an "
+                f"attachment nearer C_G, or a smaller dt)")
+        return td
+
+
+#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
+TETHER_DIAMETER = (1e-4, 1.0)
+TETHER_LENGTH = (0.1, 1e5)
+#: a tether attachment lies within this many body sizes (:func:`body_size`) of C_G
+TETHER_REACH = 3.0
+
+
+def body_size(veh: VehicleParams) -> float:
+    """A vehicle's length scale [m]: its farthest thruster from C_G, or the cube root of its
+    displaced volume when that is larger (a vehicle file gives no hull dimensions)."""
+    arms = [math.sqrt(sum(c * c for c in th.position_b)) for th in veh.thrusters]
+    return max(arms + [float(veh.volume) ** (1.0 / 3.0)])
 
 
 class InternalModelWrenchSpec(_Section):
@@ -1019,7 +1073,40 @@ class Scenario(_Section):
         if self.internal_model is not None and not used:
             raise ValueError("internal_model: set, but nothing uses it; expected rejection.type = 'paper' or a "
                              "[[disturbance]] of type 'internal_model' (or no [internal_model] section)")
+        if self.internal_model is not None:
+            _check_internal_model_bound(self)
         return self
+
+
+def _check_internal_model_bound(sc: "Scenario") -> None:
+    """The internal model's signal (16) with the generator (29)-(30), and each internal-model
+    disturbance with its transient (21) unless it sets ``margin``, satisfy the declared
+    bound (15) over the run (Section IV: the estimates satisfy (15) too). ``Xi0 = [10, 0, 20]``
+    had run with the bound reported 95 times exceeded; ``1e5`` had ended "diverged"."""
+    T = sc.simulation.duration
+    for name in ("force", "torque"):
+        spec = getattr(sc.internal_model, name)
+        try:
+            ch = spec.build(f"internal_model.{name}")
+        except AuvtrackError:  # reported by name when the run is built
+            return
+        r, t = ch.peak_ratio(T)
+        if r > 1.0 + 1e-9:
+            raise ValueError(
+                f"internal_model.{name}.Xi0: the internal model's {name} P^-1/2 (I + hat(Xi_bar)) eta_bar of (16), "
+                f"(29)-(30) leaves the declared bound (15): sqrt(phi' P phi) reaches {r:.4g} at t = {t:.4g} s "
+                f"(Xi0 = {list(spec.Xi0)}, kappa = {spec.kappa:g} 1/s); expected at most 1 over the run (a smaller "
+                f"|Xi0| or kappa, or a smaller estimate0)")
+        for i, d in enumerate(sc.disturbance):
+            if d.type != "internal_model" or d.margin is not None:
+                continue
+            key = f"transient_{name}"
+            r, t = ch.peak_ratio(T, getattr(d, key))
+            if r > 1.0 + 1e-9:
+                raise ValueError(
+                    f"disturbance[{i}].{key}: the disturbance with its transient (21) leaves the declared bound (15) of "
+                    f"internal_model.{name}: sqrt(phi' P phi) reaches {r:.4g} at t = {t:.4g} s; expected at most 1 "
+                    f"over the run (a smaller {key}, or set margin to exceed the bound on purpose)")
 
 
 # -- loading ------------------------------------------------------------------------------
@@ -1169,7 +1256,10 @@ def _format_validation_error(exc: ValidationError, origin: str) -> str:
             if sub and isinstance(err.get("input"), dict):  # a section's check naming one of its keys
                 key, msg = f"{key}.{sub.group(1)}" if key else sub.group(1), msg[sub.end():]
             plain = " got " in f" {msg}" or isinstance(err.get("input"), dict)  # a section's own check says it all
-            lines.append(f"{key}: {msg}" if plain else f"{key}: {msg} (got {describe(err.get('input'))})")
+            if not key:  # the whole scenario's check: its message names its keys ("internal_model.force.Xi0: ...")
+                lines.append(msg)
+            else:
+                lines.append(f"{key}: {msg}" if plain else f"{key}: {msg} (got {describe(err.get('input'))})")
         else:
             lines.append(f"{key}: {err['msg']} (got {describe(err.get('input'))})")
     return f"{origin}: invalid scenario:\n  " + "\n  ".join(lines)
@@ -1362,6 +1452,14 @@ def _check_size(sim) -> None:
     run_timing(sim.duration, sim.dt, None if rate == "continuous" else rate, sim.record_dt)
 
 
+#: a period set in the file (a ``*_hz`` key, a figure eight's ``period``) is at most this many
+#: runs long: the signal then reaches at least sin(2 pi / 1000) = 0.6 % of its amplitude (defaults
+#: are not judged: a 0.2 s run of the default helix is a smoke test)
+MAX_PERIOD_OVER_RUN = 1000.0
+
+#: a flip turns at least this fraction of its angle within the run
+MIN_FLIP_FRACTION = 0.01
+
 #: a period or manoeuvre spans at least this many integration steps: RK4 then resolves a
 #: sinusoid to ~1e-4 of its amplitude; a 1 MHz disturbance at dt = 5 ms was aliased silently
 MIN_STEPS_PER_TIME_SCALE = 10
@@ -1370,12 +1468,20 @@ MIN_STEPS_PER_TIME_SCALE = 10
 def _check_time_scales(sc: Scenario) -> None:
     """Every time scale of the reference and the disturbances (periods, a flip's length)
     spans at least :data:`MIN_STEPS_PER_TIME_SCALE` steps of ``simulation.dt``."""
-    dt = sc.simulation.dt
+    dt, run = sc.simulation.dt, sc.simulation.duration
     parts = [("trajectory", sc.trajectory)] + [(f"disturbance[{i}]", d) for i, d in enumerate(sc.disturbance)]
     if sc.current is not None:
         parts.append(("current", sc.current))
     for where, spec in parts:
         for key, T in spec.time_scales().items():
+            if (key.endswith("_hz") or key == "period") and key in spec.model_fields_set and T > MAX_PERIOD_OVER_RUN * run:
+                # 1e-9 Hz in a 0.5 s run: a 1 N sinusoid stayed below 3e-9 N, a section that changed nothing
+                raise ConfigError(
+                    f"{where}.{key}: a period of {T:.4g} s is more than {MAX_PERIOD_OVER_RUN:g} times the run "
+                    f"(simulation.duration = {run:g} s): the run sees {run / T:.3g} of one period, and the signal "
+                    f"changes by at most 2 pi duration / period = {2 * math.pi * run / T:.2g} of its amplitude; expected a period <= {MAX_PERIOD_OVER_RUN * run:.4g} s"
+                    + (f", i.e. >= {1.0 / (MAX_PERIOD_OVER_RUN * run):.4g} Hz" if key.endswith("_hz") else "")
+                    + " (or a constant wrench, or a longer run)")
             if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
                 if key == "b_amplitude":  # a rate [1/s]: its time scale is 1/|b|
                     raise StabilityError(
@@ -1431,7 +1537,8 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     veh = section("vehicle", lambda: _load_vehicle(sc.vehicle.name, sc.folder))
     # the mission's thrust check needs the actuation and a known constant current (docs/missions.md)
     ideal = ideal_actuation or sc.actuators.type == "ideal"
-    ctx = {"vehicle": veh, "folder": sc.folder, "duration": sc.simulation.duration, "ideal_actuation": ideal,
+    ctx = {"vehicle": veh, "folder": sc.folder, "duration": sc.simulation.duration, "dt": sc.simulation.dt,
+           "ideal_actuation": ideal,
            "current": sc.current}
     traj: Trajectory = section("trajectory", lambda: sc.trajectory.build(ctx), sc.trajectory)
     model = veh

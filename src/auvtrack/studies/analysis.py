@@ -99,6 +99,20 @@ def summarize(ds, saddles=None, slowest: int = 5) -> dict:
 _SADDLE_NAMES = {1: "diag(1,-1,-1)", 2: "diag(-1,1,-1)", 3: "diag(-1,-1,1)"}
 
 
+def _settled(t: float, prefix: str = "") -> str:
+    """A settling time for the text summary: NaN is a run that never settled."""
+    return f"{prefix}{t:.2f} s" if math.isfinite(t) else "not settled"
+
+
+def _start(run: dict) -> str:
+    """A run's initial rotation: angle and axis (no axis for the identity, whose axis is NaN)."""
+    if not math.isfinite(run["initial_angle_deg"]):
+        return "initial attitude not recorded"
+    if all(math.isfinite(a) for a in run["initial_axis"]):
+        return f"angle {run['initial_angle_deg']:.1f} deg, axis {run['initial_axis']}"
+    return f"angle {run['initial_angle_deg']:.1f} deg"
+
+
 def report(summary: dict) -> str:
     """The summary as text (printed by ``auvtrack sweep``)."""
     if not isinstance(summary, dict) or not {"runs", "of", "cells"} <= summary.keys():
@@ -110,7 +124,8 @@ def report(summary: dict) -> str:
                      f"({100 * c['fraction_converged']:.2f} %), diverged {c['diverged']}, failed {c['failed']}, "
                      f"compiled {c['compiled']}")
         lines.append(f"    settling time [s]: p5 {p['p5']:.2f}  median {p['p50']:.2f}  p90 {p['p90']:.2f}  "
-                     f"p99 {p['p99']:.2f}  max {p['max']:.2f}")
+                     f"p99 {p['p99']:.2f}  max {p['max']:.2f}" if math.isfinite(p["max"]) else
+                     "    settling time [s]: no run settled")
         t = c.get("thrusters")
         if t is not None:
             u = t["peak_use_percentiles"]
@@ -120,14 +135,14 @@ def report(summary: dict) -> str:
                          f"time saturated mean {100 * t['time_saturated_mean']:.2f} %  max "
                          f"{100 * t['time_saturated_max']:.1f} %")
         lines.append("    slowest: " + "; ".join(
-            f"run {s['run']} {s['settling_time']:.2f} s (angle {s['initial_angle_deg']:.1f} deg, axis {s['initial_axis']})"
-            for s in c["slowest"][:3]))
+            f"run {s['run']} {_settled(s['settling_time'])} ({_start(s)})" for s in c["slowest"][:3]))
     if "saddles" in summary:
         lines.append("saddle starts (Lemma 1, tiny perturbation):")
         for r in summary["saddles"]:
             lines.append(f"    {str(r['cell']):24s} Q0 ~ {_SADDLE_NAMES[r['saddle']]:14s} left {'yes' if r['left'] else 'NO '}"
-                         f" (attitude error < 90 deg at {r['escape_time']:.2f} s), converged "
-                         f"{'yes' if r['converged'] else 'NO'}, settled {r['settling_time']:.2f} s, final "
+                         + (f" (attitude error < 90 deg at {r['escape_time']:.2f} s)" if math.isfinite(r["escape_time"])
+                            else " (attitude error >= 90 deg to the end)") + ", converged "
+                         f"{'yes' if r['converged'] else 'NO'}, {_settled(r['settling_time'], 'settled ')}, final "
                          f"{r['final_attitude_error_deg']:.2g} deg")
     return "\n".join(lines)
 

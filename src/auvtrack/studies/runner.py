@@ -663,7 +663,7 @@ def _client(scheduler: str | None):
             warnings.warn(f"dask.distributed is not installed ({exc}); running serially in this process "
                           f"(pip install 'auvtrack[scale]')", RuntimeWarning, stacklevel=3)
             return None, None, "serial (no dask)"
-        raise ConfigError(f"--scheduler {scheduler!r}: needs dask.distributed: pip install 'auvtrack[scale]'") from None
+        raise ConfigError(f"scheduler {scheduler!r}: needs dask.distributed: pip install 'auvtrack[scale]'") from None
     if scheduler is None:
         configured = dask.config.get("scheduler-address", None) or dask.config.get("scheduler_address", None)
         if configured:
@@ -675,7 +675,7 @@ def _client(scheduler: str | None):
     try:
         return Client(scheduler, timeout="20s"), None, scheduler
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        raise ConfigError(f"scheduler {scheduler!r}: cannot connect ({exc})") from None
 
 
 def _store_attributes(study, meta, fp, fpn, compare: bool = False) -> dict:

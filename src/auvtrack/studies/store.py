@@ -128,7 +128,7 @@ class StudyStore:
             return
         if a["study_fingerprint_numbers"] == numbers:
             if a["chunk_size"] != chunk_size:
-                raise ConfigError(f"--chunk-size: {chunk_size}, but the store {str(self.path)!r} was started with "
+                raise ConfigError(f"chunk_size: {chunk_size}, but the store {str(self.path)!r} was started with "
                                   f"chunk_size {a['chunk_size']}; resume with that (or remove the store)")
             raise ResultFileError(f"{where}: attribute study_fingerprint = {a['study_fingerprint']!r} contradicts its "
                                   f"study_fingerprint_numbers and chunk_size {chunk_size}, which are this study's "

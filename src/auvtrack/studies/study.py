@@ -119,10 +119,10 @@ class Study(_Section):
         from ..validation import as_int
 
         upd = {}
-        if runs is not None:  # the schema's limits, named as the command line names them
-            upd["runs"] = as_int("--runs", runs, minimum=1, maximum=MAX_RUNS)
+        if runs is not None:  # the schema's limits (the CLI names them --runs, --chunk-size)
+            upd["runs"] = as_int("runs", runs, minimum=1, maximum=MAX_RUNS)
         if chunk_size is not None:
-            upd["chunk_size"] = as_int("--chunk-size", chunk_size, minimum=1, maximum=MAX_CHUNK_SIZE)
+            upd["chunk_size"] = as_int("chunk_size", chunk_size, minimum=1, maximum=MAX_CHUNK_SIZE)
         if not upd:
             return self
         try:

@@ -1,0 +1,194 @@
+"""Regressions of the session-7 third fuzz run's open findings, fixed in session 8 (issue 7):
+each test fails on the code before (5264c20)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvtrack.disturbances.internal_model import ConingChannel, InternalModel, InternalModelDisturbance
+from auvtrack.errors import AuvtrackError, ConfigError
+from auvtrack.sim.scenario import build_run, parse_scenario
+from auvtrack.studies.analysis import report
+
+from scenario_text import station_keeping_text  # tests/scenario_text.py
+
+BASE = station_keeping_text(0.5)
+BUNDLED = Path(__file__).resolve().parents[1] / "src" / "auvtrack" / "scenarios"
+IM = (BUNDLED / "internal_model_rejection.toml").read_text()
+TETHER = (BUNDLED / "sheared_current_tether.toml").read_text()
+FLIP = (BUNDLED / "flip.toml").read_text()
+
+
+def _error(text, exc=AuvtrackError) -> str:
+    with pytest.raises(exc) as info:
+        build_run(parse_scenario(text, "s.toml", folder=BUNDLED))
+    return str(info.value)
+
+
+# -- the internal model's bound (15) ----------------------------------------------------------
+def _channel(Xi0, kappa=0.01, zeta_deg=(0.0, 2.0, 4.0)):
+    return ConingChannel(P=[0.01] * 3, estimate0=[5.0, -3.0, 2.0], Xi0=Xi0, eps=0.02,
+                         zeta=np.radians(zeta_deg), kappa=kappa, name="force")
+
+
+@pytest.mark.parametrize("Xi0, kappa", [([0.1, 0.0, 0.2], 0.01), ([10.0, 0.0, 20.0], 0.01), ([0.0, 0.3, 0.0], 0.5),
+                                        ([1.0, -1.0, 0.5], 0.0)])
+def test_peak_ratio_agrees_with_the_disturbance_sampled_in_time(Xi0, kappa):
+    """The vectorised closed form of peak_ratio against the disturbance's own (16) per time
+    (closed_form, from_eta, ellipsoid_ratio): two implementations of the same signal."""
+    ch = _channel(Xi0, kappa)
+    tq = ConingChannel(P=[4.0] * 3, estimate0=[0.0, 0.0, 0.1], eps=0.02, name="torque")
+    d = InternalModelDisturbance(InternalModel(ch, tq), transient_force=[0.1, 0.2, -0.1])
+    T = 60.0
+    r, t = ch.peak_ratio(T)
+    r_tr, _ = ch.peak_ratio(T, [0.1, 0.2, -0.1])
+    grid = np.linspace(0.0, T, 2001)
+    gen = [ch.ellipsoid_ratio(ch.signal(*ch.closed_form(s))) for s in grid]
+    dist = [ch.ellipsoid_ratio(d(s, None, None, None, None)[0]) for s in grid]
+    assert r == pytest.approx(max(gen), rel=1e-12) and t in grid
+    assert r_tr == pytest.approx(max(dist), rel=1e-12)
+
+
+def test_peak_ratio_closed_case():
+    """zeta = 0, kappa = 0: eta_bar decays, Xi is constant, |(I + hat(Xi)) eta| = |eta| sqrt(1 + |Xi x e|^2)."""
+    ch = _channel([0.0, 0.0, 3.0], kappa=0.0, zeta_deg=(0.0, 0.0, 0.0))
+    eta0 = ch.eta_bar0
+    expect = np.linalg.norm(eta0 + np.cross([0.0, 0.0, 3.0], eta0))
+    assert ch.peak_ratio(10.0) == pytest.approx((expect, 0.0), rel=1e-14)
+
+
+def test_an_internal_model_outside_its_bound_is_refused_by_its_key():
+    """Xi0 = [10, 0, 20] had run with "peak size / bound 95.1 (VIOLATED)"; 1e5 had ended "diverged"."""
+    build_run(parse_scenario(IM, "s.toml", folder=BUNDLED))  # the bundled one: 0.625 of the bound
+    for xi in ("[10.0, 0.0, 20.0]", "[1e5, 0.0, 2e5]", "[1e300, 0.0, 1e300]"):
+        msg = _error(IM.replace("Xi0 = [0.1, 0.0, 0.2]", f"Xi0 = {xi}"), ConfigError)
+        assert msg.splitlines()[1].strip().startswith("internal_model.force.Xi0: the internal model's force"), msg
+        assert "leaves the declared bound (15)" in msg and "expected at most 1 over the run" in msg
+    assert "reaches 95.11 at t = 60 s" in _error(IM.replace("Xi0 = [0.1, 0.0, 0.2]", "Xi0 = [10.0, 0.0, 20.0]"))
+    # the paper's rejection alone (no internal-model disturbance) uses the same model: the same check
+    alone = IM.replace('type = "internal_model"\nb_amplitude = 0.3               # b(t) of (18): never changes '
+                       'phi_u (b eta x eta = 0)\nb_frequency_hz = 0.05',
+                       'type = "constant"\nforce = [1.0, 0.0, 0.0]')
+    assert alone != IM
+    assert "internal_model.torque.Xi0" in _error(alone.replace("Xi0 = [0.0, 0.1, 0.0]", "Xi0 = [0.0, 30.0, 0.0]"))
+
+
+def test_a_transient_outside_the_bound_is_refused_unless_a_margin_is_set():
+    text = IM.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\ntransient_force = [3.0, 0.0, 0.0]")
+    msg = _error(text, ConfigError)
+    assert "disturbance[0].transient_force: the disturbance with its transient (21) leaves the declared bound" in msg
+    build_run(parse_scenario(text.replace("transient_force", "margin = 0.5\ntransient_force"), "s.toml",
+                             folder=BUNDLED))  # outside on purpose
+
+
+# -- tethers --------------------------------------------------------------------------------
+@pytest.mark.parametrize("edit, message", [
+    ("attachment = [100.0, 0.0, 0.0]", "disturbance[0].attachment: [100.0, 0.0, 0.0] m is 100 m from C_G, outside "
+                                       "the vehicle (bluerov2_heavy: body size 0.249 m"),
+    ("diameter = 7600.0", "disturbance[0].diameter: Input should be less than or equal to 1"),
+    ("diameter = 7.6e-9", "disturbance[0].diameter: Input should be greater than or equal to 0.0001"),
+    ("length = 3e-5", "disturbance[0].length: Input should be greater than or equal to 0.1"),
+    ("length = 30000.0\ndiameter = 0.05\nattachment = [0.5, 0.0, 0.0]",
+     "disturbance[0].attachment: the tether's drag at max_speed = 1 m/s damps the rotation at 1.26e+06 1/s"),
+    ("length = 90000.0\ndiameter = 0.9\nattachment = [0.0, 0.0, 0.0]", "disturbance[0].length: the tether's drag at max_speed = 1 m/s damps the "
+                                         "motion at"),
+])
+def test_tethers_outside_the_vehicle_or_the_step_are_named(edit, message):
+    """attachment = [100, 0, 0] and diameter = 7600 had ended "diverged" at the first step, key not named;
+    a tether of 30 um had changed nothing."""
+    head, rest = TETHER.split('type = "tether"\n', 1)
+    body, tail = rest.split("max_speed", 1)
+    keys = {ln.split("=")[0].strip(): ln for ln in body.splitlines() if "=" in ln}
+    for ln in edit.splitlines():
+        keys[ln.split("=")[0].strip()] = ln
+    text = head + 'type = "tether"\n' + "\n".join(keys.values()) + "\nmax_speed" + tail
+    build_run(parse_scenario(TETHER, "s.toml", folder=BUNDLED))
+    assert message in _error(text)
+
+
+# -- manoeuvres and periods the run cannot show ------------------------------------------------
+def test_a_flip_that_hardly_turns_within_the_run_is_refused():
+    msg = _error(FLIP.replace("duration = 20.0", "duration = 2e7"), ConfigError)
+    assert msg.startswith("trajectory.duration: a flip of 2e+07 s from t_start = 5 s has turned") and \
+        "expected at least 1 % of the angle within the run, i.e. duration <= 246.01 s" in msg, msg
+    # the bound it states is where the septic profile reaches 1 %: just inside passes, just outside fails
+    build_run(parse_scenario(FLIP.replace("duration = 20.0", "duration = 246.0"), "s.toml"))
+    _error(FLIP.replace("duration = 20.0", "duration = 246.02"), ConfigError)
+    build_run(parse_scenario(FLIP.replace("duration = 20.0", "duration = 60.0"), "s.toml"))  # a partial flip
+    assert "angle_deg: 0.00018 deg is no flip" in _error(FLIP.replace("angle_deg = 180.0", "angle_deg = 1.8e-4"))
+
+
+@pytest.mark.parametrize("section, key", [
+    ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0.0, 0.0]\nfrequency_hz = F\n',
+     "disturbance[0].frequency_hz"),
+    ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0.0, 0.0]\nfrequency_hz = 1.0\n'
+     '[[disturbance]]\ntype = "sinusoid"\ntorque_amplitude = [0.0, 0.0, 0.1]\nfrequency_hz = F\n',
+     "disturbance[1].frequency_hz"),
+])
+def test_a_period_far_longer_than_the_run_is_refused(section, key):
+    """1e-9 Hz in a 0.5 s run: a 1 N sinusoid had stayed below 3e-9 N (rc 0)."""
+    msg = _error(BASE + section.replace("F", "1e-9"), ConfigError)
+    assert msg.startswith(f"{key}: a period of 1e+09 s is more than 1000 times the run") and \
+        "expected a period <= 500 s, i.e. >= 0.002 Hz" in msg and "period = 3.1e-09 of its amplitude" in msg, msg
+    build_run(parse_scenario(BASE + section.replace("F", "0.00201"), "s.toml"))
+    _error(BASE + section.replace("F", "0.00199"), ConfigError)
+
+
+def test_a_slow_trajectory_oscillation_is_refused():
+    text = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                        'type = "figure_eight"\namplitude_x = 2.0\namplitude_y = 1.0\nperiod = 1e4')
+    assert _error(text, ConfigError).startswith("trajectory.period: a period of 1e+04 s is more than 1000 times")
+    # defaults are not judged: the default roll and pitch periods (50 s, 33 s) in a 0.01 s run
+    build_run(parse_scenario(station_keeping_text(0.01).replace(
+        'type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "circle"\nradius = 2.0\nspeed = 0.5'), "s.toml"))
+    assert "roll_frequency_hz" in _error(text.replace("period = 1e4", "period = 20.0\nroll_frequency_hz = 1e-4"))
+
+
+# -- the sweep summary -------------------------------------------------------------------------
+def test_sweep_summary_prints_no_nan():
+    """Runs that never settled printed "nan s"; identity starts "axis [nan, nan, nan]"."""
+    nan = math.nan
+    runs = [dict(run=3, settling_time=nan, initial_angle_deg=0.0, initial_axis=[nan, nan, nan], status=0,
+                 converged=False),
+            dict(run=1, settling_time=2.5, initial_angle_deg=30.0, initial_axis=[1.0, 0.0, 0.0], status=0,
+                 converged=True)]
+    summary = dict(runs=2, of=2, cells=[dict(label="cell 0", thrusters=None, runs=2, converged=1, fraction_converged=0.5,
+                                             diverged=0, failed=0, compiled=0, slowest=runs,
+                                             settling_percentiles=dict(p5=nan, p50=nan, p90=nan, p99=nan, max=nan))],
+                   saddles=[dict(cell="cell 0", saddle=1, left=False, escape_time=nan, converged=False,
+                                 settling_time=nan, final_attitude_error_deg=180.0)])
+    text = report(summary)
+    assert "nan" not in text.lower(), text
+    assert "run 3 not settled (angle 0.0 deg)" in text and "run 1 2.50 s (angle 30.0 deg, axis [1.0, 0.0, 0.0])" in text
+    assert "no run settled" in text and "attitude error >= 90 deg to the end" in text and "settled not settled" not in text
+
+
+# -- library messages name the keyword, the command line its option ----------------------------
+def test_library_names_its_keyword_and_the_cli_its_option(tmp_path, capsys):
+    """with_overrides(chunk_size=0) had said "--chunk-size", a flag the library caller never typed."""
+    from auvtrack.cli import main
+    from auvtrack.sim.compare import compare_controllers
+    from auvtrack.studies import load_study
+
+    st = load_study("almost_global")
+    for kw, lead in ((dict(runs=0), "runs: expected an integer >= 1"),
+                     (dict(chunk_size=0), "chunk_size: expected an integer >= 1")):
+        with pytest.raises(ConfigError) as info:
+            st.with_overrides(**kw)
+        assert str(info.value).startswith(lead), info.value
+    scenario = BUNDLED / "station_keeping.toml"
+    with pytest.raises(ConfigError, match=r"^controllers: each controller once"):
+        compare_controllers(parse_scenario(scenario.read_text(), "s.toml"), ["geometric", "geometric"])
+    assert main(["compare", str(scenario), "--controllers", "geometric,geometric", "--no-figure",
+                 "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "auvtrack: error: --controllers: each controller once" in err, err
+    assert not list(tmp_path.iterdir())
+    from auvtrack.cli import _as_options  # the store's "started with another chunk size", read by the CLI
+
+    assert _as_options("chunk_size: 1, but the store 'x' was started with chunk_size 2") == \
+        "--chunk-size: 1, but the store 'x' was started with chunk_size 2"
+    assert _as_options("scheduler 'tcp://x': cannot connect") == "--scheduler 'tcp://x': cannot connect"
+    assert _as_options("runsheet: x") == "runsheet: x" and _as_options("simulation.dt: x") == "simulation.dt: x"
