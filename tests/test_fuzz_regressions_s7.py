@@ -399,7 +399,7 @@ def test_the_provisional_handler_copes_with_a_half_imported_atomic_module(monkey
     (lambda t: t + '[current]\ntype = "depth_profile"\ndepths = [0.0, 10.0]\nvelocities = [[0.3, 0, 0], [0.1, 0, 0]]\n'
                    'max_speed = 0.001\n', "current.max_speed: the declared bound 0.001"),
     (lambda t: t.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
-                         'type = "flip"\nangle_deg = 0.0\nduration = 0.1'), "trajectory.angle_deg: 0 is no flip"),
+                         'type = "flip"\nangle_deg = 0.0\nduration = 0.1'), "trajectory.angle_deg: 0 deg is no flip"),
     (lambda t: t.replace("[controller]\n", "[controller.sliding_mode]\nlambda_poss = 1.0\n[controller]\n"),
      "controller.sliding_mode.lambda_poss: unknown key"),
     (lambda t: t + '[actuators]\nallocation = "pseudo_inverse"\ntorque_weight = 2.0\n', "actuators.torque_weight"),

@@ -331,6 +331,8 @@ def _short(name, duration, seconds, continuous=False):
         assert text.count("control_rate_hz = 100.0") == 1
         text = text.replace("control_rate_hz = 100.0", 'control_rate_hz = "continuous"')
     text = text.replace("t_start = 5.0", f"t_start = {min(5.0, float(seconds) / 2)}")  # the flip within the run
+    if float(seconds) < 15.0:  # and turning within it (a flip that turns < 1 % in the run is refused)
+        text = text.replace("duration = 15.0", f"duration = {float(seconds) / 2}")
     return parse_scenario(text.replace(f"duration = {duration}", f"duration = {seconds}"))
 
 
