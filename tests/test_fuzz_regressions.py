@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from auvtrack.cli import EXIT_CONFIG, main
-from auvtrack.errors import ConfigError, GainError, StabilityError
+from auvtrack.errors import AuvtrackError, ConfigError, GainError, StabilityError
 from auvtrack.sim.scenario import build_run, load_scenario, parse_scenario
 
 from scenario_text import station_keeping_text  # tests/scenario_text.py
@@ -39,8 +39,17 @@ def test_vbar_weight_that_overflows_is_refused_before_the_run(tmp_path, capsys):
         assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path),
                      "--engine", engine]) == EXIT_CONFIG
         err = capsys.readouterr().err
-        assert "controller.L_nu" in err and "V_bar (33" in err and "Traceback" not in err, err
+        # session 8: the bound of 1e150 N is refused first, by its terminal speed against the step
+        assert "internal_model.force.P: the peak force" in err and "Traceback" not in err, err
     assert not list(tmp_path.glob("*.nc"))
+    from unittest import mock
+
+    from auvtrack.sim.simulate import check_vbar_weights
+
+    with mock.patch("auvtrack.sim.scenario._check_disturbance_speeds", lambda *a: None):  # the weight check itself
+        run = build_run(parse_scenario(text, "s.toml"))
+    with pytest.raises(AuvtrackError, match=r"controller\.L_nu.*V_bar \(33"):
+        check_vbar_weights(run.compensator, run.controller)
 
 
 def test_vbar_weights_of_ordinary_gains_pass():

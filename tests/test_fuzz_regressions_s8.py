@@ -2,6 +2,7 @@
 each test fails on the code before (5264c20)."""
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -192,3 +193,168 @@ def test_library_names_its_keyword_and_the_cli_its_option(tmp_path, capsys):
         "--chunk-size: 1, but the store 'x' was started with chunk_size 2"
     assert _as_options("scheduler 'tcp://x': cannot connect") == "--scheduler 'tcp://x': cannot connect"
     assert _as_options("runsheet: x") == "runsheet: x" and _as_options("simulation.dt: x") == "simulation.dt: x"
+
+
+# -- the fourth run (session 8) ------------------------------------------------------------------
+CIRCLE = (BUNDLED / "circle.toml").read_text().replace("duration = 40.0", "duration = 1.0")
+
+
+@pytest.mark.parametrize("extra, lead", [
+    ('[[disturbance]]\ntype = "constant"\nforce = [1e7, 0.0, 0.0]\n', "disturbance[0].force: the peak force 1e+07 N"),
+    ('[[disturbance]]\ntype = "constant"\ntorque = [0.0, 0.0, 1e6]\n', "disturbance[0].torque: the peak torque 1e+06 N m"),
+    ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0.0, 0.0]\nfrequency_hz = 1.0\n'
+     '[[disturbance]]\ntype = "steps"\nsteps = [{t = 0.5, force = [0.0, 5e6, 0.0]}]\n', "disturbance[1].steps: the peak"),
+    ('[current]\ntype = "constant"\nvelocity = [1e3, 0.0, 0.0]\n', "current: the current's speed can drive"),
+])
+def test_disturbances_and_currents_too_strong_for_the_step_are_named(extra, lead):
+    """A constant force of 1e7 N and a current of 1e3 m/s had ended "diverged" at the first step, unnamed."""
+    assert "duration = 1.0" in CIRCLE
+    msg = _error(CIRCLE + extra)
+    assert msg.startswith(lead) and "against its drag (terminal speed)" in msg and "expected a" in msg, msg
+    # the bound it states is accepted (force and current cases), and the bundled scenarios all build (test above)
+    if "current" in lead or "force 1e+07" in lead:
+        want = float(msg.split("at most ")[1].split(" ")[0])
+        ok = extra.replace("1e7", repr(0.9 * want)).replace("1e3", repr(0.9 * want))
+        build_run(parse_scenario(CIRCLE + ok, "s.toml"))
+
+
+def test_internal_model_margin_and_transient_too_strong_are_named():
+    """margin = 1e5 (within its documented 1e6) and transient_force = 1e5 with a margin had diverged unnamed."""
+    im = IM.replace("duration = 60.0", "duration = 1.0")
+    msg = _error(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 1e5"))
+    assert msg.startswith("disturbance[0].margin: the peak"), msg
+    msg = _error(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 0.1\ntransient_force = [1e5, 0, 0]"))
+    assert msg.startswith("disturbance[0].transient_force: the peak force"), msg
+    build_run(parse_scenario(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 0.5"), "s.toml"))
+
+
+def test_a_tether_bound_below_the_reference_speed_is_refused():
+    """max_speed = 1e-6 on a 0.3 m/s line: "bound 9e10 (VIOLATED)", exit 0; 1e-9 had diverged unnamed."""
+    for v in ("1e-6", "1e-9", "0.29"):
+        msg = _error(TETHER.replace("max_speed = 1.0", f"max_speed = {v}"), ConfigError)
+        assert msg.startswith("disturbance[0].max_speed:") and "below the speed of the attachment point on the " \
+            "reference, 0.3 m/s" in msg and "expected max_speed >= 0.3 m/s" in msg, msg
+    build_run(parse_scenario(TETHER.replace("max_speed = 1.0", "max_speed = 0.31"), "s.toml", folder=BUNDLED))
+
+
+def _vehicle_file(tmp_path, old, new):
+    text = (BUNDLED.parent / "models" / "vehicles" / "bluerov2_heavy.toml").read_text()
+    assert old in text, old
+    (tmp_path / "v.toml").write_text(text.replace(old, new, 1))
+    return BASE.replace("[trajectory]", '[vehicle]\nname = "v.toml"\n[trajectory]')
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("value = 0.0134", "value = 1e6", "parameters.volume / mass: 1000000.0 m^3 displaced by 13.5 kg is a buoyancy B/W"),
+    ("value = 13.5", "value = 1e-6", "B/W = rho volume / mass = 1.34e+07; expected 0.1 to 10"),
+    ("position_m = [0.156, 0.111, 0.085]", "position_m = [100.0, 0.111, 0.085]",
+     "thrusters[0].position_m: [100.0, 0.111, 0.085] m is 100 m from C_G; expected a thruster on the body"),
+    ("value = [0.0, 0.0, -0.01]", "value = [0.0, 0.0, -10.0]", "r_B: [0.0, 0.0, -10.0] m is 10 m from C_G"),
+])
+def test_vehicles_no_submersible_is_are_refused(tmp_path, old, new, message):
+    """volume = 1e6 m^3 on 13.5 kg had diverged unnamed; a mass of 1e-6 kg and a thruster 100 m away had run."""
+    text = _vehicle_file(tmp_path, old, new)
+    with pytest.raises(AuvtrackError) as info:
+        build_run(parse_scenario(text, "s.toml", folder=tmp_path))
+    assert "v.toml" in str(info.value) and message in str(info.value), info.value
+
+
+def test_oscillations_set_and_ignored_are_refused():
+    helix = (BUNDLED / "helix.toml").read_text()
+    base = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                        'type = "helix_attitude"\nradius = 3.0\nspeed = 0.4\nclimb_rate = 0.05')
+    assert "helix" in helix
+    msg = _error(base.replace("climb_rate = 0.05", "climb_rate = 0.05\nroll_amplitude_deg = 30.0\nroll_frequency_hz = 0.0"),
+                 ConfigError)
+    assert "trajectory.roll_frequency_hz: 0 keeps the roll at amplitude * sin(0) = 0" in msg, msg
+    msg = _error(base.replace("climb_rate = 0.05", "climb_rate = 0.05\npitch_amplitude_deg = 0.0\npitch_frequency_hz = 0.5"),
+                 ConfigError)
+    assert "trajectory.pitch_frequency_hz: 0.5 Hz with pitch_amplitude_deg = 0 changes nothing" in msg, msg
+    build_run(parse_scenario(base.replace("climb_rate = 0.05", "climb_rate = 0.05\nroll_amplitude_deg = 0.0"), "s.toml"))
+    build_run(parse_scenario(base.replace("climb_rate = 0.05", "climb_rate = 0.05\nroll_frequency_hz = 0.0"), "s.toml"))
+    sinus = BASE + '[[disturbance]]\ntype = "sinusoid"\nbias_force = [1.0, 0.0, 0.0]\nfrequency_hz = 1.0\n'
+    assert "force_amplitude / torque_amplitude: both 0" in _error(sinus, ConfigError)
+
+
+def test_gauss_markov_step_resolves_the_correlation_time():
+    gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = STEP\n[current.speed]\nmean = 0.2\n'
+                 'sigma = 0.05\nmu = 10.0\nmin = 0.0\nmax = 0.5\n')
+    assert _error(gm.replace("STEP", "0.2"), ConfigError).startswith(
+        "current.step: 0.2 s is longer than the correlation time 1/mu = 0.1 s of current.speed")
+    build_run(parse_scenario(gm.replace("STEP", "0.1"), "s.toml"))
+
+
+def test_messages_blame_the_right_key():
+    """kappa = 1e4 had been blamed on Xi0; a wrong vehicle name on "vehicle"."""
+    msg = _error(IM.replace("kappa = 0.01                    # 1/s", "kappa = 1e4"), ConfigError)
+    assert "internal_model.force.kappa: the internal model's force" in msg, msg
+    bad = BASE.replace("[trajectory]", '[vehicle]\nname = "nautilus"\n[trajectory]')
+    assert _error(bad, ConfigError).startswith("vehicle.name: expected a bundled vehicle")
+    osc = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                       'type = "helix_attitude"\nradius = 3.0\nspeed = 0.4\nroll_frequency_hz = 1e-6')
+    msg = _error(osc, ConfigError)
+    assert msg.startswith("trajectory.roll_frequency_hz:") and "constant wrench" not in msg, msg
+
+
+def test_a_chunk_size_changed_in_the_study_file_is_named_there(tmp_path):
+    from auvtrack.studies import run_study
+    from auvtrack.studies.study import parse_study
+
+    from scenario_text import study_head
+
+    text = study_head("cs", 4, 1, 2) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
+                                        '[base.actuators]\ntype = "ideal"\n')
+    run_study(parse_study(text, "st.toml"), tmp_path, scheduler="serial", progress=False)
+    changed = parse_study(text.replace("chunk_size = 2", "chunk_size = 1"), "st.toml")
+    with pytest.raises(ConfigError, match=r"^study\.chunk_size: 1, but the store"):
+        run_study(changed, tmp_path, scheduler="serial", progress=False)
+    with pytest.raises(ConfigError, match=r"^chunk_size: 1, but the store"):  # the argument: the CLI's --chunk-size
+        run_study(parse_study(text, "st.toml"), tmp_path, chunk_size=1, scheduler="serial", progress=False)
+
+
+# -- results files: the thruster variables and the format attribute ------------------------------
+def _rebuilt(tmp_path, src, var, data, dims, dtype, attrs=None):
+    import netCDF4
+
+    out = tmp_path / f"{var}_{np.dtype(dtype if dtype is not str else object).kind}_{len(dims)}.nc"
+    with netCDF4.Dataset(src) as a, netCDF4.Dataset(out, "w") as b:
+        a.set_auto_maskandscale(False)
+        for k, d in a.dimensions.items():
+            b.createDimension(k, len(d))
+        b.setncatts({k: a.getncattr(k) for k in a.ncattrs()} | (attrs or {}))
+        for k, v in a.variables.items():
+            d, dm, dt = (data, dims, dtype) if k == var else (v[:], v.dimensions, v.dtype)
+            for j, name in enumerate(dm):
+                if name not in b.dimensions:
+                    b.createDimension(name, np.shape(d)[j])
+            b.createVariable(k, dt, dm)[:] = d
+    return out
+
+
+def test_thruster_variables_of_the_wrong_type_are_refused_by_every_reader(tmp_path):
+    """Names stored as integers, NaN or 2-D, and thrust_max as integers, had been read; strings split the readers."""
+    from auvtrack.errors import ResultFileError
+    from auvtrack.io import read_result
+    from auvtrack.sim import SimulationResult
+    from auvtrack.sim.scenario import run_scenario
+
+    src = run_scenario(parse_scenario((BUNDLED / "helix_default.toml").read_text().replace(
+        "duration = 60.0", "duration = 0.2"), "s.toml")).save(tmp_path / "good.nc")
+    n = len(read_result(src)["thrusters"]["names"])
+    cases = [("thruster", np.arange(n), ("thruster",), "i4", "variable 'thruster': expected one name"),
+             ("thruster", np.full(n, np.nan), ("thruster",), "f8", "variable 'thruster': expected one name"),
+             ("thruster", np.array([["a", "b"]] * n, dtype=object), ("thruster", "two"), str, "variable 'thruster'"),
+             ("thrust_max", np.full(n, 51, dtype="i4"), ("thruster",), "i4", "variable 'thrust_max': expected"),
+             ("thrust_max", np.array(["51.5"] * n, dtype=object), ("thruster",), str, "variable 'thrust_max'")]
+    for var, data, dims, dtype, message in cases:
+        bad = _rebuilt(tmp_path, src, var, data, dims, dtype)
+        for read in (read_result, SimulationResult.load):
+            with pytest.raises(ResultFileError, match=re.escape(message)):
+                read(bad)
+    bad = _rebuilt(tmp_path, src, "p_n", read_result(src)["arrays"]["p_n"], ("time", "xyz"), "f8")
+    with pytest.raises(ResultFileError, match=r"p_n over \('time', 'xyz'\)"):
+        read_result(bad)
+    bad = _rebuilt(tmp_path, src, "time", read_result(src)["t"], ("time",), "f8",
+                   attrs={"auvtrack_format": np.array([1, 2])})
+    with pytest.raises(ResultFileError, match=r"expected auvtrack_format = 'auvtrack-result-1', got array\(\[1, 2\]\)"):
+        read_result(bad)

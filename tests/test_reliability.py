@@ -29,8 +29,13 @@ from scenario_text import station_keeping_text  # noqa: E402  (tests/scenario_te
 BASE = station_keeping_text(0.2)
 
 # a force of 1e100 N pushes the state out of the finite range within a step (positions of
-# 1e155 m, the old way to diverge, are now refused: beyond scenario.POSITION_LIMIT)
+# 1e155 m, the old way to diverge, are now refused: beyond scenario.POSITION_LIMIT). The
+# scenario refuses this force too (its terminal speed against the step: session 8), so the
+# runs below that must diverge skip that one check (UNCHECKED_RUN) to reach the loop's own
+# divergence handling; tests/test_fuzz_regressions_s8.py shows the refusal.
 DIVERGING = BASE + '[[disturbance]]\ntype = "constant"\nforce = [1e100, 0.0, 0.0]\n'
+UNCHECKED_RUN = ("import sys, auvtrack.sim.scenario as s; s._check_disturbance_speeds = lambda *a: None; "
+                 "from auvtrack.cli import console_main; console_main(sys.argv[1:])")
 
 
 def _env(**extra):
@@ -377,7 +382,7 @@ def test_figure_write_error_names_the_figure(tmp_path, result):
 def test_diverged_run_exits_3_with_its_results_and_no_numpy_warnings(tmp_path):
     sc = tmp_path / "div.toml"
     sc.write_text(DIVERGING)
-    proc = subprocess.run([sys.executable, "-m", "auvtrack", "run", str(sc), "-q", "-o", str(tmp_path)],
+    proc = subprocess.run([sys.executable, "-c", UNCHECKED_RUN, "run", str(sc), "-q", "-o", str(tmp_path)],
                           env=_env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == EXIT_DIVERGED, proc.stderr
     assert "Traceback" not in proc.stderr and "RuntimeWarning" not in proc.stderr

@@ -61,7 +61,7 @@ def test_reference_frame_initial_state_is_the_initial_error():
     ({"[initial]": "[initial]\nattitude_rpy_deg = [0, 0, 0]\nquaternion_wxyz = [1, 0, 0, 0]"},
      r"initial.*not both"),
     ({"[initial]": "[initial]\nquaternion_wxyz = [0, 0, 0, 0]"}, r"initial.*quaternion"),
-    ({"[scenario]": "[vehicle]\nname = \"nautilus\"\n[scenario]"}, r"vehicle: .*bundled vehicle.*nautilus"),
+    ({"[scenario]": "[vehicle]\nname = \"nautilus\"\n[scenario]"}, r"vehicle.name: .*bundled vehicle.*nautilus"),
     ({'name = "t"': 'name = "has space"'}, r"scenario\.name"),
     ({"duration = 2.0": "duration = 2.0\ndt = 0.003"}, r"simulation\.dt: expected a step that divides"),
     ({"duration = 2.0": "duration = 2.0\ndt = 0.5\ncontrol_rate_hz = \"continuous\""}, r"simulation\.dt: 0\.5 s is too large"),

@@ -37,10 +37,15 @@ def _short(name: str, duration: float) -> SimulationResult:
 def runs():
     """Thrusters saturating at the start (helix_default), compensation, bound ratios and a
     current (current_observer), ideal actuation (station keeping), and a diverged run."""
+    from unittest import mock
+
+    # 1e100 N is refused by the scenario's speed check (session 8): skipped here to reach the loop's divergence
     diverging = station_keeping_text(0.5) + '[[disturbance]]\ntype = "constant"\nforce = [1e100, 0.0, 0.0]\n'
+    with mock.patch("auvtrack.sim.scenario._check_disturbance_speeds", lambda *a: None):
+        diverged = run_scenario(parse_scenario(diverging, "d.toml"))
     return {"helix_default": _short("helix_default", 6.0), "current_observer": _short("current_observer", 3.0),
             "ideal": run_scenario(parse_scenario(station_keeping_text(2.0), "t.toml"), ideal_actuation=True),
-            "diverged": run_scenario(parse_scenario(diverging, "d.toml"))}
+            "diverged": diverged}
 
 
 def _same_array(a, b) -> bool:

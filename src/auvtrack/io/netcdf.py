@@ -126,11 +126,25 @@ def _check_shapes(ds, label: str, n: int) -> None:
         v = ds[name]
         if tuple(v.shape) != want or np.dtype(v.dtype).kind != "f":  # auvtrack writes float64 only
             bad.append(f"{name} {tuple(v.shape)} {v.dtype} (expected {want} floating-point numbers)")
+        elif tuple(v.dimensions[1:]) != tuple(var.dims):  # p_n over (time, xyz) had been read as (time, axis)
+            bad.append(f"{name} over {v.dimensions} (expected ('time', *{var.dims}))")
     for name, var in RUN_VARIABLES.items():
         if n_thr and (name not in ds.variables or tuple(ds[name].shape) != (n_thr,)):
             bad.append(f"{name}: expected {n_thr} values, one per thruster")
     if bad:
         raise ResultFileError(f"{label}: not a complete auvtrack result: {'; '.join(bad)}")
+
+
+def _thruster_names(var, label: str) -> tuple[str, ...]:
+    """The ``thruster`` variable: one non-empty name (text) per thruster, over ``('thruster',)``
+    (integers, NaN and a 2-D array had been read as names)."""
+    if var.dimensions != ("thruster",) or var.dtype is not str:
+        raise ResultFileError(f"{label}: variable 'thruster': expected one name (text) per thruster over "
+                              f"('thruster',), got {getattr(var.dtype, '__name__', var.dtype)} over {var.dimensions}")
+    names = tuple(var[:])
+    if not all(isinstance(x, str) and x for x in names):
+        raise ResultFileError(f"{label}: variable 'thruster': expected non-empty names, got {describe(list(names))}")
+    return names
 
 
 def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max_points: int | None = None) -> dict:
@@ -170,8 +184,9 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
     try:
         ds.set_auto_maskandscale(False)
         attrs = {k: ds.getncattr(k) for k in ds.ncattrs()}
-        if attrs.get("auvtrack_format") != FORMAT:
-            raise ResultFileError(f"{label}: expected auvtrack_format = {FORMAT!r}, got {attrs.get('auvtrack_format')!r}")
+        fmt = attrs.get("auvtrack_format")
+        if not (isinstance(fmt, str) and fmt == FORMAT):  # [1, 2] had leaked numpy's "truth value ... ambiguous"
+            raise ResultFileError(f"{label}: expected auvtrack_format = {FORMAT!r}, got {describe(fmt)}")
         required = [name for name, var in RESULT_VARIABLES.items() if "thruster" not in var.dims]
         missing = [name for name in ("time", *required) if name not in ds.variables]
         if missing:
@@ -219,8 +234,14 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
             raise ResultFileError(f"{label}: missing variable 'thruster' (the names of the {n_thr} thrusters its "
                                   f"thrusts are for); not a complete auvtrack result")
         if "thruster" in ds.variables:
-            thrusters = {"names": tuple(str(x) for x in ds["thruster"][:])}
-            thrusters.update({name: np.asarray(ds[name][:]) for name in RUN_VARIABLES if name in ds.variables})
+            thrusters = {"names": _thruster_names(ds["thruster"], label)}
+            for name in RUN_VARIABLES:
+                if name in ds.variables:
+                    var = ds[name]  # integers, strings and other shapes had been read, and the readers disagreed
+                    if var.dimensions != ("thruster",) or np.dtype(var.dtype).kind != "f":
+                        raise ResultFileError(f"{label}: variable {name!r}: expected floating-point newtons over "
+                                              f"('thruster',), got {var.dtype} over {var.dimensions}")
+                    thrusters[name] = np.asarray(var[:])
     except ResultFileError:
         raise
     except Exception as exc:

@@ -24,12 +24,12 @@ eq. (2)).
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -112,6 +112,21 @@ class Thruster:
 
 #: the largest radius of gyration sqrt(J/m) of a vehicle [m] (a 300 m ship has ~100 m)
 MAX_GYRATION_RADIUS = 1e3
+
+#: buoyancy over weight B/W of a submersible: outside, a body that sinks like a stone or
+#: floats like a balloon (volume = 1e6 m^3 on 13.5 kg had diverged at the first step)
+BUOYANCY_RATIO = (0.1, 10.0)
+
+#: thrusters and the centre of buoyancy lie within this many body length scales of C_G
+#: (:func:`body_length_scale`; a thruster 100 m from a 13.5 kg body had been accepted)
+MAX_EXTENT = 10.0
+
+
+def body_length_scale(mass: float, inertia_cg, volume: float) -> float:
+    """A body's length scale [m]: its largest radius of gyration ``sqrt(J_max / m)`` or the
+    cube root of its displaced volume, whichever is larger (a vehicle file gives no hull
+    dimensions). 0.24 m for the BlueROV2 Heavy."""
+    return max(math.sqrt(float(np.linalg.eigvalsh(inertia_cg)[-1]) / mass), volume ** (1.0 / 3.0))
 
 
 def check_rigid_inertia(name: str, J: NDArray[np.float64]) -> None:
@@ -248,6 +263,26 @@ class VehicleParams:
             if not np.all(np.isfinite(value)):
                 raise ParameterError(f"VehicleParams: {label}: expected a finite value, got "
                                      f"{describe(np.asarray(value).tolist())} (a parameter is too large)")
+        ratio = self.rho * self.volume / self.mass  # B/W
+        if not BUOYANCY_RATIO[0] <= ratio <= BUOYANCY_RATIO[1]:
+            raise ParameterError(
+                f"VehicleParams.volume / mass: {self.volume!r} m^3 displaced by {self.mass!r} kg is a buoyancy "
+                f"B/W = rho volume / mass = {ratio:.3g}; expected {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g} "
+                f"(a submersible: about 1, neutrally buoyant)")
+        scale = body_length_scale(self.mass, self.inertia_cg, self.volume)
+        if not float(np.linalg.norm(self.r_B)) <= MAX_EXTENT * scale:
+            raise ParameterError(
+                f"VehicleParams.r_B: {self.r_B.tolist()} m is {float(np.linalg.norm(self.r_B)):.3g} m from C_G; "
+                f"expected a centre of buoyancy within {MAX_EXTENT:g} body length scales ({MAX_EXTENT * scale:.3g} m; "
+                f"the length scale {scale:.3g} m is the larger of sqrt(J_max/m) and volume^(1/3))")
+        for i, th in enumerate(self.thrusters):
+            arm = math.sqrt(sum(c * c for c in th.position_b))
+            if not arm <= MAX_EXTENT * scale:
+                raise ParameterError(
+                    f"VehicleParams.thrusters[{i}].position_b: {list(th.position_b)} m is {arm:.3g} m from C_G; "
+                    f"expected a thruster on the body, within {MAX_EXTENT:g} body length scales "
+                    f"({MAX_EXTENT * scale:.3g} m; the length scale {scale:.3g} m is the larger of sqrt(J_max/m) and "
+                    f"volume^(1/3))")
 
     # -- derived quantities -------------------------------------------------------
     @property
@@ -527,6 +562,9 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
             sources=sources,
         )
     except ParameterError as exc:
+        m = re.match(r"VehicleParams\.thrusters\[(\d+)\]\.position_b:", str(exc))
+        if m:  # the [[thrusters]] table's key
+            raise type(exc)(f"{origin}: thrusters[{m.group(1)}].position_m:{str(exc)[m.end():]}") from None
         raise _translate(exc, "VehicleParams", field_keys, f"{origin}: parameters.") from None
 
 

@@ -184,6 +184,19 @@ class _Oscillations(_Section):
         "pitch_frequency": "pitch_frequency_hz", "yaw_offset": "yaw_offset_deg", "angular_rate": "speed / radius",
         "center_n": "center"}
 
+    @model_validator(mode="after")
+    def _oscillations_that_oscillate(self):
+        for axis in ("roll", "pitch"):
+            amp, freq = getattr(self, f"{axis}_amplitude_deg"), getattr(self, f"{axis}_frequency_hz")
+            if amp != 0.0 and freq == 0.0 and f"{axis}_amplitude_deg" in self.model_fields_set:
+                raise ValueError(f"{axis}_frequency_hz: 0 keeps the {axis} at amplitude * sin(0) = 0, so "
+                                 f"{axis}_amplitude_deg = {amp:g} changes nothing; expected a frequency > 0 (or "
+                                 f"{axis}_amplitude_deg = 0)")
+            if amp == 0.0 and freq > 0.0 and f"{axis}_frequency_hz" in self.model_fields_set:
+                raise ValueError(f"{axis}_frequency_hz: {freq:g} Hz with {axis}_amplitude_deg = 0 changes nothing; "
+                                 f"expected a non-zero {axis}_amplitude_deg (or leave {axis}_frequency_hz out)")
+        return self
+
     def time_scales(self) -> dict[str, float]:
         return {f"{k}": 1.0 / getattr(self, k) for k in ("roll_frequency_hz", "pitch_frequency_hz") if getattr(self, k) > 0}
 
@@ -269,9 +282,10 @@ class FlipSpec(_Attitude):
                 lo, hi = (mid, hi) if septic_profile(mid)[0] < MIN_FLIP_FRACTION else (lo, mid)
             raise ConfigError(
                 f"trajectory.duration: a flip of {self.duration:g} s from t_start = {self.t_start:g} s has turned "
-                f"{done * abs(self.angle_deg):.3g} deg of its {abs(self.angle_deg):g} deg when the run ends "
-                f"(simulation.duration = {ctx['duration']:g} s); expected at least {100 * MIN_FLIP_FRACTION:g} % of "
-                f"the angle within the run, i.e. duration <= {within / hi:.5g} s (or a longer run)")
+                f"{done * abs(self.angle_deg):.4g} deg of its {abs(self.angle_deg):g} deg ({100 * done:.4g} %) when the "
+                f"run ends (simulation.duration = {ctx['duration']:g} s); expected at least "
+                f"{100 * MIN_FLIP_FRACTION:g} % of the angle within the run, i.e. duration <= {within / hi:.5g} s "
+                f"(or a longer run)")
         return AttitudeFlip(np.array(self.position), self.rotation(), np.array(self.axis), self.duration,
                             math.radians(self.angle_deg), self.t_start, np.array(self.velocity))
 
@@ -660,9 +674,16 @@ class _Limits(_Section):
     max_force: float | None = None  # N, declared bound (default: the largest the model produces)
     max_torque: float | None = None  # N m
 
+    #: the keys that set this wrench's force and torque (named when they are too large for the step)
+    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("force", "torque")
+
     def peaks(self) -> tuple[float, float]:
         """The largest |force| [N] and |torque| [N m] this wrench takes (for the declared bound)."""
         return 0.0, 0.0
+
+    def peak_wrench(self, built, duration: float) -> tuple[float, float]:
+        """The largest |force| [N] and |torque| [N m] of the built disturbance over the run."""
+        return self.peaks()
 
     @model_validator(mode="after")
     def _bound_holds(self):
@@ -693,6 +714,7 @@ class ConstantWrenchSpec(_Limits):
 
 class WorldForceSpec(_Limits):
     type: Literal["world_force"]
+    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("force_n", "torque")
     force_n: Vec3  # N, constant in NED
     torque: Vec3 = (0.0, 0.0, 0.0)  # N m, body
 
@@ -707,6 +729,7 @@ class WorldForceSpec(_Limits):
 
 class StepsSpec(_Limits):
     type: Literal["steps"]
+    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("steps", "steps")
     steps: list[ThrustSegment] = Field(min_length=1)
 
     def peaks(self):
@@ -741,6 +764,15 @@ class SinusoidSpec(_Limits):
         return (float(max(np.linalg.norm(b_f + a_f), np.linalg.norm(b_f - a_f))),
                 float(max(np.linalg.norm(b_t + a_t), np.linalg.norm(b_t - a_t))))
 
+    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("force_amplitude", "torque_amplitude")
+
+    @model_validator(mode="after")
+    def _a_sinusoid(self):
+        if not any(self.force_amplitude) and not any(self.torque_amplitude):  # frequency and phase set, ignored
+            raise ValueError("force_amplitude / torque_amplitude: both 0, so frequency_hz and phase_deg change "
+                             "nothing (the wrench is its bias); expected a non-zero amplitude, or type = 'constant'")
+        return self
+
     def time_scales(self) -> dict[str, float]:
         return {"frequency_hz": 1.0 / self.frequency_hz} if self.frequency_hz > 0 else {}
 
@@ -752,6 +784,13 @@ class SinusoidSpec(_Limits):
                               max_force=self.max_force, max_torque=self.max_torque)
 
 
+#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
+TETHER_DIAMETER = (1e-4, 1.0)
+TETHER_LENGTH = (0.1, 1e5)
+#: a tether attachment lies within this many body sizes (:func:`body_size`) of C_G
+TETHER_REACH = 3.0
+
+
 class TetherSpec(_Section):
     type: Literal["tether"]
     attachment: Position3 = (0.0, 0.0, 0.0)  # m, body
@@ -761,6 +800,10 @@ class TetherSpec(_Section):
     drag_coefficient: float = Field(default=1.2, gt=0, le=100.0)
     rho: float = Field(default=1025.0, gt=0, le=1e5)  # kg/m^3
     max_speed: Annotated[float, Field(gt=0, le=SPEED_LIMIT)]  # m/s, for the declared bound
+    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("length", "attachment")
+
+    def peak_wrench(self, built, duration: float) -> tuple[float, float]:
+        return 0.0, 0.0  # a drag opposes the motion: it drives no speed (its stiffness is checked in build)
 
     def build(self, ctx):
         from ..disturbances import TetherDrag
@@ -773,6 +816,12 @@ class TetherSpec(_Section):
                 f"attachment: {list(self.attachment)} m is {reach:.3g} m from C_G, outside the vehicle "
                 f"({veh.key}: body size {size:.3g} m, the farthest thruster or the cube root of the volume); "
                 f"expected a point on the hull, within {TETHER_REACH:g} body sizes ({TETHER_REACH * size:.3g} m)")
+        ref_speed, at = _attachment_speed(ctx["trajectory"], np.array(self.attachment, float), ctx["duration"])
+        if self.max_speed < ref_speed * (1 - 1e-9):  # 1e-6 m/s on a 0.3 m/s line: bound "VIOLATED" 9e10 times
+            raise ConfigError(
+                f"max_speed: {self.max_speed:g} m/s is below the speed of the attachment point on the reference, "
+                f"{ref_speed:.4g} m/s at t = {at:.4g} s (through still water, as the drag); expected max_speed >= "
+                f"{ref_speed:.4g} m/s (a bound that does not hold certifies nothing)")
         td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, self.rho,
                         max_speed=self.max_speed)
         # linearised drag of k |v| v at |v| = max_speed: 2 k v; on the rotation through the lever arm
@@ -790,18 +839,23 @@ class TetherSpec(_Section):
         return td
 
 
-#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
-TETHER_DIAMETER = (1e-4, 1.0)
-TETHER_LENGTH = (0.1, 1e5)
-#: a tether attachment lies within this many body sizes (:func:`body_size`) of C_G
-TETHER_REACH = 3.0
-
-
 def body_size(veh: VehicleParams) -> float:
     """A vehicle's length scale [m]: its farthest thruster from C_G, or the cube root of its
     displaced volume when that is larger (a vehicle file gives no hull dimensions)."""
     arms = [math.sqrt(sum(c * c for c in th.position_b)) for th in veh.thrusters]
     return max(arms + [float(veh.volume) ** (1.0 / 3.0)])
+
+
+def _attachment_speed(trajectory, r_b: np.ndarray, duration: float, n: int = 201) -> tuple[float, float]:
+    """The largest speed ``|nu_r0 + Omega_r x r_b|`` [m/s] of the body point ``r_b`` moving with
+    the reference, over ``n`` times of the run, and its time [s]."""
+    best = (0.0, 0.0)
+    for t in np.linspace(0.0, duration, n):
+        ref = trajectory.sample(float(t))
+        v = float(np.linalg.norm(ref.nu_r0 + np.cross(ref.omega_r, r_b)))
+        if v > best[0]:
+            best = (v, float(t))
+    return best
 
 
 class InternalModelWrenchSpec(_Section):
@@ -811,6 +865,20 @@ class InternalModelWrenchSpec(_Section):
     transient_force: Vec3 = (0.0, 0.0, 0.0)
     transient_torque: Vec3 = (0.0, 0.0, 0.0)
     margin: float | None = None  # set: violate the declared bound (15) by this margin
+
+    @property
+    def WRENCH_KEYS(self) -> tuple[str, str]:
+        if any(self.transient_force) or any(self.transient_torque):
+            return "transient_force", "transient_torque"
+        if self.margin is not None:
+            return "margin", "margin"
+        return "internal_model.force.P", "internal_model.torque.P"  # the bound (15) itself: whole keys
+
+    def peak_wrench(self, built, duration: float) -> tuple[float, float]:
+        grid = np.linspace(0.0, duration, 2001)
+        with np.errstate(all="ignore"):
+            w = [built(float(t), None, None, None, None) for t in grid]
+        return (float(max(np.linalg.norm(f) for f, _ in w)), float(max(np.linalg.norm(tq) for _, tq in w)))
 
     def time_scales(self) -> dict[str, float]:
         # |b| is the fastest rate of the cone's axis (|eta| <= 1 in (18)): 1e30 had blown the state up
@@ -855,6 +923,10 @@ class ConstantCurrentSpec(_Section):
         from ..disturbances import ConstantCurrent
 
         return ConstantCurrent(self.velocity, max_speed=self.max_speed)
+
+    def speed_bound(self, built) -> float:
+        """The current's largest speed [m/s] (for the run's speed scale)."""
+        return float(np.linalg.norm(self.velocity))
 
 
 def _check_speed_bound(max_speed: float | None, speed: float) -> None:
@@ -918,6 +990,12 @@ class GaussMarkovSpec(_Section):
         if duration / self.step > MAX_GM_SAMPLES:  # step = 1e-7 s had precomputed for 36 s
             raise ConfigError(f"current.step: {self.step:g} s is {duration / self.step:.3g} samples of the "
                               f"{duration:g} s run; expected at most {MAX_GM_SAMPLES:g} (a larger step)")
+        for name in ("speed", "horizontal_angle_deg", "vertical_angle_deg"):
+            c = getattr(self, name)
+            if c is not None and c.mu > 0 and self.step > 1.0 / c.mu:  # 0.5 s against 1/mu = 0.1 s had passed
+                raise ConfigError(f"current.step: {self.step:g} s is longer than the correlation time 1/mu = "
+                                  f"{1.0 / c.mu:.4g} s of current.{name}, which the sampled path then does not "
+                                  f"resolve; expected step <= {1.0 / c.mu:.4g} s (or a smaller {name}.mu)")
 
         def ch(c, label):
             f = math.radians if label.endswith("_deg") else float
@@ -933,6 +1011,9 @@ class GaussMarkovSpec(_Section):
             kw["vertical_angle"] = ch(self.vertical_angle_deg, "vertical_angle_deg")
         return GaussMarkovCurrent(speed=ch(self.speed, "speed"), duration=ctx["duration"] + 1.0, seed=self.seed,
                                   step=self.step, **kw)
+
+    def speed_bound(self, built) -> float:
+        return max(abs(self.speed.min), abs(self.speed.max))
 
 
 class DepthProfileSpec(_Section):
@@ -959,6 +1040,9 @@ class DepthProfileSpec(_Section):
         except ValueError as exc:
             raise ConfigError(f"current.{exc}") from None
         return cur
+
+    def speed_bound(self, built) -> float:
+        return float(np.linalg.norm(built.velocities_n, axis=1).max())
 
 
 CurrentSpec = Annotated[Union[ConstantCurrentSpec, GaussMarkovSpec, DepthProfileSpec], Field(discriminator="type")]
@@ -1092,8 +1176,12 @@ def _check_internal_model_bound(sc: "Scenario") -> None:
             return
         r, t = ch.peak_ratio(T)
         if r > 1.0 + 1e-9:
+            # kappa's coupling (29) alone, when the cone without it stays inside: kappa = 1e4 had blamed Xi0
+            key = "Xi0"
+            if spec.kappa > 0 and spec.model_copy(update={"kappa": 0.0}).build(name).peak_ratio(T)[0] <= 1.0 + 1e-9:
+                key = "kappa"
             raise ValueError(
-                f"internal_model.{name}.Xi0: the internal model's {name} P^-1/2 (I + hat(Xi_bar)) eta_bar of (16), "
+                f"internal_model.{name}.{key}: the internal model's {name} P^-1/2 (I + hat(Xi_bar)) eta_bar of (16), "
                 f"(29)-(30) leaves the declared bound (15): sqrt(phi' P phi) reaches {r:.4g} at t = {t:.4g} s "
                 f"(Xi0 = {list(spec.Xi0)}, kappa = {spec.kappa:g} 1/s); expected at most 1 over the run (a smaller "
                 f"|Xi0| or kappa, or a smaller estimate0)")
@@ -1161,7 +1249,13 @@ def _load_vehicle(name: str, folder: str, key: str = "vehicle.name") -> VehicleP
     check_utf8_name(Path(name), key, InputFileError)  # a bare 100 KB name had raised "[Errno 36]" unnamed
     if name.endswith(".toml") or not _is_bare(name):
         return load_vehicle(_resolve(name, folder, key))
-    return load_vehicle(name)
+    try:
+        return load_vehicle(name)
+    except ConfigError as exc:  # "vehicle: expected a bundled vehicle ...": the key is vehicle.name
+        msg = str(exc)
+        if msg.startswith("vehicle: expected a bundled vehicle"):
+            raise ConfigError(f"{key}:{msg[len('vehicle:'):]}") from None
+        raise
 
 
 def _check_files(sc: "Scenario") -> None:
@@ -1481,7 +1575,7 @@ def _check_time_scales(sc: Scenario) -> None:
                     f"(simulation.duration = {run:g} s): the run sees {run / T:.3g} of one period, and the signal "
                     f"changes by at most 2 pi duration / period = {2 * math.pi * run / T:.2g} of its amplitude; expected a period <= {MAX_PERIOD_OVER_RUN * run:.4g} s"
                     + (f", i.e. >= {1.0 / (MAX_PERIOD_OVER_RUN * run):.4g} Hz" if key.endswith("_hz") else "")
-                    + " (or a constant wrench, or a longer run)")
+                    + (" (or a longer run)" if where == "trajectory" else " (or a constant wrench, or a longer run)"))
             if not T >= MIN_STEPS_PER_TIME_SCALE * dt:  # also NaN
                 if key == "b_amplitude":  # a rate [1/s]: its time scale is 1/|b|
                     raise StabilityError(
@@ -1541,6 +1635,7 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
            "ideal_actuation": ideal,
            "current": sc.current}
     traj: Trajectory = section("trajectory", lambda: sc.trajectory.build(ctx), sc.trajectory)
+    ctx["trajectory"] = traj
     model = veh
     if sc.mismatch is not None:
         from ..disturbances import mismatched
@@ -1587,8 +1682,86 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
                                  np.radians(ini.angular_velocity_deg_s) + Q.T @ r0.omega_r)
 
     x0 = section("initial", initial, sc.initial)
+    if ctrl is not None and (parts or current is not None):
+        _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensator, actuators)
     return Run(scenario=sc, plant=veh, controller=ctrl, trajectory=traj, initial=x0, disturbance=disturbance,
                current=current, noise=noise, compensator=compensator, actuators=actuators)
+
+
+def _terminal_speed(force: float, linear: np.ndarray, quadratic: np.ndarray) -> float:
+    """The largest speed [m/s or rad/s] at which ``linear v + quadratic v^2 = force`` on one
+    axis (the weakest; axes without drag are left out: their rate does not grow with speed)."""
+    speeds = []
+    for a, b in zip(linear, quadratic):
+        if b > 0:
+            speeds.append((-a + math.sqrt(a * a + 4.0 * b * force)) / (2.0 * b))
+        elif a > 0:
+            speeds.append(force / a)
+    return max(speeds, default=0.0)
+
+
+def _drag_at(speed: float, linear: np.ndarray, quadratic: np.ndarray) -> float:
+    """The smallest drag ``linear v + quadratic v^2`` [N or N m] over the axes at ``speed``
+    (the force that drives the weakest axis to it; the inverse of :func:`_terminal_speed`)."""
+    drags = [a * speed + b * speed * speed for a, b in zip(linear, quadratic) if a > 0 or b > 0]
+    return min(drags, default=math.inf)
+
+
+def _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensator, actuators) -> None:
+    """The speeds that the disturbances' peak force and torque (their terminal speeds against
+    the vehicle's drag) and the current add to the run's speed scale keep the closed loop's
+    fastest rate within the step and the control period (the check of
+    :func:`~auvtrack.sim.simulate.check_step_sizes_of_run`). A constant force of 1e7 N, a current
+    of 1e3 m/s or ``margin = 1e5`` had ended "diverged" at the first step without a key."""
+    from .simulate import closed_loop_rate_bound
+
+    T, dt = sc.simulation.duration, sc.simulation.dt
+    rate = sc.simulation.control_rate_hz
+    limit = min(2.0 / dt, math.inf if rate == "continuous" else float(rate))  # dt * lam <= 2, T * lam <= 1
+    ref0 = traj.sample(0.0)
+    base = float(np.linalg.norm(ref0.nu_r0)) + float(np.linalg.norm(x0.nu_b)) + 0.5
+    with np.errstate(all="ignore"):
+        if not closed_loop_rate_bound(veh, ctrl, base) <= limit:
+            return  # the run's own step check names it (simulate)
+        lin, quad = veh.linear_damping, veh.quadratic_damping
+        extras = {}  # key -> (speed it adds, value, unit)
+        force = torque = 0.0
+        for i, (spec, built) in enumerate(zip(sc.disturbance, parts)):
+            f, tq = spec.peak_wrench(built, T)
+            force, torque = force + f, torque + tq
+            kf, kt = (k if k.startswith("internal_model.") else f"disturbance[{i}].{k}" for k in spec.WRENCH_KEYS)
+            extras[kf] = (_terminal_speed(f, lin[:3], quad[:3]), f, "N")
+            extras.setdefault(kt, (0.0, 0.0, "N m"))
+            if _terminal_speed(tq, lin[3:], quad[3:]) > extras[kt][0]:
+                extras[kt] = (_terminal_speed(tq, lin[3:], quad[3:]), tq, "N m")
+        if current is not None:
+            v_c = sc.current.speed_bound(current)
+            extras["current"] = (v_c, v_c, "m/s")
+        speed = base + _terminal_speed(force, lin[:3], quad[:3]) + _terminal_speed(torque, lin[3:], quad[3:]) +             (extras["current"][0] if "current" in extras else 0.0)
+        lam = closed_loop_rate_bound(veh, ctrl, speed)
+        if lam <= limit:
+            return
+        lo, hi = base, speed  # the largest speed scale the step allows (geometric steps across decades)
+        for _ in range(200):
+            mid = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if closed_loop_rate_bound(veh, ctrl, mid) <= limit else (lo, mid)
+            if hi - lo <= 1e-6 * lo:
+                break
+    key = max(extras, key=lambda k: extras[k][0])
+    v, value, unit = extras[key]
+    room = max(lo - base, 0.0)  # what the disturbances and the current may add
+    if key == "current":
+        want = f"a current of at most {room:.3g} m/s"
+    elif unit == "N":
+        want = f"a peak force of at most {_drag_at(room, lin[:3], quad[:3]):.3g} N"
+    else:
+        want = f"a peak torque of at most {_drag_at(room, lin[3:], quad[3:]):.3g} N m"
+    what = "current's speed" if key == "current" else f"peak {'force' if unit == 'N' else 'torque'} {value:.3g} {unit}"
+    raise StabilityError(
+        f"{key}: the {what} can drive the vehicle to ~{v:.3g} {'m/s' if unit != 'N m' else 'rad/s'} against its "
+        f"drag (terminal speed), where the closed loop's fastest rate is {lam:.3g} 1/s: too fast for "
+        f"simulation.dt = {dt:g} s (dt * rate <= 2){'' if rate == 'continuous' else ' and the control period'}; "
+        f"expected {want} (the run's own speed scale is {base:.3g} m/s; or a smaller dt)")
 
 
 def check_run_arguments(fn: str, sc, controller_type, ideal_actuation) -> tuple:

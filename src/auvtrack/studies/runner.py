@@ -738,7 +738,8 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
         from .store import _layout_to_json
 
         st.check_compatible(fp, fpn, meta.chunk_size, expected=_store_attributes(study, meta, fp, fpn, compare=True),
-                            layout=_layout_to_json(_groups(study)))
+                            layout=_layout_to_json(_groups(study)),
+                            chunk_key="study.chunk_size" if chunk_size is None else "chunk_size")
         st.validate()  # attributes, layout and array metadata against each other: ResultFileError naming them
         st.clean_temporaries()
         if not (path / ".progress").is_dir():

@@ -94,8 +94,11 @@ class StudyStore:
         return a
 
     def check_compatible(self, fingerprint: str, numbers: str, chunk_size: int, expected: dict | None = None,
-                         layout: dict | None = None) -> None:
+                         layout: dict | None = None, chunk_key: str = "chunk_size") -> None:
         """The store holds this very study (same numbers and chunking), else an error.
+
+        ``chunk_key`` names where ``chunk_size`` came from in the message: the argument
+        (``chunk_size``, the CLI's ``--chunk-size``) or the study file (``study.chunk_size``).
 
         ``expected``: the root attributes this study writes (``study_name``, ``runs``, ``seed``,
         ...) and ``layout`` its ``.layout.json`` table: when the store's fingerprint is this
@@ -128,7 +131,7 @@ class StudyStore:
             return
         if a["study_fingerprint_numbers"] == numbers:
             if a["chunk_size"] != chunk_size:
-                raise ConfigError(f"chunk_size: {chunk_size}, but the store {str(self.path)!r} was started with "
+                raise ConfigError(f"{chunk_key}: {chunk_size}, but the store {str(self.path)!r} was started with "
                                   f"chunk_size {a['chunk_size']}; resume with that (or remove the store)")
             raise ResultFileError(f"{where}: attribute study_fingerprint = {a['study_fingerprint']!r} contradicts its "
                                   f"study_fingerprint_numbers and chunk_size {chunk_size}, which are this study's "
