@@ -44,12 +44,28 @@ def test_peak_ratio_agrees_with_the_disturbance_sampled_in_time(Xi0, kappa):
     d = InternalModelDisturbance(InternalModel(ch, tq), transient_force=[0.1, 0.2, -0.1])
     T = 60.0
     r, t = ch.peak_ratio(T)
-    r_tr, _ = ch.peak_ratio(T, [0.1, 0.2, -0.1])
-    grid = np.linspace(0.0, T, 2001)
+    r_tr, t_tr = ch.peak_ratio(T, [0.1, 0.2, -0.1])
+    grid = np.linspace(0.0, T, 6001)
     gen = [ch.ellipsoid_ratio(ch.signal(*ch.closed_form(s))) for s in grid]
     dist = [ch.ellipsoid_ratio(d(s, None, None, None, None)[0]) for s in grid]
-    assert r == pytest.approx(max(gen), rel=1e-12) and t in grid
-    assert r_tr == pytest.approx(max(dist), rel=1e-12)
+    # the value it reports is the signal's at the time it reports, and no sample is larger
+    assert r == pytest.approx(ch.ellipsoid_ratio(ch.signal(*ch.closed_form(t))), rel=1e-12)
+    assert r_tr == pytest.approx(ch.ellipsoid_ratio(d(t_tr, None, None, None, None)[0]), rel=1e-12)
+    assert max(gen) <= r * (1 + 1e-12) and max(dist) <= r_tr * (1 + 1e-12)
+    assert r <= max(gen) * 1.001 and r_tr <= max(dist) * 1.001  # and it is a peak of that signal
+
+
+def test_peak_ratio_finds_a_peak_between_grid_points():
+    """The grid alone had said 0.99691 (inside (15)) for a signal that reaches 1.00310 at t = 0.0356 s."""
+    ch = ConingChannel(P=np.eye(3), estimate0=[0.2331211660681031, 0.11656058303405155, 0.0],
+                       Xi0=[-3.5781907047302033, -0.8220068111816684, -0.580963033518077], eps=0.004503979303492328,
+                       zeta=[27.422473716209623, -29.136362836419714, 27.170905278301163])
+    r, t = ch.peak_ratio(37.0)
+    assert r == pytest.approx(1.0030955, abs=1e-6) and t == pytest.approx(0.035578, abs=1e-5)
+    with pytest.raises(AuvtrackError, match="peak_ratio: t1"):
+        ch.peak_ratio(1e308)
+    with pytest.raises(AuvtrackError, match=r"peak_ratio: t1: expected a time in \[0, 1e\+12\] s, got -1.0"):
+        ch.peak_ratio(-1.0)
 
 
 def test_peak_ratio_closed_case():
@@ -358,3 +374,38 @@ def test_thruster_variables_of_the_wrong_type_are_refused_by_every_reader(tmp_pa
                    attrs={"auvtrack_format": np.array([1, 2])})
     with pytest.raises(ResultFileError, match=r"expected auvtrack_format = 'auvtrack-result-1', got array\(\[1, 2\]\)"):
         read_result(bad)
+
+
+def test_fourth_api_run_findings():
+    """exp_so3 of |w| >= 1.3e154 had been NaN; RunInfo(dt=10**400) a bare OverflowError; KernelRun and
+    bundled_scenario_path(must_exist=...) unchecked; the dt/control-rate message did not give the rate."""
+    import auvtrack as A
+    from auvtrack.geometry import exp_se3, exp_so3, is_rotation, rot_x
+    from auvtrack.kernels import KernelRun
+    from auvtrack.sim.result import RunInfo
+    from auvtrack.sim.scenario import bundled_scenario_path
+    from auvtrack.trajectories import StationKeeping
+
+    for a in (1e150, 1.4e154, 1e200, 1e308):
+        assert is_rotation(exp_so3([a, 0.0, 0.0])) and np.allclose(exp_so3([a, 0.0, 0.0]), rot_x(a), atol=1e-12)
+        batch = exp_so3(np.array([[a, 0.0, 0.0], [0.1, 0.2, 0.3]]))
+        assert np.array_equal(batch[0], exp_so3([a, 0.0, 0.0])) and np.allclose(batch[1], exp_so3([0.1, 0.2, 0.3]))
+        R, p = exp_se3([a, 0.0, 0.0], [1.0, 0.0, 0.0])
+        assert is_rotation(R) and np.allclose(p, [1.0, 0.0, 0.0])
+    w = np.array([0.3, -0.2, 0.5])
+    assert np.array_equal(exp_so3(w), exp_so3(w))  # the ordinary path unchanged (golden tests hold its numbers)
+    with pytest.raises(AuvtrackError, match=r"RunInfo\.dt: expected a number in the float range"):
+        RunInfo(dt=10**400)
+    with pytest.raises(AuvtrackError, match="must_exist: expected true or false"):
+        bundled_scenario_path("line", must_exist="no")
+    veh = A.load_vehicle("bluerov2_heavy")
+    ctrl = A.GeometricController(veh, A.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+    from auvtrack.kernels import run_zoh
+
+    kr = run_zoh(veh, ctrl, StationKeeping(np.zeros(3)), A.VehicleState.make(p_n=[0.5, 0, 0]), 0.1)
+    for kw, message in ((dict(summary=None), "KernelRun.summary"), (dict(summary=kr.summary[:-1]), "KernelRun.summary"),
+                        (dict(status=object()), "KernelRun.status"), (dict(records=None), "KernelRun.records")):
+        with pytest.raises(AuvtrackError, match=message):
+            KernelRun(**{**dict(records=kr.records, summary=kr.summary, status=kr.status), **kw})
+    with pytest.raises(AuvtrackError, match=r"divides the control period 0\.027027 s \(1 / the control rate 37 Hz"):
+        A.simulate(veh, ctrl, StationKeeping(np.zeros(3)), A.VehicleState.make(p_n=[0.5, 0, 0]), 0.4, control_rate=37.0)

@@ -130,16 +130,44 @@ class ConingChannel:
         (27) with the generator's closed form (29)-(30), plus ``P^-1/2`` times the
         transient ``e^{-eps t} exp(t hat(zeta)) e0`` (21) when ``transient = e0`` (3,) is
         given; and the time it is reached. The ``b eta_bar`` of (18) changes nothing
-        (``eta_bar x eta_bar = 0``). Taken on a grid of at least 2001 times with at least
-        20 per turn of ``zeta`` (at most 1e5 times); the measure is ``|P^1/2 phi|``.
+        (``eta_bar x eta_bar = 0``); the measure is ``|P^1/2 phi|``. ``t1`` a time [s] in
+        ``[0, 1e12]``, like every time a disturbance is evaluated at.
+
+        Found on a grid of at least 2001 times with at least 20 per turn of ``zeta`` (at most
+        1e5), each local maximum within 5 % of the largest then refined by a bounded scalar
+        search between its grid neighbours (``scipy.optimize.minimize_scalar``): the grid
+        alone had under-estimated peaks by up to 1.2 %.
 
         The paper assumes the model's signal satisfies (15) (Section IV: "the ellipsoidal
         magnitude bounds given by (15) are also satisfied by the force estimate"); a scenario
         refuses a model that leaves it (:mod:`auvtrack.sim.scenario`)."""
-        t1 = as_float(f"{self.name}.peak_ratio: t1", t1, nonnegative=True)
+        from scipy.optimize import minimize_scalar
+
+        from ..trajectories.base import MAX_TIME
+
+        t1 = as_float(f"{self.name}.peak_ratio: t1", t1)
+        if not 0.0 <= t1 <= MAX_TIME:  # as every time a disturbance is evaluated at
+            raise ParameterError(f"{self.name}.peak_ratio: t1: expected a time in [0, {MAX_TIME:g}] s, got {t1!r}")
         e0 = None if transient is None else as_vector(f"{self.name}.peak_ratio: transient", transient)
         turns = t1 * float(np.linalg.norm(self.zeta)) / (2 * math.pi)
         t = np.linspace(0.0, t1, int(min(max(2001, 20 * turns + 1), 1e5)))
+        r = self._scaled_norm(t, e0)
+        i = int(np.argmax(r))
+        best = (float(r[i]), float(t[i]))
+        if not math.isfinite(best[0]):
+            return best
+        # interior local maxima of the grid near the largest: refined between their neighbours
+        inner = np.flatnonzero((r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] >= 0.95 * best[0])) + 1
+        for j in inner[np.argsort(r[inner])[::-1][:20]]:
+            res = minimize_scalar(lambda s: -float(self._scaled_norm(np.array([s]), e0)[0]),
+                                  bounds=(float(t[j - 1]), float(t[j + 1])), method="bounded",
+                                  options={"xatol": 1e-12 * max(1.0, t1)})
+            if -res.fun > best[0]:
+                best = (float(-res.fun), float(res.x))
+        return best
+
+    def _scaled_norm(self, t: NDArray, e0: NDArray | None) -> NDArray:
+        """``|P^1/2 phi(t)|`` of :meth:`peak_ratio` at the times ``t`` (n,); NaN becomes inf."""
         E = exp_so3(t[:, None] * self.zeta)  # (n, 3, 3)
         decay = np.exp(-self.eps * t)[:, None]
         with np.errstate(all="ignore"):  # Xi0 = 1e300 overflows: inf, reported as such
@@ -149,9 +177,7 @@ class ConingChannel:
             if e0 is not None:
                 x = x + decay * (E @ e0)  # (21)
             r = np.linalg.norm(x, axis=1)
-        r = np.where(np.isnan(r), np.inf, r)
-        i = int(np.argmax(r))
-        return float(r[i]), float(t[i])
+        return np.where(np.isnan(r), np.inf, r)
 
     def ellipsoid_ratio(self, value: NDArray) -> float:
         """``sqrt(value' P value)``: <= 1 inside the bound (15); ``value`` (3,) finite."""

@@ -10,6 +10,8 @@ twist from the identity: ``g' = g [[hat(omega), v], [0, 0]]`` (the paper's eq. (
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -35,11 +37,24 @@ def exp_se3(omega: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArra
     """Exponential of the twist (omega, v). Returns ``(R, p)`` of shapes (..., 3, 3), (..., 3)."""
     omega = _as_vec(omega, "omega", finite=True)
     v = _as_vec(v, "v", finite=True)
-    theta_sq = np.einsum("...i,...i->...", omega, omega)
-    B, C = _left_jacobian_coefficients(theta_sq)
-    W = hat(omega)
-    Vmat = np.eye(3) + B[..., None, None] * W + C[..., None, None] * (W @ W)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge angles: replaced below
+        theta_sq = np.einsum("...i,...i->...", omega, omega)
+        B, C = _left_jacobian_coefficients(theta_sq)
+        W = hat(omega)
+        Vmat = np.eye(3) + B[..., None, None] * W + C[..., None, None] * (W @ W)
+    huge = np.isinf(theta_sq)  # |omega| >= 1.3e154 (finite: checked): t^2 overflows, as in exp_so3
+    if omega.ndim == 1 and huge:
+        Vmat = _left_jacobian_unit_axis(omega)
+    elif np.any(huge):
+        Vmat[huge] = [_left_jacobian_unit_axis(u) for u in omega[huge]]
     return exp_so3(omega), np.einsum("...ij,...j->...i", Vmat, v)
+
+
+def _left_jacobian_unit_axis(omega: NDArray) -> NDArray:
+    """``I + (1 - cos t)/t K + (1 - sin(t)/t) K^2`` with ``K = hat(omega / t)`` (no ``t^2``)."""
+    t = math.hypot(*map(float, omega))
+    K = hat(omega / t)
+    return np.eye(3) + (2.0 * math.sin(0.5 * t) ** 2 / t) * K + (1.0 - math.sin(t) / t) * (K @ K)
 
 
 def log_se3(R: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

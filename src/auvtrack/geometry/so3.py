@@ -183,7 +183,10 @@ def _exp_so3_single(w: NDArray[np.float64]) -> NDArray[np.float64]:
         A = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
         B = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
     else:
-        if t2 == math.inf:  # a diverging state: NaN, which the loop's divergence check reports
+        if t2 == math.inf:
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):  # |w| >= 1.3e154: t^2 overflows
+                return _exp_so3_unit_axis(x, y, z)
+            # a diverging state: NaN, which the loop's divergence check reports
             return np.full((3, 3), math.nan)  # (sin of an overflowing angle had raised "math domain error")
         t = math.sqrt(t2)
         A = math.sin(t) / t
@@ -198,15 +201,28 @@ def _exp_so3_single(w: NDArray[np.float64]) -> NDArray[np.float64]:
     )
 
 
+def _exp_so3_unit_axis(x: float, y: float, z: float) -> NDArray[np.float64]:
+    """Rodrigues' formula ``I + sin(t) K + (1 - cos t) K^2`` with the unit axis ``K = hat(w / t)``,
+    for a finite ``w`` whose ``t^2`` overflows (``exp_so3([1e155, 0, 0])`` had been all NaN)."""
+    t = math.hypot(x, y, z)  # no overflow
+    K = hat(np.array([x / t, y / t, z / t]))
+    return np.eye(3) + math.sin(t) * K + 2.0 * math.sin(0.5 * t) ** 2 * (K @ K)
+
+
 def exp_so3(w: ArrayLike) -> NDArray[np.float64]:
     """Exponential map so(3) -> SO(3) (Rodrigues' formula). Shape (..., 3) -> (..., 3, 3)."""
     w = _as_vec(w, "rotation vector")
     if w.ndim == 1:
         return _exp_so3_single(w)
-    theta_sq = np.einsum("...i,...i->...", w, w)
-    A, B = _rodrigues_coefficients(theta_sq)
-    W = hat(w)
-    return np.eye(3) + A[..., None, None] * W + B[..., None, None] * (W @ W)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge angles: replaced below
+        theta_sq = np.einsum("...i,...i->...", w, w)
+        A, B = _rodrigues_coefficients(theta_sq)
+        W = hat(w)
+        R = np.eye(3) + A[..., None, None] * W + B[..., None, None] * (W @ W)
+    huge = np.isinf(theta_sq) & np.all(np.isfinite(w), axis=-1)
+    if np.any(huge):
+        R[huge] = [_exp_so3_unit_axis(*map(float, v)) for v in w[huge]]
+    return R
 
 
 def _matrix_to_quat_unnormalised(R: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import NotCompiledError
+from ..errors import ArgumentTypeError, NotCompiledError, describe
 from ..sim.simulate import _MAX_SAMPLES, check_components
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
@@ -47,6 +47,17 @@ class KernelRun:
     records: NDArray[np.float64]
     summary: NDArray[np.float64]
     status: str
+
+    def __post_init__(self) -> None:  # summary=None had raised AttributeError later; any status had passed
+        from ..validation import shaped_array
+
+        r = self.records
+        if not (isinstance(r, np.ndarray) and r.ndim == 2 and r.shape[1] == RECORD_SIZE and r.dtype.kind == "f"):
+            raise ArgumentTypeError(f"KernelRun.records: expected a float array of shape (n, {RECORD_SIZE}), got "
+                                    f"{describe(r)}")
+        object.__setattr__(self, "summary", shaped_array("KernelRun.summary", self.summary, (SUMMARY_SIZE,)))
+        if not isinstance(self.status, str) or self.status not in ("completed", "diverged"):
+            raise ArgumentTypeError(f"KernelRun.status: expected 'completed' or 'diverged', got {describe(self.status)}")
 
     def __getattr__(self, name):  # columns by name: run.t, run.p_n, run.R_nb (n, 3, 3), ...
         cols = RECORD_COLUMNS

@@ -167,6 +167,9 @@ class RunInfo:
             elif f.name in _INFO_NUMBERS:
                 if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                     raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number, got {describe(v)}")
+                if isinstance(v, int) and abs(v) >= 2 ** 1024:  # float(10**400): a bare OverflowError
+                    raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number in the float range, got an integer "
+                                            f"of {len(str(abs(v)))} digits")
                 object.__setattr__(self, f.name, float(v))
             elif not isinstance(v, str):
                 raise ArgumentTypeError(f"RunInfo.{f.name}: expected text, got {describe(v)}")

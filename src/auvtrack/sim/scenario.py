@@ -1439,8 +1439,11 @@ def bundled_scenario_path(name: str, must_exist: bool = True) -> Path:
     """The path of the bundled scenario ``name`` (``"helix_default"`` or ``"helix_default.toml"``)."""
     from importlib import resources
 
+    from ..validation import as_bool
+
     if not isinstance(name, str) or not name:
         raise ArgumentTypeError(f"bundled_scenario_path: name: expected a bundled scenario name, got {describe(name)}")
+    must_exist = as_bool("bundled_scenario_path: must_exist", must_exist)  # "no" had been true
 
     fname = name if "." in name else f"{name}.toml"
     p = Path(str(resources.files("auvtrack") / "scenarios" / fname))

@@ -349,7 +349,8 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
         n_sub = _count("simulation.dt", period, dt, "step")
         if n_sub < 1 or abs(n_sub * dt - period) > 1e-9 * period:
             raise ParameterError(
-                f"simulation.dt: expected a step that divides the control period {period:g} s, got dt = {dt:g} s")
+                f"simulation.dt: expected a step that divides the control period {period:g} s (1 / the control rate "
+                f"{rate:g} Hz: simulation.control_rate_hz, simulate's control_rate), got dt = {dt:g} s")
     if record_dt is None:
         record_dt = period * max(1, round(0.01 / period)) if continuous else period
     record_dt = as_float("simulation.record_dt", record_dt, positive=True)
