@@ -546,9 +546,12 @@ def test_sample_is_the_guarded_body():
         ref.sample(float("nan"))
 
 
-def test_overflowing_rotation_vectors_give_nan_for_the_divergence_check():
-    """The integrator's maps get diverging states: an angle whose norm overflows gives NaN
-    (which simulate reports as "diverged"), not an exception in the middle of a step (sin of
-    it had raised "math domain error")."""
-    assert np.all(np.isnan(G.exp_so3([1e300, 1e300, 0.0])))
+def test_overflowing_rotation_vectors_give_no_exception_in_a_step():
+    """The integrator's maps get diverging states: an angle whose square overflows is not an
+    exception in the middle of a step (sin of it had raised "math domain error"). exp_so3 gives
+    the rotation (session 8: it had been NaN, which the fourth fuzz run flagged; the loop's
+    divergence check is |state| > 1e6, not this NaN); dexp_inv_so3 still gives NaN."""
+    R = G.exp_so3([1e300, 1e300, 0.0])
+    assert G.is_rotation(R) and np.allclose(R @ [1.0, 1.0, 0.0], [1.0, 1.0, 0.0])  # about its own axis
+    assert np.all(np.isnan(G.exp_so3([np.inf, 0.0, 0.0])))  # a non-finite vector: NaN for the divergence check
     assert np.all(np.isnan(G.dexp_inv_so3([1e300, 1e300, 0], [0, 0, 0])))
