@@ -409,3 +409,38 @@ def test_fourth_api_run_findings():
             KernelRun(**{**dict(records=kr.records, summary=kr.summary, status=kr.status), **kw})
     with pytest.raises(AuvtrackError, match=r"divides the control period 0\.027027 s \(1 / the control rate 37 Hz"):
         A.simulate(veh, ctrl, StationKeeping(np.zeros(3)), A.VehicleState.make(p_n=[0.5, 0, 0]), 0.4, control_rate=37.0)
+
+
+# -- the fifth run (session 8) ------------------------------------------------------------------
+def test_peak_ratio_on_long_horizons_and_at_the_ends():
+    """A grid capped at 1e5 times had said 0.6 for a signal reaching 1.0817 (5,000+ turns of zeta);
+    a peak inside the first grid interval had been left unrefined (4e-4 low)."""
+    w = 2 * math.pi * 99999 / 1e4  # the capped grid's step is exactly one turn
+    ch = ConingChannel(P=np.eye(3), estimate0=[0.6, 0, 0], Xi0=[1.5, 0, 0], eps=1e-4, zeta=[0, 0, w])
+    exact = ch.ellipsoid_ratio(ch.signal(*ch.closed_form(math.pi / (2 * w))))
+    assert exact == pytest.approx(1.0816627, abs=1e-6)
+    r, _ = ch.peak_ratio(1e4)
+    assert exact <= r <= exact * (1 + 1e-5), r  # the upper bound: tight to the decay within a turn (2.5e-6)
+    ch = ConingChannel(P=np.eye(3), estimate0=[0.131012331787792, -0.05049411995650224, 0.12422347776399144],
+                       Xi0=[0.11272153561672686, -1.1948687619552145, -0.834223695316842], eps=0.004935576078905363,
+                       zeta=[-34.59034669810512, -13.047945972678486, 5.3396475656956515])
+    assert ch.peak_ratio(36.1188967886946)[0] == pytest.approx(0.33200089, abs=1e-8)
+    # the decomposition the long-horizon bound uses: |d (a + (E c) x a + E e0) + E B| is the signal
+    from auvtrack.geometry import exp_so3
+
+    e0 = np.array([0.05, -0.02, 0.01])
+    a, c, B = ch._parts(e0)
+    t = np.linspace(0.0, 50.0, 7)
+    E, d = exp_so3(t[:, None] * ch.zeta), np.exp(-ch.eps * t)[:, None]
+    x = d * (a + np.cross(E @ c, a) + E @ e0) + E @ B
+    assert np.allclose(np.linalg.norm(x, axis=1), ch._scaled_norm(t, e0), rtol=1e-12)
+
+
+def test_coning_rates_are_bounded():
+    """zeta = 1e308 had been accepted and closed_form(1.8) had returned NaN; 1e160 deg/s had been 'inf 1/s'."""
+    for kw, key in ((dict(zeta=[1e308, 0, 0]), "force.zeta: expected a rate of at most 1e+12 1/s"),
+                    (dict(kappa=1e300), "force.kappa: expected a rate of at most 1e+12 1/s")):
+        with pytest.raises(AuvtrackError, match=re.escape(key)):
+            ConingChannel(P=np.eye(3), estimate0=[0.1, 0, 0], **kw)
+    msg = _error(IM.replace("zeta_deg_s = [0.0, 2.0, 4.0]", "zeta_deg_s = [0.0, 0.0, 1e160]"), ConfigError)
+    assert "internal_model.force.zeta_deg_s: expected a coning rate of at most 5.73e+13 deg/s" in msg, msg

@@ -89,6 +89,11 @@ class ConingChannel:
             raise ParameterError(f"{self.name}.eps: expected a decay rate in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] "
                                  f"1/s, got {describe(self.eps)}")
         set_(self, "kappa", as_float(f"{self.name}.kappa", self.kappa, nonnegative=True))
+        for key, rate in (("zeta", math.hypot(*map(float, self.zeta))), ("kappa", self.kappa)):
+            if not rate <= RATE_RANGE[1]:  # zeta = 1e308 had made closed_form(1.8) NaN silently
+                raise ParameterError(f"{self.name}.{key}: expected a rate of at most {RATE_RANGE[1]:g} 1/s, got "
+                                     f"{describe(getattr(self, key).tolist() if key == 'zeta' else self.kappa)} "
+                                     f"(|{key}| = {rate:.3g} 1/s)")
         set_(self, "_resolvent", np.linalg.inv(self.eps * np.eye(3) + hat(self.zeta)))
 
     @property
@@ -133,37 +138,108 @@ class ConingChannel:
         (``eta_bar x eta_bar = 0``); the measure is ``|P^1/2 phi|``. ``t1`` a time [s] in
         ``[0, 1e12]``, like every time a disturbance is evaluated at.
 
-        Found on a grid of at least 2001 times with at least 20 per turn of ``zeta`` (at most
-        1e5), each local maximum within 5 % of the largest then refined by a bounded scalar
-        search between its grid neighbours (``scipy.optimize.minimize_scalar``): the grid
-        alone had under-estimated peaks by up to 1.2 %.
+        The search stops after 40 decay times ``1/eps`` (the signal's norm is constant from
+        there). Up to 5000 turns of ``zeta`` in that span: a grid of at least 2001 times with 20
+        per turn; its local maxima (end points included) ranked by the parabola through their
+        three samples and the top 5 refined by a bounded scalar search (``scipy.optimize.minimize_scalar``; the grid alone had
+        under-estimated peaks by up to 1.2 %). Beyond 5000 turns: the maximum over decay level
+        and angle taken independently (``_peak_over_decay_and_angle``), an upper bound tight to
+        the decay within one turn (a grid capped at 1e5 times had missed 45 %).
 
         The paper assumes the model's signal satisfies (15) (Section IV: "the ellipsoidal
         magnitude bounds given by (15) are also satisfied by the force estimate"); a scenario
         refuses a model that leaves it (:mod:`auvtrack.sim.scenario`)."""
-        from scipy.optimize import minimize_scalar
-
         from ..trajectories.base import MAX_TIME
 
         t1 = as_float(f"{self.name}.peak_ratio: t1", t1)
         if not 0.0 <= t1 <= MAX_TIME:  # as every time a disturbance is evaluated at
             raise ParameterError(f"{self.name}.peak_ratio: t1: expected a time in [0, {MAX_TIME:g}] s, got {t1!r}")
         e0 = None if transient is None else as_vector(f"{self.name}.peak_ratio: transient", transient)
-        turns = t1 * float(np.linalg.norm(self.zeta)) / (2 * math.pi)
-        t = np.linspace(0.0, t1, int(min(max(2001, 20 * turns + 1), 1e5)))
+        omega = math.hypot(*map(float, self.zeta))
+        # x(t) = d U(theta) + E(theta) B with d = e^{-eps t}, theta = |zeta| t (see _parts): after
+        # 40 decay times (d < 5e-18) |x| = |B|, constant, so the search stops there
+        T = min(t1, 40.0 / self.eps)
+        best = []
+        if T < t1:
+            best.append((float(np.linalg.norm(self._parts(e0)[2])), t1))
+        turns = T * omega / (2 * math.pi)
+        if turns <= 5000:  # 20 samples a turn at most 1e5
+            best.append(self._peak_on_grid(T, e0, int(max(2001, 20 * turns + 1))))
+        else:  # d and theta as independent: an upper bound, tight when d changes little within a turn
+            best.append(self._peak_over_decay_and_angle(T, e0))
+        r, t = max(best)
+        return (math.inf, t) if math.isnan(r) else (r, t)
+
+    def _parts(self, e0: NDArray | None) -> tuple[NDArray, NDArray, NDArray]:
+        """``(a, c, B)`` with ``P^1/2 phi(t) = d (a + (E c) x a + E e0) + E B``: from (29)-(30),
+        ``eta_bar = d a + E b``, ``a = eta_bar(0) + kappa R Xi0``, ``b = -kappa R Xi0``
+        (``R = (eps I + hat(zeta))^-1`` commutes with ``E = exp(t hat(zeta))``), ``Xi_bar = E c``,
+        ``c = Xi0``, and ``B = b + c x b`` (a rotation keeps cross products)."""
+        with np.errstate(all="ignore"):
+            Rx = self._resolvent @ self.Xi0
+            a = self.eta_bar0 + self.kappa * Rx
+            b = -self.kappa * Rx
+            return a, self.Xi0, b + np.cross(self.Xi0, b)
+
+    def _peak_on_grid(self, T: float, e0, n: int) -> tuple[float, float]:
+        """The largest ``|P^1/2 phi|`` on ``n`` times of ``[0, T]``: the local maxima within 5 % of
+        the largest (end points included), ranked by the parabola through their three samples,
+        the top 5 refined by a bounded scalar search between their grid neighbours."""
+        from scipy.optimize import minimize_scalar
+
+        t = np.linspace(0.0, T, n)
         r = self._scaled_norm(t, e0)
         i = int(np.argmax(r))
         best = (float(r[i]), float(t[i]))
-        if not math.isfinite(best[0]):
+        if not math.isfinite(best[0]) or n < 3:
             return best
-        # interior local maxima of the grid near the largest: refined between their neighbours
-        inner = np.flatnonzero((r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] >= 0.95 * best[0])) + 1
-        for j in inner[np.argsort(r[inner])[::-1][:20]]:
-            res = minimize_scalar(lambda s: -float(self._scaled_norm(np.array([s]), e0)[0]),
-                                  bounds=(float(t[j - 1]), float(t[j + 1])), method="bounded",
-                                  options={"xatol": 1e-12 * max(1.0, t1)})
+        pad = np.concatenate([[-np.inf], r, [-np.inf]])
+        peaks = np.flatnonzero((pad[1:-1] >= pad[:-2]) & (pad[1:-1] >= pad[2:]) & (r >= 0.95 * best[0]))
+        # rank the peaks by their parabola through the three samples (ends: by the sample), refine the top 5
+        inner = (peaks > 0) & (peaks < n - 1)
+        rank = r[peaks].copy()
+        j = peaks[inner]
+        curv = 2 * r[j] - r[j - 1] - r[j + 1]
+        with np.errstate(all="ignore"):
+            rank[inner] = np.where(curv > 0, r[j] + (r[j + 1] - r[j - 1]) ** 2 / (8 * curv), r[j])
+        for j in peaks[np.argsort(rank)[::-1][:5]]:
+            lo, hi = float(t[max(j - 1, 0)]), float(t[min(j + 1, n - 1)])
+            res = minimize_scalar(lambda s: -float(self._scaled_norm(np.array([s]), e0)[0]), bounds=(lo, hi),
+                                  method="bounded", options={"xatol": 1e-12 * max(1.0, T)})
             if -res.fun > best[0]:
                 best = (float(-res.fun), float(res.x))
+        return best
+
+    def _peak_over_decay_and_angle(self, T: float, e0) -> tuple[float, float]:
+        """``max |d U(theta) + E(theta) B|`` over ``d`` in ``[e^{-eps T}, 1]`` and every angle:
+        with more than 5000 turns of ``zeta`` in ``[0, T]`` each decay level meets every angle
+        within a turn, so this bound is the peak to within the decay over one turn. For a
+        fixed angle ``|d U + V|^2`` is a convex quadratic in ``d``, so its maximum is at
+        ``d = 1`` (reported at t = 0) or ``d = e^{-eps T}`` (at t = T): a search over the
+        angle alone, on 3600 angles refined by a bounded scalar search."""
+        from scipy.optimize import minimize_scalar
+
+        a, c, B = self._parts(e0)
+        n_axis = self.zeta / math.hypot(*map(float, self.zeta))
+
+        def norm(theta, d):
+            E = exp_so3(np.atleast_1d(theta)[:, None] * n_axis)
+            U = a + np.cross(E @ c, a) + (E @ e0 if e0 is not None else 0.0)
+            with np.errstate(all="ignore"):
+                return np.linalg.norm(d * U + E @ B, axis=1)
+
+        best = (-math.inf, 0.0)
+        grid = np.linspace(0.0, 2 * math.pi, 3600, endpoint=False)
+        for d, t_rep in ((1.0, 0.0), (math.exp(-self.eps * T), T)):
+            r = norm(grid, d)
+            k = int(np.nanargmax(r)) if np.any(np.isfinite(r)) else 0
+            value = float(r[k])
+            if math.isfinite(value):
+                step = grid[1] - grid[0]
+                res = minimize_scalar(lambda th: -float(norm(th, d)[0]), bounds=(grid[k] - step, grid[k] + step),
+                                      method="bounded", options={"xatol": 1e-13})
+                value = max(value, float(-res.fun))
+            best = max(best, (value, t_rep))
         return best
 
     def _scaled_norm(self, t: NDArray, e0: NDArray | None) -> NDArray:

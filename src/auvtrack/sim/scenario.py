@@ -651,7 +651,18 @@ class ChannelSection(_Section):
     Xi0: Vec3 = (0.0, 0.0, 0.0)
     eps: float = 0.1  # 1/s
     zeta_deg_s: Vec3 = (0.0, 0.0, 0.0)
-    kappa: float = 0.0  # 1/s (errata)
+    kappa: float = Field(default=0.0, ge=0.0, le=1e12)  # 1/s (errata); the rates' range (RATE_RANGE)
+
+    @field_validator("zeta_deg_s")
+    @classmethod
+    def _a_coning_rate(cls, zeta):
+        from ..disturbances.internal_model import RATE_RANGE
+
+        rate = math.radians(math.hypot(*zeta))
+        if not rate <= RATE_RANGE[1]:  # 1e160 deg/s had been named "zeta" in rad/s, or "inf 1/s"
+            raise ValueError(f"expected a coning rate of at most {math.degrees(RATE_RANGE[1]):.4g} deg/s "
+                             f"({RATE_RANGE[1]:g} rad/s), got |zeta| = {math.degrees(rate):.4g} deg/s")
+        return zeta
 
     def build(self, name: str):
         from ..disturbances.internal_model import ConingChannel
