@@ -141,7 +141,7 @@ class ConingChannel:
         The search stops after 40 decay times ``1/eps`` (the signal's norm is constant from
         there). Up to 5000 turns of ``zeta`` in that span: a grid of at least 2001 times with 20
         per turn; its local maxima (end points included) ranked by the parabola through their
-        three samples and the top 5 refined by a bounded scalar search (``scipy.optimize.minimize_scalar``; the grid alone had
+        three samples and the top 5 (and the end points) refined by a bounded scalar search (``scipy.optimize.minimize_scalar``; the grid alone had
         under-estimated peaks by up to 1.2 %). Beyond 5000 turns: the maximum over decay level
         and angle taken independently (``_peak_over_decay_and_angle``), an upper bound tight to
         the decay within one turn (a grid capped at 1e5 times had missed 45 %).
@@ -184,7 +184,8 @@ class ConingChannel:
     def _peak_on_grid(self, T: float, e0, n: int) -> tuple[float, float]:
         """The largest ``|P^1/2 phi|`` on ``n`` times of ``[0, T]``: the local maxima within 5 % of
         the largest (end points included), ranked by the parabola through their three samples,
-        the top 5 refined by a bounded scalar search between their grid neighbours."""
+        the top 5 and the end points refined by a bounded scalar search between their grid
+        neighbours."""
         from scipy.optimize import minimize_scalar
 
         t = np.linspace(0.0, T, n)
@@ -202,7 +203,8 @@ class ConingChannel:
         curv = 2 * r[j] - r[j - 1] - r[j + 1]
         with np.errstate(all="ignore"):
             rank[inner] = np.where(curv > 0, r[j] + (r[j + 1] - r[j - 1]) ** 2 / (8 * curv), r[j])
-        for j in peaks[np.argsort(rank)[::-1][:5]]:
+        ends = peaks[~inner]  # no parabola to rank them by: always refined
+        for j in np.concatenate([peaks[inner][np.argsort(rank[inner])[::-1][:5]], ends]):
             lo, hi = float(t[max(j - 1, 0)]), float(t[min(j + 1, n - 1)])
             res = minimize_scalar(lambda s: -float(self._scaled_norm(np.array([s]), e0)[0]), bounds=(lo, hi),
                                   method="bounded", options={"xatol": 1e-12 * max(1.0, T)})
