@@ -216,17 +216,17 @@ CIRCLE = (BUNDLED / "circle.toml").read_text().replace("duration = 40.0", "durat
 
 
 @pytest.mark.parametrize("extra, lead", [
-    ('[[disturbance]]\ntype = "constant"\nforce = [1e7, 0.0, 0.0]\n', "disturbance[0].force: the peak force 1e+07 N"),
-    ('[[disturbance]]\ntype = "constant"\ntorque = [0.0, 0.0, 1e6]\n', "disturbance[0].torque: the peak torque 1e+06 N m"),
+    ('[[disturbance]]\ntype = "constant"\nforce = [1e7, 0.0, 0.0]\n', "disturbance[0].force: its peak force 1e+07 N, the largest part,"),
+    ('[[disturbance]]\ntype = "constant"\ntorque = [0.0, 0.0, 1e6]\n', "disturbance[0].torque: its peak torque 1e+06 N m"),
     ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0.0, 0.0]\nfrequency_hz = 1.0\n'
-     '[[disturbance]]\ntype = "steps"\nsteps = [{t = 0.5, force = [0.0, 5e6, 0.0]}]\n', "disturbance[1].steps: the peak"),
-    ('[current]\ntype = "constant"\nvelocity = [1e3, 0.0, 0.0]\n', "current: the current's speed can drive"),
+     '[[disturbance]]\ntype = "steps"\nsteps = [{t = 0.5, force = [0.0, 5e6, 0.0]}]\n', "disturbance[1].steps: its peak force 5e+06 N"),
+    ('[current]\ntype = "constant"\nvelocity = [1e3, 0.0, 0.0]\n', "current: the current's speed 1000 m/s, the largest part,"),
 ])
 def test_disturbances_and_currents_too_strong_for_the_step_are_named(extra, lead):
     """A constant force of 1e7 N and a current of 1e3 m/s had ended "diverged" at the first step, unnamed."""
     assert "duration = 1.0" in CIRCLE
     msg = _error(CIRCLE + extra)
-    assert msg.startswith(lead) and "against its drag (terminal speed)" in msg and "expected a" in msg, msg
+    assert msg.startswith(lead) and "makes the run's speed scale" in msg and "expected a" in msg, msg
     # the bound it states is accepted (force and current cases), and the bundled scenarios all build (test above)
     if "current" in lead or "force 1e+07" in lead:
         want = float(msg.split("at most ")[1].split(" ")[0])
@@ -238,9 +238,9 @@ def test_internal_model_margin_and_transient_too_strong_are_named():
     """margin = 1e5 (within its documented 1e6) and transient_force = 1e5 with a margin had diverged unnamed."""
     im = IM.replace("duration = 60.0", "duration = 1.0")
     msg = _error(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 1e5"))
-    assert msg.startswith("disturbance[0].margin: the peak"), msg
+    assert msg.startswith("disturbance[0].margin: its peak"), msg
     msg = _error(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 0.1\ntransient_force = [1e5, 0, 0]"))
-    assert msg.startswith("disturbance[0].transient_force: the peak force"), msg
+    assert msg.startswith("disturbance[0].transient_force: its peak"), msg
     build_run(parse_scenario(im.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.05\nmargin = 0.5"), "s.toml"))
 
 
@@ -444,3 +444,115 @@ def test_coning_rates_are_bounded():
             ConingChannel(P=np.eye(3), estimate0=[0.1, 0, 0], **kw)
     msg = _error(IM.replace("zeta_deg_s = [0.0, 2.0, 4.0]", "zeta_deg_s = [0.0, 0.0, 1e160]"), ConfigError)
     assert "internal_model.force.zeta_deg_s: expected a coning rate of at most 5.73e+13 deg/s" in msg, msg
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('rho = { value = 1000.0', 'rho = { value = 1e30', "parameters.rho: expected 100 to 20000 kg/m^3, got 1e+30"),
+    ('g = { value = 9.81', 'g = { value = 5e-324', "parameters.g: expected 0.1 to 100 m/s^2, got 5e-324"),
+    ('added_mass = { value = [62.0, 62.0, 62.0]', 'added_mass = { value = [1e308, 62.0, 62.0]',
+     "added_mass: its largest eigenvalue 1e+308 kg is more than 100 times the rigid body's 123.8 kg"),
+    ("max_forward_N = 20.0", "max_forward_N = 1e30", "thrusters[0].max_forward_N: expected at most 1e+06 N"),
+])
+def test_vehicle_file_ranges_of_the_fifth_run(tmp_path, old, new, message):
+    """rho = 1e30, g = 5e-324, an added mass of 1e308 kg and a 1e30 N thruster had been accepted."""
+    text = (BUNDLED.parent / "models" / "vehicles" / "odin_sphere.toml").read_text()
+    assert old in text, old
+    (tmp_path / "v.toml").write_text(text.replace(old, new, 1))
+    with pytest.raises(AuvtrackError) as info:
+        A_load_vehicle(tmp_path / "v.toml")
+    assert message in str(info.value), info.value
+
+
+def A_load_vehicle(path):
+    from auvtrack.models import load_vehicle
+
+    return load_vehicle(path)
+
+
+def test_vehicle_bodies_and_thrusters_of_the_fifth_run(tmp_path):
+    """A 1e9 kg point mass had diverged unnamed; net_buoyancy messages had given the derived volume;
+    a thruster time constant of 1e6 s had run with 0 % saturation."""
+    from auvtrack.models import load_vehicle
+
+    veh = load_vehicle("anisotropic_test_body")
+    with pytest.raises(AuvtrackError, match=r"radius of gyration of .* expected at least 0\.01 of the size"):
+        veh.replace(mass=1e9, volume=1e9 / veh.rho)
+    text = (BUNDLED.parent / "models" / "vehicles" / "anisotropic_test_body.toml").read_text()
+    nb = [ln for ln in text.splitlines() if ln.startswith("net_buoyancy")][0]
+    (tmp_path / "v.toml").write_text(text.replace(nb, 'net_buoyancy = { value = -1e6, unit = "N", source = "x" }'
+                                                  if "source" not in nb else nb.split("value")[0] +
+                                                  "value = -1e6, " + nb.split(",", 1)[1]))
+    with pytest.raises(AuvtrackError, match=r"parameters\.net_buoyancy: -1e\+06 N \(B - W\) .* expected B/W in 0\.1 "
+                                            r"to 10, i\.e\. net_buoyancy in \["):
+        load_vehicle(tmp_path / "v.toml")
+    from auvtrack.models.params import Thruster
+
+    with pytest.raises(AuvtrackError, match=r"Thruster\.time_constant_s: expected at most 10 s"):
+        Thruster("T1", (0.1, 0, 0), (1, 0, 0), 10.0, 10.0, time_constant_s=1e6)
+    # the restoring moment enters the step check (the vehicle's own pendulum mode)
+    from auvtrack.sim.simulate import closed_loop_rate_bound, restoring_rate
+
+    w = restoring_rate(veh)
+    assert w == pytest.approx(math.sqrt(veh.B * np.linalg.norm(veh.r_B) / np.linalg.eigvalsh(veh.J)[0]), rel=1e-14)
+    import auvtrack as A
+
+    ctrl = A.GeometricController(veh, A.GeometricGains(K=[1, 1.5, 2], L_nu=30, L_omega=1.5, N=15))
+    assert closed_loop_rate_bound(veh, ctrl, 0.0) >= w
+
+
+def test_scenario_findings_of_the_fifth_run():
+    """A thrust schedule of 1e10 N had integrated for 93 s; b_amplitude with frequency 0 was ignored;
+    dt above the duration blamed control_rate_hz with an empty range; speed messages contradicted themselves."""
+    ts = (BUNDLED / "thrust_schedule.toml").read_text()
+    seg = [ln for ln in ts.splitlines() if "force" in ln and ln.strip().startswith(("{", "segments", "force"))]
+    assert seg, ts
+    import time as _time
+
+    t0 = _time.perf_counter()
+    text = re.sub(r"force = \[[^\]]*\]", "force = [1e10, 0.0, -0.98]", ts, count=1)
+    msg = _error(text, ConfigError)
+    assert re.search(r"trajectory\.segments\[\d+\]\.force: .* would drive the reference up to .* expected at most "
+                     r"1000 m/s", msg), msg
+    assert _time.perf_counter() - t0 < 10.0
+    im = IM.replace("b_frequency_hz = 0.05", "b_frequency_hz = 0.0")
+    assert "disturbance[0].b_frequency_hz: 0 keeps b(t)" in _error(im, ConfigError)
+    short = BASE.replace("duration = 0.5", "duration = 0.5\ndt = 1.0")
+    msg = _error(short, ConfigError)
+    assert "simulation.dt: 1 s is longer than the run" in msg and "[2, 1]" not in msg, msg
+    eight = CIRCLE + '[[disturbance]]\ntype = "constant"\nforce = [400.0, 0.0, 0.0]\n' * 8
+    msg = _error(eight)
+    assert "the terminal speed under the disturbances' summed peak force 3200 N" in msg and \
+        "expected a summed peak force of at most" in msg, msg
+    bias = CIRCLE + ('[[disturbance]]\ntype = "sinusoid"\nforce_amplitude = [1.0, 0.0, 0.0]\nfrequency_hz = 1.0\n'
+                     'bias_torque = [1e4, 0.0, 0.0]\n')
+    assert _error(bias).startswith("disturbance[0].bias_torque: its peak torque 1e+04 N m")
+
+
+def test_store_and_results_findings_of_the_fifth_run(tmp_path):
+    """An undecodable chunk had been a numcodecs traceback (exit 1); a FIFO chunk hung; a marker
+    chunk--00001.done counted as the last chunk; a renamed thruster dimension said "0 thrusters"."""
+    import os
+
+    from auvtrack.errors import ResultFileError
+    from auvtrack.studies import open_results, run_study
+    from auvtrack.studies.analysis import summarize
+    from auvtrack.studies.study import parse_study
+
+    from scenario_text import study_head
+
+    text = study_head("st", 8, 1, 4) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
+                                        '[base.actuators]\ntype = "ideal"\n')
+    study = parse_study(text, "st.toml")
+    run_study(study, tmp_path, scheduler="serial", progress=False)
+    store = tmp_path / "st.zarr"
+    (store / ".progress" / "chunk--00001.done").write_text("")
+    assert run_study(study, tmp_path, scheduler="serial", progress=False).resumed == 8
+    chunk = store / "settling_time" / "0"
+    b = chunk.read_bytes()
+    chunk.write_bytes(b[:12] + (len(b) + 16).to_bytes(4, "little") + b[16:] + b"\0" * 16)  # header kept consistent
+    with pytest.raises(ResultFileError, match=r"variable 'settling_time' cannot be read \(RuntimeError"):
+        summarize(open_results(store))
+    chunk.unlink()
+    os.mkfifo(chunk)
+    with pytest.raises(ResultFileError, match=r"chunk file settling_time/0 is not a regular file"):
+        open_results(store)

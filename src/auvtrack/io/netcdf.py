@@ -124,13 +124,14 @@ def _check_shapes(ds, label: str, n: int) -> None:
             continue
         want = (n, *sample_shape(var, n_thr))
         v = ds[name]
-        if tuple(v.shape) != want or np.dtype(v.dtype).kind != "f":  # auvtrack writes float64 only
+        if tuple(v.dimensions[1:]) != tuple(var.dims):  # first: p_n over (time, xyz) had been read as (time, axis),
+            bad.append(f"{name} over {v.dimensions} (expected {('time', *var.dims)})")  # a renamed thruster as 0 of them
+        elif tuple(v.shape) != want or np.dtype(v.dtype).kind != "f":  # auvtrack writes float64 only
             bad.append(f"{name} {tuple(v.shape)} {v.dtype} (expected {want} floating-point numbers)")
-        elif tuple(v.dimensions[1:]) != tuple(var.dims):  # p_n over (time, xyz) had been read as (time, axis)
-            bad.append(f"{name} over {v.dimensions} (expected ('time', *{var.dims}))")
     for name, var in RUN_VARIABLES.items():
         if n_thr and (name not in ds.variables or tuple(ds[name].shape) != (n_thr,)):
-            bad.append(f"{name}: expected {n_thr} values, one per thruster")
+            got = (f"got {tuple(ds[name].shape)} over {ds[name].dimensions}" if name in ds.variables else "missing")
+            bad.append(f"{name}: expected {n_thr} values, one per thruster ({got})")
     if bad:
         raise ResultFileError(f"{label}: not a complete auvtrack result: {'; '.join(bad)}")
 

@@ -60,6 +60,11 @@ class Provenance:
             raise ConfigError(f"Provenance.status: expected one of {_STATUSES}, got {describe(self.status)}")
 
 
+#: a thruster's largest thrust [N] and time constant [s]
+MAX_THRUST = 1e6
+MAX_TIME_CONSTANT = 10.0
+
+
 @dataclass(frozen=True)
 class Thruster:
     """One thruster: position of its centre and unit thrust direction in the body frame.
@@ -103,8 +108,14 @@ class Thruster:
         set_(self, "direction_b", tuple(d.tolist()))
         for name in ("max_forward", "max_reverse"):
             set_(self, name, as_float(f"Thruster.{name}", getattr(self, name), positive=True))
+            if not getattr(self, name) <= MAX_THRUST:  # 1e308 N had been accepted
+                raise ParameterError(f"Thruster.{name}: expected at most {MAX_THRUST:g} N (a ship's largest "
+                                     f"thruster), got {getattr(self, name)!r}")
         if self.time_constant_s is not None:
             set_(self, "time_constant_s", as_float("Thruster.time_constant_s", self.time_constant_s, positive=True))
+            if not self.time_constant_s <= MAX_TIME_CONSTANT:  # 1e6 s: thrusters that never answered, 0 % saturated
+                raise ParameterError(f"Thruster.time_constant_s: expected at most {MAX_TIME_CONSTANT:g} s (a "
+                                     f"propeller spins up within seconds), got {self.time_constant_s!r}")
         as_text("Thruster.source", self.source, nonempty=False)
         if not isinstance(self.status, str) or self.status not in _STATUSES + ("",):
             raise ParameterError(f"Thruster.status: expected one of {_STATUSES} or '', got {describe(self.status)}")
@@ -116,6 +127,17 @@ MAX_GYRATION_RADIUS = 1e3
 #: buoyancy over weight B/W of a submersible: outside, a body that sinks like a stone or
 #: floats like a balloon (volume = 1e6 m^3 on 13.5 kg had diverged at the first step)
 BUOYANCY_RATIO = (0.1, 10.0)
+
+#: a body's largest radius of gyration is at least this fraction of the cube root of its
+#: volume (a 1e9 kg body with a 1 kg m^2 inertia, 3e-5 m in a 100 m hull, had diverged)
+MIN_GYRATION_FRACTION = 0.01
+
+#: fluid density [kg/m^3], gravity [m/s^2]: liquids, and the gravity of a planet
+RHO_RANGE = (100.0, 2e4)
+G_RANGE = (0.1, 100.0)
+
+#: added mass and added inertia at most this many times the rigid body's (a flat plate is ~10)
+MAX_ADDED_RATIO = 100.0
 
 #: thrusters and the centre of buoyancy lie within this many body length scales of C_G
 #: (:func:`body_length_scale`; a thruster 100 m from a 13.5 kg body had been accepted)
@@ -263,12 +285,32 @@ class VehicleParams:
             if not np.all(np.isfinite(value)):
                 raise ParameterError(f"VehicleParams: {label}: expected a finite value, got "
                                      f"{describe(np.asarray(value).tolist())} (a parameter is too large)")
+        for key, (lo, hi), unit in (("rho", RHO_RANGE, "kg/m^3"), ("g", G_RANGE, "m/s^2")):
+            if not lo <= getattr(self, key) <= hi:  # rho = 1e30, g = 5e-324 had been accepted
+                raise ParameterError(f"VehicleParams.{key}: expected {lo:g} to {hi:g} {unit}, got "
+                                     f"{getattr(self, key)!r}")
         ratio = self.rho * self.volume / self.mass  # B/W
         if not BUOYANCY_RATIO[0] <= ratio <= BUOYANCY_RATIO[1]:
             raise ParameterError(
                 f"VehicleParams.volume / mass: {self.volume!r} m^3 displaced by {self.mass!r} kg is a buoyancy "
                 f"B/W = rho volume / mass = {ratio:.3g}; expected {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g} "
                 f"(a submersible: about 1, neutrally buoyant)")
+        J_max = float(np.linalg.eigvalsh(self.inertia_cg)[-1])
+        for key, added, rigid, unit in (("added_mass", self.added_mass, self.mass, "kg"),
+                                        ("added_inertia", self.added_inertia, J_max, "kg m^2")):
+            largest = float(np.linalg.eigvalsh(added)[-1])
+            if not largest <= MAX_ADDED_RATIO * rigid:  # 1e308 on a 124 kg sphere had been accepted
+                raise ParameterError(
+                    f"VehicleParams.{key}: its largest eigenvalue {largest:.4g} {unit} is more than "
+                    f"{MAX_ADDED_RATIO:g} times the rigid body's {rigid:.4g} {unit}; expected at most "
+                    f"{MAX_ADDED_RATIO * rigid:.4g} {unit}")
+        gyration = math.sqrt(J_max / self.mass)
+        if not gyration >= MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0):
+            raise ParameterError(
+                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of {J_max:.6g} "
+                f"kg m^2 is a radius of gyration of {gyration:.3g} m in a body of volume {self.volume:.4g} m^3 "
+                f"(size {self.volume ** (1.0 / 3.0):.3g} m); expected at least {MIN_GYRATION_FRACTION:g} of the "
+                f"size (a body, not a point mass)")
         scale = body_length_scale(self.mass, self.inertia_cg, self.volume)
         if not float(np.linalg.norm(self.r_B)) <= MAX_EXTENT * scale:
             raise ParameterError(
@@ -509,7 +551,18 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
     if ("volume" in values) == ("net_buoyancy" in values):
         raise ConfigError(f"{origin}: parameters: give exactly one of 'volume' or 'net_buoyancy' (B - W), got "
                           f"{'both' if 'volume' in values else 'neither'}")
+    for key, value, (lo, hi), unit in (("rho", rho, RHO_RANGE, "kg/m^3"), ("g", g, G_RANGE, "m/s^2")):
+        if not lo <= value <= hi:  # before the volume is derived from them (rho = 1e308 had blamed net_buoyancy)
+            raise ParameterError(f"{origin}: parameters.{key}: expected {lo:g} to {hi:g} {unit}, got {value!r}")
     volume = values["volume"] if "volume" in values else (mass * g + values["net_buoyancy"]) / (rho * g)
+    if "net_buoyancy" in values:  # its own value and range, not the volume derived from it (-99.42 m^3 had been named)
+        W, net = mass * g, float(values["net_buoyancy"])
+        lo, hi = (BUOYANCY_RATIO[0] - 1.0) * W, (BUOYANCY_RATIO[1] - 1.0) * W
+        if not (math.isfinite(volume) and lo <= net <= hi):
+            raise ParameterError(
+                f"{origin}: parameters.net_buoyancy: {net:g} N (B - W) with mass {mass:g} kg (W = {W:.4g} N) is a "
+                f"buoyancy B/W = {(W + net) / W:.3g}; expected B/W in {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g}, "
+                f"i.e. net_buoyancy in [{lo:.4g}, {hi:.4g}] N")
     zeros3 = np.zeros(3)
     linear = np.concatenate([need("linear_damping_force", zeros3), need("linear_damping_moment", zeros3)])
     quad = np.concatenate([need("quadratic_damping_force", zeros3), need("quadratic_damping_moment", zeros3)])

@@ -329,6 +329,20 @@ class ThrustScheduleSpec(_Attitude):
                 f"trajectory.segments[{i}].torque: {list(self.segments[i].torque)} N m would spin the vehicle up to "
                 f"{turns:.3g} turns in {T:g} s (bound from lambda_min(J) = {lam:.3g} kg m^2); expected at most "
                 f"{MAX_SCHEDULE_TURNS:g} turns (smaller torques, angular_velocity_deg_s or a shorter run)")
+        # and the speed: |v| <= |v0| + min(F T / lambda_min(M), terminal speed against drag); 1e10 N had
+        # integrated for 93 s (1e30: for ever) into a reference at 1e4 m/s
+        f_max = max(float(np.linalg.norm(seg.force)) for seg in self.segments)
+        v0 = float(np.linalg.norm(self.velocity))
+        m_min = float(np.linalg.eigvalsh(params.M).min())
+        with np.errstate(all="ignore"):
+            reach = min(f_max * T / m_min, _terminal_speed(f_max, params.linear_damping[:3],
+                                                           params.quadratic_damping[:3]) or math.inf)
+        if not v0 + reach <= SPEED_LIMIT:
+            i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].force)))
+            raise ConfigError(
+                f"trajectory.segments[{i}].force: {list(self.segments[i].force)} N would drive the reference up to "
+                f"{v0 + reach:.3g} m/s in {T:g} s (bound from lambda_min(M) = {m_min:.3g} kg and the drag); expected "
+                f"at most {SPEED_LIMIT:g} m/s (smaller forces, velocity or a shorter run)")
         try:
             return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
                                   np.radians(self.angular_velocity_deg_s),
@@ -610,6 +624,9 @@ class SimulationSection(_Section):
     def _period_within_run(self):
         """The control period ``1/control_rate_hz`` lies in ``[dt, duration]`` (a rate of
         5e-324 Hz had been reported as "simulation.dt: inf s", 0 Hz as a traceback)."""
+        if self.dt > self.duration * (1.0 + 1e-9):  # first: else the rate's range below is empty ("[2, 1] Hz")
+            raise ValueError(f"dt: {self.dt:g} s is longer than the run (simulation.duration = {self.duration:g} s); "
+                             f"expected a step of at most the duration")
         if self.control_rate_hz != "continuous":
             period = 1.0 / self.control_rate_hz
             if period < self.dt * (1.0 - 1e-9) or period > self.duration * (1.0 + 1e-9):
@@ -775,7 +792,10 @@ class SinusoidSpec(_Limits):
         return (float(max(np.linalg.norm(b_f + a_f), np.linalg.norm(b_f - a_f))),
                 float(max(np.linalg.norm(b_t + a_t), np.linalg.norm(b_t - a_t))))
 
-    WRENCH_KEYS: ClassVar[tuple[str, str]] = ("force_amplitude", "torque_amplitude")
+    @property
+    def WRENCH_KEYS(self) -> tuple[str, str]:  # the amplitude, or the bias when the amplitude is 0
+        return ("force_amplitude" if any(self.force_amplitude) else "bias_force",
+                "torque_amplitude" if any(self.torque_amplitude) else "bias_torque")
 
     @model_validator(mode="after")
     def _a_sinusoid(self):
@@ -876,6 +896,16 @@ class InternalModelWrenchSpec(_Section):
     transient_force: Vec3 = (0.0, 0.0, 0.0)
     transient_torque: Vec3 = (0.0, 0.0, 0.0)
     margin: float | None = None  # set: violate the declared bound (15) by this margin
+
+    @model_validator(mode="after")
+    def _b_that_changes(self):
+        if self.b_amplitude != 0.0 and self.b_frequency_hz == 0.0:  # b(t) = b_amplitude sin(0) = 0
+            raise ValueError(f"b_frequency_hz: 0 keeps b(t) = b_amplitude sin(2 pi f t) at 0, so b_amplitude = "
+                             f"{self.b_amplitude:g} changes nothing; expected a frequency > 0 (or b_amplitude = 0)")
+        if self.b_amplitude == 0.0 and self.b_frequency_hz > 0.0:
+            raise ValueError(f"b_frequency_hz: {self.b_frequency_hz:g} Hz with b_amplitude = 0 changes nothing; "
+                             f"expected a non-zero b_amplitude (or leave b_frequency_hz out)")
+        return self
 
     @property
     def WRENCH_KEYS(self) -> tuple[str, str]:
@@ -1763,19 +1793,33 @@ def _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensat
                 break
     key = max(extras, key=lambda k: extras[k][0])
     v, value, unit = extras[key]
-    room = max(lo - base, 0.0)  # what the disturbances and the current may add
-    if key == "current":
-        want = f"a current of at most {room:.3g} m/s"
+    room = max(lo - base, 0.0)  # what the disturbances and the current may add together
+    v_c = extras["current"][0] if "current" in extras else 0.0
+    v_f, w_t = _terminal_speed(force, lin[:3], quad[:3]), _terminal_speed(torque, lin[3:], quad[3:])
+    parts = [f"{base:.3g} m/s (the reference and the initial state)"]
+    if v_c:
+        parts.append(f"{v_c:.3g} m/s (the current)")
+    if v_f:
+        parts.append(f"{v_f:.3g} m/s (the terminal speed under the disturbances' summed peak force {force:.4g} N)")
+    if w_t:
+        parts.append(f"{w_t:.3g} rad/s (under their summed peak torque {torque:.4g} N m)")
+    others = {"current": v_f + w_t, "N": v_c + w_t, "N m": v_c + v_f}["current" if key == "current" else unit]
+    left = room - others  # what this part may add with the others unchanged
+    if left <= 0:
+        want = "smaller parts: the others alone exceed what the step allows"
+    elif key == "current":
+        want = f"a current of at most {left:.3g} m/s with these disturbances"
     elif unit == "N":
-        want = f"a peak force of at most {_drag_at(room, lin[:3], quad[:3]):.3g} N"
+        want = f"a summed peak force of at most {_drag_at(left, lin[:3], quad[:3]):.3g} N with the rest unchanged"
     else:
-        want = f"a peak torque of at most {_drag_at(room, lin[3:], quad[3:]):.3g} N m"
-    what = "current's speed" if key == "current" else f"peak {'force' if unit == 'N' else 'torque'} {value:.3g} {unit}"
+        want = f"a summed peak torque of at most {_drag_at(left, lin[3:], quad[3:]):.3g} N m with the rest unchanged"
+    what = (f"the current's speed {v:.4g} m/s, the largest part," if key == "current" else
+            f"its peak {'force' if unit == 'N' else 'torque'} {value:.4g} {unit}, the largest part,")
     raise StabilityError(
-        f"{key}: the {what} can drive the vehicle to ~{v:.3g} {'m/s' if unit != 'N m' else 'rad/s'} against its "
-        f"drag (terminal speed), where the closed loop's fastest rate is {lam:.3g} 1/s: too fast for "
-        f"simulation.dt = {dt:g} s (dt * rate <= 2){'' if rate == 'continuous' else ' and the control period'}; "
-        f"expected {want} (the run's own speed scale is {base:.3g} m/s; or a smaller dt)")
+        f"{key}: {what} makes the run's speed scale {speed:.3g}: {' + '.join(parts)}; there the closed loop's "
+        f"fastest rate is {lam:.3g} 1/s, too fast for simulation.dt = {dt:g} s (dt * rate <= 2)"
+        f"{'' if rate == 'continuous' else ' and the control period'}; expected {want} (at most {room:.3g} added to "
+        f"the speed scale in all; or a smaller dt)")
 
 
 def check_run_arguments(fn: str, sc, controller_type, ideal_actuation) -> tuple:

@@ -56,7 +56,17 @@ def closed_loop_rate_bound(plant: VehicleParams, controller, speed_scale: float 
     drag = plant.linear_damping + 2.0 * plant.quadratic_damping * speed_scale
     rates.append(np.max(drag[:3] * np.diag(plant.M_inv)))
     rates.append(np.max(drag[3:] * np.diag(plant.J_inv)))
+    rates.append(restoring_rate(plant))
     return float(max(rates))
+
+
+def restoring_rate(plant: VehicleParams) -> float:
+    """The pendulum rate ``sqrt(B |r_B| / lambda_min(J)) [1/s]`` of the buoyancy moment (2):
+    the plant's own oscillation about level, which a held control does not cancel within a
+    sample (a 1e9 kg body with a 1 kg m^2 inertia had diverged at its first step unnamed)."""
+    with np.errstate(all="ignore"):
+        return float(math.sqrt(max(plant.B, 0.0) * float(np.linalg.norm(plant.r_B))
+                               / float(np.linalg.eigvalsh(plant.J)[0])))
 
 
 def check_step_sizes(plant: VehicleParams, controller, dt: float,
@@ -154,6 +164,10 @@ def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, 
     if math.isfinite(at_rest) and at_rest * T <= limit:
         return (f" at the run's speed scale {speed_scale:.3g} m/s (reference speed plus initial velocity: quadratic "
                 f"drag; {at_rest:.3g} 1/s at rest)")
+    restoring = restoring_rate(plant)
+    if restoring * T > limit:  # the vehicle's own pendulum mode, whatever the gains
+        return (f" from the vehicle's restoring moment: its pendulum rate sqrt(B |r_B| / J_min) is {restoring:.3g} "
+                f"1/s (mass, volume, r_B and inertia of the vehicle)")
     return " from the controller gains (controller.*) and the vehicle's damping"
 
 
@@ -336,6 +350,9 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
     continuous control (the period is ``dt``; ``record_dt`` defaults to ~0.01 s)."""
     duration = as_float("simulation.duration", duration, positive=True)
     dt = as_float("simulation.dt", dt, positive=True)
+    if dt > duration * (1.0 + 1e-9):  # before the control rate, whose range would be empty
+        raise ParameterError(f"simulation.dt: {dt:g} s is longer than the run (duration {duration:g} s); expected "
+                             f"a step of at most the duration")
     continuous = control_rate is None
     if continuous:
         period, n_sub = dt, 1

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, describe
+from ..errors import ConfigError, ResultFileError, describe
 
 __all__ = ["summarize", "report", "figure"]
 
@@ -20,16 +20,39 @@ def _check_dataset(name: str, ds, needs: str = "done") -> None:
                           f"variable, got {describe(ds)}")
 
 
-def _cell_labels(ds) -> list[str]:
-    n = int(ds["cell"].max()) + 1 if ds.sizes.get("run", 0) else 1
+class _Columns:
+    """The variables of a study dataset as numpy arrays, each read from the store once (a
+    lazy ``ds[name].values`` read it again per grid cell); a chunk that cannot be decoded is a
+    ResultFileError naming the store and the variable (numcodecs' RuntimeError had been a
+    traceback, exit 1)."""
+
+    def __init__(self, ds):
+        self._ds, self._cache = ds, {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            try:
+                self._cache[name] = np.asarray(self._ds[name].values)
+            except (KeyError, ConfigError):
+                raise
+            except Exception as exc:
+                where = self._ds.encoding.get("source", "(in memory)")
+                raise ResultFileError(f"study store {str(where)!r}: variable {name!r} cannot be read "
+                                      f"({type(exc).__name__}: {describe(str(exc), 200)}); the store is damaged: "
+                                      f"remove it and run the study again") from None
+        return self._cache[name]
+
+
+def _cell_labels(ds, col: _Columns) -> list[str]:
+    cells = col["cell"]
+    n = int(cells.max()) + 1 if ds.sizes.get("run", 0) else 1
     labels = [f"cell {c}" for c in range(n)]
     for name, var in ds.data_vars.items():
         if var.attrs.get("distribution") == "grid" and "levels" in var.attrs:
             levels = json.loads(var.attrs["levels"])
             if var.attrs.get("parameter") == "vehicle.name":
-                cells = ds["cell"].values
                 for c in range(n):
-                    idx = var.values[cells == c]
+                    idx = col[name][cells == c]
                     if len(idx):
                         labels[c] = str(levels[int(idx[0])])
     return labels
@@ -45,27 +68,29 @@ def summarize(ds, saddles=None, slowest: int = 5) -> dict:
     if saddles is not None:
         _check_dataset("saddles", saddles)
     slowest = as_int("slowest", slowest, minimum=0)
-    done = ds["done"].values == 1
-    cells = ds["cell"].values
-    labels = _cell_labels(ds)
+    col = _Columns(ds)
+    sad = _Columns(saddles) if saddles is not None else None
+    done = col["done"] == 1
+    cells = col["cell"]
+    labels = _cell_labels(ds, col)
     out = {"runs": int(done.sum()), "of": int(ds.sizes["run"]), "cells": []}
     for c, label in enumerate(labels):
         m = done & (cells == c)
-        conv = ds["converged"].values[m] == 1
-        ts = ds["settling_time"].values[m]
-        idx = ds["run"].values[m]
+        conv = col["converged"][m] == 1
+        ts = col["settling_time"][m]
+        idx = col["run"][m]
         finite = np.isfinite(ts)
         order = np.argsort(np.where(finite, ts, np.inf))[::-1]
         slow = [dict(run=int(idx[i]), settling_time=float(ts[i]),
-                     initial_angle_deg=float(ds["initial_rotation_angle_deg"].values[m][i]),
-                     initial_axis=[round(float(a), 3) for a in ds["initial_rotation_axis"].values[m][i]],
-                     status=int(ds["status"].values[m][i]), converged=bool(conv[i])) for i in order[:slowest]]
+                     initial_angle_deg=float(col["initial_rotation_angle_deg"][m][i]),
+                     initial_axis=[round(float(a), 3) for a in col["initial_rotation_axis"][m][i]],
+                     status=int(col["status"][m][i]), converged=bool(conv[i])) for i in order[:slowest]]
         pct = np.percentile(ts[finite], [5, 50, 90, 99, 100]).tolist() if finite.any() else [math.nan] * 5
         thr = None
         if "peak_thrust" in ds.data_vars:  # stores of format >= 2
-            pk = ds["peak_thrust"].values[m]
-            use = ds["peak_thruster_use"].values[m]
-            sat = ds["time_saturated"].values[m]
+            pk = col["peak_thrust"][m]
+            use = col["peak_thruster_use"][m]
+            sat = col["time_saturated"][m]
             has = np.isfinite(pk)
             if has.any():
                 thr = dict(runs=int(has.sum()), peak_thrust_max=float(pk[has].max()),
@@ -78,20 +103,20 @@ def summarize(ds, saddles=None, slowest: int = 5) -> dict:
                            if (has & (sat > 0)).any() else math.nan)
         out["cells"].append(dict(label=label, thrusters=thr, runs=int(m.sum()), converged=int(conv.sum()),
                                  fraction_converged=float(conv.mean()) if m.any() else math.nan,
-                                 diverged=int((ds["status"].values[m] == 1).sum()),
-                                 failed=int((ds["status"].values[m] == 2).sum()),
-                                 compiled=int((ds["path"].values[m] == 1).sum()),
+                                 diverged=int((col["status"][m] == 1).sum()),
+                                 failed=int((col["status"][m] == 2).sum()),
+                                 compiled=int((col["path"][m] == 1).sum()),
                                  settling_percentiles=dict(zip(["p5", "p50", "p90", "p99", "max"], pct)),
                                  slowest=slow))
-    if saddles is not None and "done" in saddles and (saddles["done"].values == 1).any():
+    if saddles is not None and "done" in saddles and (sad["done"] == 1).any():
         rows = []
         for j in range(saddles.sizes["case"]):
-            c = int(saddles["cell"].values[j])
-            rows.append(dict(cell=labels[c] if 0 <= c < len(labels) else c, saddle=int(saddles["saddle"].values[j]),
-                             left=bool(saddles["left_saddle"].values[j]), escape_time=float(saddles["escape_time"].values[j]),
-                             converged=bool(saddles["converged"].values[j]),
-                             settling_time=float(saddles["settling_time"].values[j]),
-                             final_attitude_error_deg=float(saddles["final_attitude_error_deg"].values[j])))
+            c = int(sad["cell"][j])
+            rows.append(dict(cell=labels[c] if 0 <= c < len(labels) else c, saddle=int(sad["saddle"][j]),
+                             left=bool(sad["left_saddle"][j]), escape_time=float(sad["escape_time"][j]),
+                             converged=bool(sad["converged"][j]),
+                             settling_time=float(sad["settling_time"][j]),
+                             final_attitude_error_deg=float(sad["final_attitude_error_deg"][j])))
         out["saddles"] = rows
     return out
 
@@ -169,17 +194,18 @@ def figure(ds, path: str | Path, title: str | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    done = ds["done"].values == 1
-    cells = ds["cell"].values
-    labels = _cell_labels(ds)
+    col = _Columns(ds)
+    done = col["done"] == 1
+    cells = col["cell"]
+    labels = _cell_labels(ds, col)
     n = len(labels)
     fig, axes = plt.subplots(n, 2, figsize=(11, 3.6 * n), squeeze=False)
     for c in range(n):
         m = done & (cells == c)
-        ang = ds["initial_rotation_angle_deg"].values[m]
-        ax3 = ds["initial_rotation_axis"].values[m]
-        ts = ds["settling_time"].values[m]
-        conv = ds["converged"].values[m] == 1
+        ang = col["initial_rotation_angle_deg"][m]
+        ax3 = col["initial_rotation_axis"][m]
+        ts = col["settling_time"][m]
+        conv = col["converged"][m] == 1
         az = np.degrees(np.arctan2(ax3[:, 1], ax3[:, 0]))
         el = np.degrees(np.arcsin(np.clip(ax3[:, 2], -1, 1)))
         a0, a1 = axes[c]

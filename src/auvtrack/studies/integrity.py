@@ -248,6 +248,9 @@ def damaged_chunks(path: Path, layout: dict, group: str, required: set[int], pre
             if f.is_dir():
                 raise ResultFileError(f"store {str(path)!r}: chunk file {prefix}{v.name}/{k}{tail} is a folder; "
                                       f"remove that folder (the chunk is then computed again on resume)")
+            if f.exists() and not f.is_file():  # a FIFO had hung both readers
+                raise ResultFileError(f"store {str(path)!r}: chunk file {prefix}{v.name}/{k}{tail} is not a regular "
+                                      f"file; remove it (the chunk is then computed again on resume)")
             if not f.exists():
                 if k in required:  # (a chunk not finished may have no file yet)
                     out.setdefault(k, f"{prefix}{v.name}/{k}{tail} is missing")

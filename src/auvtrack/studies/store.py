@@ -237,10 +237,9 @@ class StudyStore:
     def done_chunks(self) -> set[int]:
         out = set()
         for p in (self.path / ".progress").glob("chunk-*.done"):
-            try:
-                out.add(int(p.name[6:-5]))
-            except ValueError:
-                pass
+            digits = p.name[6:-5]
+            if digits.isascii() and digits.isdigit():  # chunk--00001.done had been chunk -1, counted as the last chunk
+                out.add(int(digits))
         return out
 
     def clean_temporaries(self) -> None:
