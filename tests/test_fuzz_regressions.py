@@ -40,7 +40,7 @@ def test_vbar_weight_that_overflows_is_refused_before_the_run(tmp_path, capsys):
                      "--engine", engine]) == EXIT_CONFIG
         err = capsys.readouterr().err
         # session 8: the bound of 1e150 N is refused first, by its terminal speed against the step
-        assert "internal_model.force.P: the peak force" in err and "Traceback" not in err, err
+        assert "internal_model.force.P: its peak force" in err and "Traceback" not in err, err
     assert not list(tmp_path.glob("*.nc"))
     from unittest import mock
 
