@@ -206,8 +206,8 @@ class ConingChannel:
         ends = peaks[~inner]  # no parabola to rank them by: always refined
         for j in np.concatenate([peaks[inner][np.argsort(rank[inner])[::-1][:5]], ends]):
             lo, hi = float(t[max(j - 1, 0)]), float(t[min(j + 1, n - 1)])
-            res = minimize_scalar(lambda s: -float(self._scaled_norm(np.array([s]), e0)[0]), bounds=(lo, hi),
-                                  method="bounded", options={"xatol": 1e-12 * max(1.0, T)})
+            res = minimize_scalar(lambda s: -self._scaled_norm_at(s, e0), bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-9 * (hi - lo)})
             if -res.fun > best[0]:
                 best = (float(-res.fun), float(res.x))
         return best
@@ -243,6 +243,19 @@ class ConingChannel:
                 value = max(value, float(-res.fun))
             best = max(best, (value, t_rep))
         return best
+
+    def _scaled_norm_at(self, t: float, e0: NDArray | None) -> float:
+        """:meth:`_scaled_norm` at one time ``t`` [s] (the refinement's many single calls)."""
+        E = exp_so3(t * self.zeta)  # (3, 3): the single-vector path
+        d = math.exp(-self.eps * t)
+        with np.errstate(all="ignore"):
+            Xi = E @ self.Xi0
+            eta = d * self.eta_bar0 - self.kappa * (self._resolvent @ (Xi - d * self.Xi0))
+            x = eta + np.cross(Xi, eta)
+            if e0 is not None:
+                x = x + d * (E @ e0)
+            r = float(np.linalg.norm(x))
+        return math.inf if math.isnan(r) else r
 
     def _scaled_norm(self, t: NDArray, e0: NDArray | None) -> NDArray:
         """``|P^1/2 phi(t)|`` of :meth:`peak_ratio` at the times ``t`` (n,); NaN becomes inf."""

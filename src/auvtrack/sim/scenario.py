@@ -877,7 +877,7 @@ def body_size(veh: VehicleParams) -> float:
     return max(arms + [float(veh.volume) ** (1.0 / 3.0)])
 
 
-def _attachment_speed(trajectory, r_b: np.ndarray, duration: float, n: int = 201) -> tuple[float, float]:
+def _attachment_speed(trajectory, r_b: np.ndarray, duration: float, n: int = 101) -> tuple[float, float]:
     """The largest speed ``|nu_r0 + Omega_r x r_b|`` [m/s] of the body point ``r_b`` moving with
     the reference, over ``n`` times of the run, and its time [s]."""
     best = (0.0, 0.0)
@@ -916,10 +916,14 @@ class InternalModelWrenchSpec(_Section):
         return "internal_model.force.P", "internal_model.torque.P"  # the bound (15) itself: whole keys
 
     def peak_wrench(self, built, duration: float) -> tuple[float, float]:
-        grid = np.linspace(0.0, duration, 2001)
-        with np.errstate(all="ignore"):
-            w = [built(float(t), None, None, None, None) for t in grid]
-        return (float(max(np.linalg.norm(f) for f, _ in w)), float(max(np.linalg.norm(tq) for _, tq in w)))
+        # |phi| <= |P^1/2 phi| / sqrt(lambda_min(P)), |P^1/2 phi| <= scale peak_ratio + |e0| (16), (21): an
+        # upper bound from the closed form (sampling the disturbance 2001 times had cost 100 ms a build)
+        out = []
+        for ch, e0 in ((built.model.force, built.transient_force), (built.model.torque, built.transient_torque)):
+            with np.errstate(all="ignore"):
+                r = abs(built.scale) * ch.peak_ratio(duration)[0] + float(np.linalg.norm(e0))
+                out.append(r / math.sqrt(float(np.linalg.eigvalsh(ch.P)[0])))
+        return out[0], out[1]
 
     def time_scales(self) -> dict[str, float]:
         # |b| is the fastest rate of the cone's axis (|eta| <= 1 in (18)): 1e30 had blown the state up
