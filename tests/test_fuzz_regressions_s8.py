@@ -253,8 +253,9 @@ def test_a_tether_bound_below_the_reference_speed_is_refused():
     build_run(parse_scenario(TETHER.replace("max_speed = 1.0", "max_speed = 0.31"), "s.toml", folder=BUNDLED))
 
 
-def _vehicle_file(tmp_path, old, new):
-    text = (BUNDLED.parent / "models" / "vehicles" / "bluerov2_heavy.toml").read_text()
+def _vehicle_file(tmp_path, old, new, vehicle="bluerov2_heavy"):
+    """A bundled vehicle file with ``old`` replaced by ``new`` as tmp_path/v.toml, and a scenario using it."""
+    text = (BUNDLED.parent / "models" / "vehicles" / f"{vehicle}.toml").read_text()
     assert old in text, old
     (tmp_path / "v.toml").write_text(text.replace(old, new, 1))
     return BASE.replace("[trajectory]", '[vehicle]\nname = "v.toml"\n[trajectory]')
@@ -455,18 +456,12 @@ def test_coning_rates_are_bounded():
 ])
 def test_vehicle_file_ranges_of_the_fifth_run(tmp_path, old, new, message):
     """rho = 1e30, g = 5e-324, an added mass of 1e308 kg and a 1e30 N thruster had been accepted."""
-    text = (BUNDLED.parent / "models" / "vehicles" / "odin_sphere.toml").read_text()
-    assert old in text, old
-    (tmp_path / "v.toml").write_text(text.replace(old, new, 1))
-    with pytest.raises(AuvtrackError) as info:
-        A_load_vehicle(tmp_path / "v.toml")
-    assert message in str(info.value), info.value
-
-
-def A_load_vehicle(path):
     from auvtrack.models import load_vehicle
 
-    return load_vehicle(path)
+    _vehicle_file(tmp_path, old, new, "odin_sphere")
+    with pytest.raises(AuvtrackError) as info:
+        load_vehicle(tmp_path / "v.toml")
+    assert message in str(info.value), info.value
 
 
 def test_vehicle_bodies_and_thrusters_of_the_fifth_run(tmp_path):
