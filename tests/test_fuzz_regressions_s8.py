@@ -513,7 +513,7 @@ def test_scenario_findings_of_the_fifth_run():
     assert "disturbance[0].b_frequency_hz: 0 keeps b(t)" in _error(im, ConfigError)
     short = BASE.replace("duration = 0.5", "duration = 0.5\ndt = 1.0")
     msg = _error(short, ConfigError)
-    assert "simulation.dt: 1 s is longer than the run" in msg and "[2, 1]" not in msg, msg
+    assert "simulation.dt: 1.0 s is longer than the run" in msg and "[2, 1]" not in msg, msg
     eight = CIRCLE + '[[disturbance]]\ntype = "constant"\nforce = [400.0, 0.0, 0.0]\n' * 8
     msg = _error(eight)
     assert "the terminal speed under the disturbances' summed peak force 3200 N" in msg and \
@@ -551,3 +551,18 @@ def test_store_and_results_findings_of_the_fifth_run(tmp_path):
     os.mkfifo(chunk)
     with pytest.raises(ResultFileError, match=r"chunk file settling_time/0 is not a regular file"):
         open_results(store)
+
+
+def test_sixth_run_messages():
+    """Gauss-Markov angle messages had given radians under *_deg keys; the speed message had cited
+    dt * rate <= 2 when the control period was what it broke; dt = 2.0000001 had printed as 2 s > 2 s."""
+    gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
+                 'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
+                 'sigma = -3.0\nmu = 0.1\nmin = 0.0\nmax = 60.0\n')
+    assert "current.horizontal_angle_deg: sigma: expected a non-negative finite number, got -3.0" in _error(gm)
+    eight = CIRCLE + '[[disturbance]]\ntype = "constant"\nforce = [211.25, 0.0, 0.0]\n' * 8
+    msg = _error(eight)
+    assert "too fast for the control period 1/simulation.control_rate_hz = 0.01 s (period * rate = " in msg, msg
+    assert "dt * rate" not in msg
+    msg = _error(BASE.replace("duration = 0.5", "duration = 2.0\ndt = 2.0000001"), ConfigError)
+    assert "simulation.dt: 2.0000001 s is longer than the run (simulation.duration = 2.0 s)" in msg, msg

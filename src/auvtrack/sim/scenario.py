@@ -625,7 +625,7 @@ class SimulationSection(_Section):
         """The control period ``1/control_rate_hz`` lies in ``[dt, duration]`` (a rate of
         5e-324 Hz had been reported as "simulation.dt: inf s", 0 Hz as a traceback)."""
         if self.dt > self.duration * (1.0 + 1e-9):  # first: else the rate's range below is empty ("[2, 1] Hz")
-            raise ValueError(f"dt: {self.dt:g} s is longer than the run (simulation.duration = {self.duration:g} s); "
+            raise ValueError(f"dt: {self.dt!r} s is longer than the run (simulation.duration = {self.duration!r} s); "
                              f"expected a step of at most the duration")
         if self.control_rate_hz != "continuous":
             period = 1.0 / self.control_rate_hz
@@ -1044,7 +1044,8 @@ class GaussMarkovSpec(_Section):
 
         def ch(c, label):
             f = math.radians if label.endswith("_deg") else float
-            try:
+            try:  # checked in the file's units first: the messages give the file's values (not radians)
+                GaussMarkovChannel(mean=c.mean, sigma=c.sigma, mu=c.mu, min=c.min, max=c.max)
                 return GaussMarkovChannel(mean=f(c.mean), sigma=f(c.sigma), mu=c.mu, min=f(c.min), max=f(c.max))
             except ConfigError as exc:  # name the scenario key, not the class
                 raise type(exc)(f"current.{label}: {str(exc).replace('GaussMarkovChannel.', '')}") from None
@@ -1821,9 +1822,12 @@ def _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensat
             f"its peak {'force' if unit == 'N' else 'torque'} {value:.4g} {unit}, the largest part,")
     raise StabilityError(
         f"{key}: {what} makes the run's speed scale {speed:.3g}: {' + '.join(parts)}; there the closed loop's "
-        f"fastest rate is {lam:.3g} 1/s, too fast for simulation.dt = {dt:g} s (dt * rate <= 2)"
-        f"{'' if rate == 'continuous' else ' and the control period'}; expected {want} (at most {room:.3g} added to "
-        f"the speed scale in all; or a smaller dt)")
+        f"fastest rate is {lam:.3g} 1/s, too fast for "
+        + (f"simulation.dt = {dt:g} s (dt * rate = {dt * lam:.4g}, expected <= 2)" if dt * lam > 2.0 else
+           f"the control period 1/simulation.control_rate_hz = {1.0 / float(rate):g} s (period * rate = "
+           f"{lam / float(rate):.4g}, expected <= 1)")
+        + f"; expected {want} (at most {room:.3g} added to the speed scale in all; or a smaller "
+        f"{'dt' if dt * lam > 2.0 else 'control period'})")
 
 
 def check_run_arguments(fn: str, sc, controller_type, ideal_actuation) -> tuple:
