@@ -566,3 +566,35 @@ def test_sixth_run_messages():
     assert "dt * rate" not in msg
     msg = _error(BASE.replace("duration = 0.5", "duration = 2.0\ndt = 2.0000001"), ConfigError)
     assert "simulation.dt: 2.0000001 s is longer than the run (simulation.duration = 2.0 s)" in msg, msg
+
+
+def test_sixth_api_run_findings():
+    """peak_ratio had refined late turns and missed the first (slow decay: 5.6e-5 low); exp_se3 had
+    returned p = v for 5.6e102 <= |omega| < 1.3e154; closed_form had lost digits at eps t ~ 1e-12;
+    closed_loop_rate_bound had returned NaN for a NaN speed; a point-mass inertia blamed added_inertia."""
+    from auvtrack.geometry import exp_se3
+    from auvtrack.models import load_vehicle
+    from auvtrack.sim.simulate import closed_loop_rate_bound, restoring_rate
+
+    ch = ConingChannel(P=np.eye(3), estimate0=[0.3, 0.1, 0.0], Xi0=[0.4, -0.8, 0.3], eps=2e-6,
+                       zeta=[0.0, 0.0, 2 * math.pi / 1.5], kappa=0.0)
+    T = 3750.0
+    dense = np.linspace(0.0, 2.0, 200001)
+    exact = max(ch._scaled_norm(dense, None))  # the first turns hold the peak (d is largest there)
+    r, _ = ch.peak_ratio(T)
+    assert r >= exact * (1 - 1e-9), (r, exact)
+    for a in (6e102, 1e120, 1e150):
+        R, p = exp_se3([a, 0.0, 0.0], [1.0, 2.0, 3.0])
+        assert np.allclose(p, [1.0, 0.0, 0.0], atol=1e-12), (a, p)
+    slow = ConingChannel(P=np.eye(3), estimate0=[0.3, 0.0, 0.0], Xi0=[0.0, 0.27, 0.0], eps=1e-12, kappa=1.0)
+    eta, _ = slow.closed_form(2.0)  # eta_y = -kappa (1 - e^{-eps t}) / eps * Xi0_y -> -0.27 * 2.0 * ... exact below
+    exact_y = -1.0 * (-math.expm1(-1e-12 * 2.0)) / 1e-12 * 0.27
+    assert eta[1] == pytest.approx(exact_y, rel=1e-12)
+    veh = load_vehicle("bluerov2_heavy")
+    for bad in (float("nan"), -1.0, "x"):
+        with pytest.raises(AuvtrackError, match="closed_loop_rate_bound: speed_scale"):
+            closed_loop_rate_bound(veh, None, bad)
+    with pytest.raises(AuvtrackError, match="restoring_rate: plant: expected a VehicleParams"):
+        restoring_rate(None)
+    with pytest.raises(AuvtrackError, match=r"VehicleParams\.mass / inertia_cg: .* radius of gyration"):
+        veh.replace(inertia_cg=np.eye(3) * 1e-6)

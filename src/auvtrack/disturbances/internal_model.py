@@ -111,7 +111,9 @@ class ConingChannel:
         E = exp_so3(t * self.zeta)
         decay = math.exp(-self.eps * t)
         Xi = E @ self.Xi0  # (30)
-        eta = decay * self.eta_bar0 - self.kappa * (self._resolvent @ ((E - decay * np.eye(3)) @ self.Xi0))  # (29)
+        # (E - decay I) Xi0 = (E Xi0 - Xi0) + (1 - decay) Xi0, the last with expm1: eps t = 2e-12 had lost 5 digits
+        drift = (Xi - self.Xi0) - math.expm1(-self.eps * t) * self.Xi0
+        eta = decay * self.eta_bar0 - self.kappa * (self._resolvent @ drift)  # (29)
         return eta, Xi
 
     def rates(self, eta_bar: NDArray, Xi_bar: NDArray) -> tuple[NDArray, NDArray]:
@@ -204,7 +206,10 @@ class ConingChannel:
         with np.errstate(all="ignore"):
             rank[inner] = np.where(curv > 0, r[j] + (r[j + 1] - r[j - 1]) ** 2 / (8 * curv), r[j])
         ends = peaks[~inner]  # no parabola to rank them by: always refined
-        for j in np.concatenate([peaks[inner][np.argsort(rank[inner])[::-1][:5]], ends]):
+        # and the first and last 3 peaks of the band: |d U + V| is convex in the decay d, so under a slow decay the
+        # peak is in the first or the last turns, where a parabola's error can outweigh the decay between turns
+        for j in np.unique(np.concatenate([peaks[inner][np.argsort(rank[inner])[::-1][:5]], ends, peaks[:3],
+                                           peaks[-3:]])):
             lo, hi = float(t[max(j - 1, 0)]), float(t[min(j + 1, n - 1)])
             res = minimize_scalar(lambda s: -self._scaled_norm_at(s, e0), bounds=(lo, hi), method="bounded",
                                   options={"xatol": 1e-9 * (hi - lo)})
@@ -250,7 +255,8 @@ class ConingChannel:
         d = math.exp(-self.eps * t)
         with np.errstate(all="ignore"):
             Xi = E @ self.Xi0
-            eta = d * self.eta_bar0 - self.kappa * (self._resolvent @ (Xi - d * self.Xi0))
+            eta = d * self.eta_bar0 - self.kappa * (self._resolvent @ ((Xi - self.Xi0) - math.expm1(-self.eps * t)
+                                                                        * self.Xi0))
             x = eta + np.cross(Xi, eta)
             if e0 is not None:
                 x = x + d * (E @ e0)
@@ -263,7 +269,8 @@ class ConingChannel:
         decay = np.exp(-self.eps * t)[:, None]
         with np.errstate(all="ignore"):  # Xi0 = 1e300 overflows: inf, reported as such
             Xi = E @ self.Xi0  # (30)
-            eta = decay * self.eta_bar0 - self.kappa * ((Xi - decay * self.Xi0) @ self._resolvent.T)  # (29), errata
+            drift = (Xi - self.Xi0) - np.expm1(-self.eps * t)[:, None] * self.Xi0  # (E - decay I) Xi0, as closed_form
+            eta = decay * self.eta_bar0 - self.kappa * (drift @ self._resolvent.T)  # (29), errata
             x = eta + np.cross(Xi, eta)  # P^1/2 phi of (16)
             if e0 is not None:
                 x = x + decay * (E @ e0)  # (21)

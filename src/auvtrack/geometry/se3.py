@@ -42,7 +42,7 @@ def exp_se3(omega: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArra
         B, C = _left_jacobian_coefficients(theta_sq)
         W = hat(omega)
         Vmat = np.eye(3) + B[..., None, None] * W + C[..., None, None] * (W @ W)
-    huge = np.isinf(theta_sq)  # |omega| >= 1.3e154 (finite: checked): t^2 overflows, as in exp_so3
+    huge = theta_sq > 1e200  # |omega| > 1e100: C's t^3 overflows from 5.6e102 (p had been v), t^2 from 1.3e154
     if omega.ndim == 1 and huge:
         Vmat = _left_jacobian_unit_axis(omega)
     elif np.any(huge):

@@ -296,6 +296,13 @@ class VehicleParams:
                 f"B/W = rho volume / mass = {ratio:.3g}; expected {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g} "
                 f"(a submersible: about 1, neutrally buoyant)")
         J_max = float(np.linalg.eigvalsh(self.inertia_cg)[-1])
+        gyration = math.sqrt(J_max / self.mass)
+        if not gyration >= MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0):
+            raise ParameterError(
+                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of {J_max:.6g} "
+                f"kg m^2 is a radius of gyration of {gyration:.3g} m in a body of volume {self.volume:.4g} m^3 "
+                f"(size {self.volume ** (1.0 / 3.0):.3g} m); expected at least {MIN_GYRATION_FRACTION:g} of the "
+                f"size (a body, not a point mass)")
         for key, added, rigid, unit in (("added_mass", self.added_mass, self.mass, "kg"),
                                         ("added_inertia", self.added_inertia, J_max, "kg m^2")):
             largest = float(np.linalg.eigvalsh(added)[-1])
@@ -304,13 +311,6 @@ class VehicleParams:
                     f"VehicleParams.{key}: its largest eigenvalue {largest:.4g} {unit} is more than "
                     f"{MAX_ADDED_RATIO:g} times the rigid body's {rigid:.4g} {unit}; expected at most "
                     f"{MAX_ADDED_RATIO * rigid:.4g} {unit}")
-        gyration = math.sqrt(J_max / self.mass)
-        if not gyration >= MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0):
-            raise ParameterError(
-                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of {J_max:.6g} "
-                f"kg m^2 is a radius of gyration of {gyration:.3g} m in a body of volume {self.volume:.4g} m^3 "
-                f"(size {self.volume ** (1.0 / 3.0):.3g} m); expected at least {MIN_GYRATION_FRACTION:g} of the "
-                f"size (a body, not a point mass)")
         scale = body_length_scale(self.mass, self.inertia_cg, self.volume)
         if not float(np.linalg.norm(self.r_B)) <= MAX_EXTENT * scale:
             raise ParameterError(

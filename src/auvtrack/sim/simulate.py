@@ -52,6 +52,9 @@ def closed_loop_rate_bound(plant: VehicleParams, controller, speed_scale: float 
     """Largest rate [1/s] of the closed loop: the controller's linearised rate
     (``controller.rate_bound``) and the plant's own drag rate at ``speed_scale`` (a held
     control does not cancel drag within a sample)."""
+    from ..control.checks import check_rate_args
+
+    plant, speed_scale = check_rate_args("closed_loop_rate_bound", plant, speed_scale)  # NaN had returned NaN
     rates = [float(controller.rate_bound(plant, speed_scale))] if hasattr(controller, "rate_bound") else []
     drag = plant.linear_damping + 2.0 * plant.quadratic_damping * speed_scale
     rates.append(np.max(drag[:3] * np.diag(plant.M_inv)))
@@ -64,6 +67,9 @@ def restoring_rate(plant: VehicleParams) -> float:
     """The pendulum rate ``sqrt(B |r_B| / lambda_min(J)) [1/s]`` of the buoyancy moment (2):
     the plant's own oscillation about level, which a held control does not cancel within a
     sample (a 1e9 kg body with a 1 kg m^2 inertia had diverged at its first step unnamed)."""
+    from ..control.checks import params
+
+    params("restoring_rate", plant, "plant")
     with np.errstate(all="ignore"):
         return float(math.sqrt(max(plant.B, 0.0) * float(np.linalg.norm(plant.r_B))
                                / float(np.linalg.eigvalsh(plant.J)[0])))
