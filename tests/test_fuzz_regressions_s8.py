@@ -545,8 +545,15 @@ def test_store_and_results_findings_of_the_fifth_run(tmp_path):
     chunk = store / "settling_time" / "0"
     b = chunk.read_bytes()
     chunk.write_bytes(b[:12] + (len(b) + 16).to_bytes(4, "little") + b[16:] + b"\0" * 16)  # header kept consistent
+    with pytest.raises(ResultFileError, match=r"chunk file settling_time/0 is damaged \(does not decode"):
+        open_results(store)  # every chunk is decoded when the store is checked (sixth run: V_final had passed)
+    import xarray as xr
+
     with pytest.raises(ResultFileError, match=r"variable 'settling_time' cannot be read \(RuntimeError"):
-        summarize(open_results(store))
+        summarize(xr.open_zarr(store, consolidated=False))  # a dataset opened without the checks: named too
+    res = run_study(study, tmp_path, scheduler="serial", progress=False)  # resume: the chunk is computed again
+    assert res.computed == 4 and res.resumed == 4
+    chunk.write_bytes(b[:12] + (len(b) + 16).to_bytes(4, "little") + b[16:] + b"\0" * 16)
     chunk.unlink()
     os.mkfifo(chunk)
     with pytest.raises(ResultFileError, match=r"chunk file settling_time/0 is not a regular file"):

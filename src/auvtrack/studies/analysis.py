@@ -26,8 +26,8 @@ class _Columns:
     ResultFileError naming the store and the variable (numcodecs' RuntimeError had been a
     traceback, exit 1)."""
 
-    def __init__(self, ds):
-        self._ds, self._cache = ds, {}
+    def __init__(self, ds, group: str = ""):
+        self._ds, self._cache, self._prefix = ds, {}, f"{group}/" if group else ""
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self._cache:
@@ -37,7 +37,7 @@ class _Columns:
                 raise
             except Exception as exc:
                 where = self._ds.encoding.get("source", "(in memory)")
-                raise ResultFileError(f"study store {str(where)!r}: variable {name!r} cannot be read "
+                raise ResultFileError(f"study store {str(where)!r}: variable {self._prefix + name!r} cannot be read "
                                       f"({type(exc).__name__}: {describe(str(exc), 200)}); the store is damaged: "
                                       f"remove it and run the study again") from None
         return self._cache[name]
@@ -69,7 +69,7 @@ def summarize(ds, saddles=None, slowest: int = 5) -> dict:
         _check_dataset("saddles", saddles)
     slowest = as_int("slowest", slowest, minimum=0)
     col = _Columns(ds)
-    sad = _Columns(saddles) if saddles is not None else None
+    sad = _Columns(saddles, "saddles") if saddles is not None else None
     done = col["done"] == 1
     cells = col["cell"]
     labels = _cell_labels(ds, col)

@@ -196,12 +196,13 @@ def check_metadata(path: Path, layout: dict, attrs: dict) -> None:
 
 def chunk_problem(file: Path, nbytes: int, codec) -> str | None:
     """Why ``file`` does not hold one encoded chunk of ``nbytes`` raw bytes (None: it does).
-    A Blosc chunk is checked by its 16-byte header (raw and encoded sizes); another codec
-    by decoding it."""
+    A Blosc chunk is checked by its 16-byte header (raw and encoded sizes), then, like any
+    other codec's, by decoding it (a consistent header over bytes that do not decompress
+    had passed, and numcodecs' RuntimeError reached the user at the first read)."""
     try:
         size = file.stat().st_size
         with open(file, "rb") as fh:
-            head = fh.read(16) if codec.codec_id == "blosc" else fh.read()
+            head = fh.read()
     except OSError as exc:
         return f"unreadable ({exc.strerror or exc})"
     if codec.codec_id == "blosc":
@@ -210,7 +211,6 @@ def chunk_problem(file: Path, nbytes: int, codec) -> str | None:
         raw, enc = int.from_bytes(head[4:8], "little"), int.from_bytes(head[12:16], "little")
         if enc != size or raw != nbytes:
             return f"{size} bytes, its Blosc header says {enc} bytes encoding {raw} (expected {nbytes})"
-        return None
     try:
         out = codec.decode(head)
     except Exception as exc:  # noqa: BLE001 - any codec's error
