@@ -83,7 +83,7 @@ def test_an_internal_model_outside_its_bound_is_refused_by_its_key():
         msg = _error(IM.replace("Xi0 = [0.1, 0.0, 0.2]", f"Xi0 = {xi}"), ConfigError)
         assert msg.splitlines()[1].strip().startswith("internal_model.force.Xi0: the internal model's force"), msg
         assert "leaves the declared bound (15)" in msg and "expected at most 1 over the run" in msg
-    assert "reaches 95.11 at t = 60 s" in _error(IM.replace("Xi0 = [0.1, 0.0, 0.2]", "Xi0 = [10.0, 0.0, 20.0]"))
+    assert "reaches 95.1129 at t = 60 s" in _error(IM.replace("Xi0 = [0.1, 0.0, 0.2]", "Xi0 = [10.0, 0.0, 20.0]"))
     # the paper's rejection alone (no internal-model disturbance) uses the same model: the same check
     alone = IM.replace('type = "internal_model"\nb_amplitude = 0.3               # b(t) of (18): never changes '
                        'phi_u (b eta x eta = 0)\nb_frequency_hz = 0.05',
@@ -605,3 +605,24 @@ def test_sixth_api_run_findings():
         restoring_rate(None)
     with pytest.raises(AuvtrackError, match=r"VehicleParams\.mass / inertia_cg: .* radius of gyration"):
         veh.replace(inertia_cg=np.eye(3) * 1e-6)
+
+
+def test_seventh_run_findings():
+    """A pitch amplitude of 1e-9 deg had run; zeta_deg_s's step message had given 1/s under a
+    "simulation:" prefix; a Gauss-Markov min above max had blamed mean."""
+    base = BASE.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                        'type = "helix_attitude"\nradius = 3.0\nspeed = 0.4\nclimb_rate = 0.05')
+    msg = _error(base.replace("climb_rate = 0.05", "climb_rate = 0.05\npitch_amplitude_deg = 1e-9"), ConfigError)
+    assert "trajectory.pitch_amplitude_deg: 1e-09 deg is below an attitude sensor's resolution" in msg, msg
+    from auvtrack.sim.scenario import run_scenario
+
+    fast = IM.replace("zeta_deg_s = [0.0, 2.0, 4.0]", "zeta_deg_s = [0.0, 0.0, 5760.0]").replace(
+        "duration = 60.0", "duration = 0.2")
+    with pytest.raises(AuvtrackError) as info:
+        run_scenario(parse_scenario(fast, "s.toml", folder=BUNDLED))
+    assert str(info.value).startswith("internal_model.force.zeta_deg_s: 5760 deg/s is too fast for the control "
+                                      "period 0.01 s") and "a rate <= 5730 deg/s" in str(info.value), info.value
+    gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
+                 'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
+                 'sigma = 3.0\nmu = 0.1\nmin = 70.0\nmax = 60.0\n')
+    assert "current.horizontal_angle_deg: min: expected min <= mean <= max" in _error(gm)

@@ -178,8 +178,10 @@ class GaussMarkovChannel:
         set_(self, "min", as_float("GaussMarkovChannel.min", self.min))
         set_(self, "max", as_float("GaussMarkovChannel.max", self.max))
         if not (self.min <= self.mean <= self.max):
+            # the key out of order: min above max (or above the mean) is min's, else mean's (min = 70 > max had blamed mean)
+            key = "min" if self.min > self.max or (self.min > self.mean and self.mean <= self.max) else "mean"
             raise ParameterError(
-                f"GaussMarkovChannel.mean: expected min <= mean <= max, got "
+                f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
             )
 

@@ -53,6 +53,8 @@ def exp_se3(omega: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArra
 def _left_jacobian_unit_axis(omega: NDArray) -> NDArray:
     """``I + (1 - cos t)/t K + (1 - sin(t)/t) K^2`` with ``K = hat(omega / t)`` (no ``t^2``)."""
     t = math.hypot(*map(float, omega))
+    if t == math.inf:  # the norm itself overflows: NaN, as exp_so3
+        return np.full((3, 3), math.nan)
     K = hat(omega / t)
     return np.eye(3) + (2.0 * math.sin(0.5 * t) ** 2 / t) * K + (1.0 - math.sin(t) / t) * (K @ K)
 

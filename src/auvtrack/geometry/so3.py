@@ -22,7 +22,8 @@ ConfigError, wrong shapes DimensionError, each naming the argument. The conversi
 (Euler angles, quaternions, ``project_so3``, ``rot_x/y/z``) also reject NaN/inf
 (ParameterError); the maps the integrators call every step (``hat``, ``exp_so3``,
 ``dexp_inv_so3``, ``log_so3``) let NaN through so that a diverging state reaches the
-simulator's divergence check, and ``exp_so3`` rejects an angle whose norm overflows.
+simulator's divergence check; ``exp_so3`` of a finite angle whose norm overflows (1.5e308 on
+every axis) is NaN for the same reason (it had raised a bare "math domain error").
 """
 
 from __future__ import annotations
@@ -204,7 +205,9 @@ def _exp_so3_single(w: NDArray[np.float64]) -> NDArray[np.float64]:
 def _exp_so3_unit_axis(x: float, y: float, z: float) -> NDArray[np.float64]:
     """Rodrigues' formula ``I + sin(t) K + (1 - cos t) K^2`` with the unit axis ``K = hat(w / t)``,
     for a finite ``w`` whose ``t^2`` overflows (``exp_so3([1e155, 0, 0])`` had been all NaN)."""
-    t = math.hypot(x, y, z)  # no overflow
+    t = math.hypot(x, y, z)  # no overflow of t^2; t itself overflows only beyond 1.8e308
+    if t == math.inf:  # a diverging state: NaN for the divergence check, as for non-finite vectors
+        return np.full((3, 3), math.nan)
     K = hat(np.array([x / t, y / t, z / t]))
     return np.eye(3) + math.sin(t) * K + 2.0 * math.sin(0.5 * t) ** 2 * (K @ K)
 

@@ -518,8 +518,9 @@ def _scenario_call(fn, sc, run, progress, **kw):
                   metadata={"scenario_name": sc.scenario.name, "scenario_description": sc.scenario.description,
                             "scenario_toml": sc.text, **_mismatch_metadata(run)}, **kw)
     except ConfigError as exc:
-        msg = str(exc)
-        raise ConfigError(msg if msg.startswith("simulation") else f"simulation: {msg}") from None
+        from ..sim.scenario import simulation_keyed
+
+        raise ConfigError(simulation_keyed(str(exc))) from None
 
 
 def run_compiled_batch(plant, controller, trajectory, initials, duration: float, *, dt: float = 0.005,

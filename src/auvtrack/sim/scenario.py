@@ -169,6 +169,10 @@ class ConstantTwistSpec(_Attitude):
                              np.radians(self.angular_velocity_deg_s))
 
 
+#: the smallest flip or oscillation amplitude [deg]: far below an attitude sensor's resolution (~0.1 deg)
+MIN_FLIP_DEG = 0.01
+
+
 class _Oscillations(_Section):
     """Tangent yaw plus an offset, sinusoidal roll and pitch (degrees and Hz at this edge)."""
 
@@ -188,6 +192,9 @@ class _Oscillations(_Section):
     def _oscillations_that_oscillate(self):
         for axis in ("roll", "pitch"):
             amp, freq = getattr(self, f"{axis}_amplitude_deg"), getattr(self, f"{axis}_frequency_hz")
+            if 0.0 < abs(amp) < MIN_FLIP_DEG and f"{axis}_amplitude_deg" in self.model_fields_set:  # 1e-9 deg had run
+                raise ValueError(f"{axis}_amplitude_deg: {amp:g} deg is below an attitude sensor's resolution and "
+                                 f"changes nothing; expected |{axis}_amplitude_deg| >= {MIN_FLIP_DEG:g} deg (or 0)")
             if amp != 0.0 and freq == 0.0 and f"{axis}_amplitude_deg" in self.model_fields_set:
                 raise ValueError(f"{axis}_frequency_hz: 0 keeps the {axis} at amplitude * sin(0) = 0, so "
                                  f"{axis}_amplitude_deg = {amp:g} changes nothing; expected a frequency > 0 (or "
@@ -241,10 +248,6 @@ class FigureEightSpec(_Oscillations):
         return figure_eight(amplitude_x=self.amplitude_x, amplitude_y=self.amplitude_y,
                             angular_rate=2 * math.pi / self.period, center_n=self.center,
                             depth_amplitude=self.depth_amplitude, **self.oscillations())
-
-
-#: the smallest flip [deg]: far below an attitude sensor's resolution (~0.1 deg)
-MIN_FLIP_DEG = 0.01
 
 
 class FlipSpec(_Attitude):
@@ -1228,7 +1231,7 @@ def _check_internal_model_bound(sc: "Scenario") -> None:
                 key = "kappa"
             raise ValueError(
                 f"internal_model.{name}.{key}: the internal model's {name} P^-1/2 (I + hat(Xi_bar)) eta_bar of (16), "
-                f"(29)-(30) leaves the declared bound (15): sqrt(phi' P phi) reaches {r:.4g} at t = {t:.4g} s "
+                f"(29)-(30) leaves the declared bound (15): sqrt(phi' P phi) reaches {r:.7g} at t = {t:.4g} s "
                 f"(Xi0 = {list(spec.Xi0)}, kappa = {spec.kappa:g} 1/s); expected at most 1 over the run (a smaller "
                 f"|Xi0| or kappa, or a smaller estimate0)")
         for i, d in enumerate(sc.disturbance):
@@ -1239,7 +1242,7 @@ def _check_internal_model_bound(sc: "Scenario") -> None:
             if r > 1.0 + 1e-9:
                 raise ValueError(
                     f"disturbance[{i}].{key}: the disturbance with its transient (21) leaves the declared bound (15) of "
-                    f"internal_model.{name}: sqrt(phi' P phi) reaches {r:.4g} at t = {t:.4g} s; expected at most 1 "
+                    f"internal_model.{name}: sqrt(phi' P phi) reaches {r:.7g} at t = {t:.4g} s; expected at most 1 "
                     f"over the run (a smaller {key}, or set margin to exceed the bound on purpose)")
 
 
@@ -1944,5 +1947,11 @@ def run_scenario(sc: Scenario, progress=None, *, controller_type: str | None = N
                         metadata={"scenario_name": sc.scenario.name, "scenario_description": sc.scenario.description,
                                   "scenario_toml": sc.text, **_mismatch_metadata(run)})
     except ConfigError as exc:
-        msg = str(exc)
-        raise ConfigError(msg if msg.startswith("simulation") else f"simulation: {msg}") from None
+        raise ConfigError(simulation_keyed(str(exc))) from None
+
+
+def simulation_keyed(msg: str) -> str:
+    """A run's error message led by its scenario key: one that already names a section
+    (``internal_model.force.zeta_deg_s: ...``) as it is, any other under ``simulation:``."""
+    section = re.split(r"[.:\[ ]", msg, maxsplit=1)[0]
+    return msg if section in Scenario.model_fields else f"simulation: {msg}"

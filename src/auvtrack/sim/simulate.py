@@ -101,10 +101,13 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     if compensator_rate * (control_period or dt) > 1.0:
         T = control_period or dt
         src = compensator_source or "rejection: the compensator's rate (observer gain, eps, kappa or coning rate)"
+        deg = src.endswith("_deg_s")  # a coning rate in the file's deg/s (101 1/s had been printed for 5760 deg/s)
+        got, most = ((f"{math.degrees(compensator_rate):.4g} deg/s", f"{math.degrees(1.0 / T):.4g} deg/s") if deg else
+                     (f"{compensator_rate:.3g} 1/s", f"{1.0 / T:.3g} 1/s"))
         raise StabilityError(
-            f"{src}: {compensator_rate:.3g} 1/s is too fast for "
+            f"{src}: {got} is too fast for "
             f"the {'control period' if control_period else 'step'} {T:g} s; expected rate * T <= 1, i.e. a rate "
-            f"<= {1.0 / T:.3g} 1/s (or a faster control rate)"
+            f"<= {most} (or a faster control rate)"
         )
     if dt * actuator_rate > 2.0:
         raise StabilityError(
