@@ -626,3 +626,25 @@ def test_seventh_run_findings():
                  'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
                  'sigma = 3.0\nmu = 0.1\nmin = 70.0\nmax = 60.0\n')
     assert "current.horizontal_angle_deg: min: expected min <= mean <= max" in _error(gm)
+
+
+def test_seventh_run_store_findings(tmp_path):
+    """An array named only in .zmetadata had opened as an all-NaN variable (and resumed exit 0); a
+    JSON NaN fill value had been refused as "fill_value = nan, expected nan"."""
+    import json
+
+    from auvtrack.errors import ResultFileError
+    from auvtrack.studies import open_results, run_study
+    from auvtrack.studies.study import parse_study
+
+    from scenario_text import study_head
+
+    text = study_head("gh", 4, 1, 2) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
+                                        '[base.actuators]\ntype = "ideal"\n')
+    run_study(parse_study(text, "st.toml"), tmp_path, scheduler="serial", progress=False)
+    meta_file = tmp_path / "gh.zarr" / ".zmetadata"
+    meta = json.loads(meta_file.read_text())
+    meta["metadata"]["ghost/.zarray"] = meta["metadata"]["V_final/.zarray"]
+    meta_file.write_text(json.dumps(meta))
+    with pytest.raises(ResultFileError, match=r"\.zmetadata names 'ghost/\.zarray', which the store's layout"):
+        open_results(tmp_path / "gh.zarr")

@@ -74,7 +74,7 @@ def _edit(store, file, key, value, sub=None):
     ("settling_time/.zarray", "compressor", None, "array 'settling_time': .zarray: compressor = None"),
     ("V_final/.zarray", "chunks", [1], "array 'V_final': .zarray: chunks = [1], expected [2]"),  # had: resumed
     ("V_final/.zarray", "dtype", "<f4", "array 'V_final': .zarray: dtype = '<f4', expected '<f8'"),
-    ("V_final/.zarray", "fill_value", 0.0, "array 'V_final': .zarray: fill_value = 0.0, expected nan"),
+    ("V_final/.zarray", "fill_value", 0.0, "array 'V_final': .zarray: fill_value = 0.0, expected the string 'NaN'"),
     ("saddles/V_final/.zarray", "shape", [4], "array 'saddles/V_final': .zarray: shape = [4], expected [3]"),
 ])
 def test_damaged_array_metadata_is_refused_naming_the_array(finished, store, file, key, value, says):

@@ -139,8 +139,9 @@ def _check_array(path: Path, where: str, z, v, n: int, chunk: int) -> None:
         ("shape", z.get("shape") == [n, *v.tail], str([n, *v.tail])),
         ("chunks", z.get("chunks") == [chunk, *v.tail], str([chunk, *v.tail])),
         ("dtype", dtype == want_dtype, repr(want_dtype.str)),
-        ("fill_value", _same_fill(z.get("fill_value"), _expected_fill(v)),
-         "null" if _expected_fill(v) is None else repr(_expected_fill(v))),
+        ("fill_value", _same_fill(z.get("fill_value"), _expected_fill(v)),  # zarr's string "NaN", not JSON's NaN
+         "null" if _expected_fill(v) is None else
+         ("the string 'NaN'" if math.isnan(_expected_fill(v)) else repr(_expected_fill(v)))),
         ("compressor", isinstance(z.get("compressor"), dict) and isinstance(z["compressor"].get("id"), str),
          "a codec (every array of the store is compressed)"),
     )
@@ -166,6 +167,12 @@ def check_metadata(path: Path, layout: dict, attrs: dict) -> None:
         diff = sorted(k for k in set(attrs) | set(meta.get(".zattrs") or {})
                       if not isinstance(meta.get(".zattrs"), dict) or attrs.get(k) != meta[".zattrs"].get(k))
         raise _damaged(path, f".zattrs and its copy in .zmetadata differ (attributes {', '.join(diff)})")
+    known = {".zattrs", ".zgroup"} | {f"{g}/{f}" for g in layout if g for f in (".zattrs", ".zgroup")} | {
+        f"{g + '/' if g else ''}{v.name}/{f}" for g, (_, _, variables, _) in layout.items() for v in variables
+        for f in (".zarray", ".zattrs")}
+    ghosts = sorted(k for k in meta if k not in known)
+    if ghosts:  # an array named only in .zmetadata had been opened as an all-NaN variable
+        raise _damaged(path, f".zmetadata names {', '.join(map(repr, ghosts))}, which the store's layout does not hold")
     compressor = None
     for g, (n, chunk, variables, gattrs) in layout.items():
         prefix = f"{g}/" if g else ""
