@@ -848,7 +848,7 @@ class TetherSpec(_Section):
         if reach > TETHER_REACH * size:  # 100 m from a 0.5 m vehicle had ended "diverged" at its first step
             raise ConfigError(
                 f"attachment: {list(self.attachment)} m is {reach:.3g} m from C_G, outside the vehicle "
-                f"({veh.key}: body size {size:.3g} m, the farthest thruster or the cube root of the volume); "
+                f"({veh.key}: body size {size:.3g} m, the farthest thruster or the body length scale); "
                 f"expected a point on the hull, within {TETHER_REACH:g} body sizes ({TETHER_REACH * size:.3g} m)")
         ref_speed, at = _attachment_speed(ctx["trajectory"], np.array(self.attachment, float), ctx["duration"])
         if self.max_speed < ref_speed * (1 - 1e-9):  # 1e-6 m/s on a 0.3 m/s line: bound "VIOLATED" 9e10 times
@@ -874,10 +874,13 @@ class TetherSpec(_Section):
 
 
 def body_size(veh: VehicleParams) -> float:
-    """A vehicle's length scale [m]: its farthest thruster from C_G, or the cube root of its
-    displaced volume when that is larger (a vehicle file gives no hull dimensions)."""
+    """A vehicle's size [m]: its farthest thruster from C_G, or its body length scale
+    (:func:`auvtrack.models.params.body_length_scale`: radius of gyration or the cube root of
+    the volume) when that is larger (a vehicle file gives no hull dimensions)."""
+    from ..models.params import body_length_scale
+
     arms = [math.sqrt(sum(c * c for c in th.position_b)) for th in veh.thrusters]
-    return max(arms + [float(veh.volume) ** (1.0 / 3.0)])
+    return max(arms + [body_length_scale(veh.mass, veh.inertia_cg, veh.volume)])
 
 
 def _attachment_speed(trajectory, r_b: np.ndarray, duration: float, n: int = 101) -> tuple[float, float]:
