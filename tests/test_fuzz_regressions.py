@@ -293,7 +293,7 @@ def test_the_compensators_fastest_rate_is_named_by_its_key(tmp_path, capsys):
     (tmp_path / "s.toml").write_text(text.replace("duration = 60.0", "duration = 0.2"))
     assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
     err = capsys.readouterr().err
-    assert "internal_model.torque.zeta_deg_s: 1.75e+04 1/s is too fast" in err, err
+    assert "internal_model.torque.zeta_deg_s: 1e+06 deg/s is too fast" in err, err
 
 
 def test_a_sinusoids_declared_bound_is_checked_against_its_exact_peak():
