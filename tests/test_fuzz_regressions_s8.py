@@ -22,6 +22,14 @@ TETHER = (BUNDLED / "sheared_current_tether.toml").read_text()
 FLIP = (BUNDLED / "flip.toml").read_text()
 
 
+def _tiny_study(name: str, runs: int, chunk_size: int) -> str:
+    """A station-keeping study of 0.2 s runs with ideal actuation (the store tests' study)."""
+    from scenario_text import study_head
+
+    return study_head(name, runs, 1, chunk_size) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\n'
+                                                    'control_rate_hz = 100.0\n[base.actuators]\ntype = "ideal"\n')
+
+
 def _error(text, exc=AuvtrackError) -> str:
     with pytest.raises(exc) as info:
         build_run(parse_scenario(text, "s.toml", folder=BUNDLED))
@@ -317,10 +325,7 @@ def test_a_chunk_size_changed_in_the_study_file_is_named_there(tmp_path):
     from auvtrack.studies import run_study
     from auvtrack.studies.study import parse_study
 
-    from scenario_text import study_head
-
-    text = study_head("cs", 4, 1, 2) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
-                                        '[base.actuators]\ntype = "ideal"\n')
+    text = _tiny_study("cs", 4, 2)
     run_study(parse_study(text, "st.toml"), tmp_path, scheduler="serial", progress=False)
     changed = parse_study(text.replace("chunk_size = 2", "chunk_size = 1"), "st.toml")
     with pytest.raises(ConfigError, match=r"^study\.chunk_size: 1, but the store"):
@@ -533,10 +538,7 @@ def test_store_and_results_findings_of_the_fifth_run(tmp_path):
     from auvtrack.studies.analysis import summarize
     from auvtrack.studies.study import parse_study
 
-    from scenario_text import study_head
-
-    text = study_head("st", 8, 1, 4) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
-                                        '[base.actuators]\ntype = "ideal"\n')
+    text = _tiny_study("st", 8, 4)
     study = parse_study(text, "st.toml")
     run_study(study, tmp_path, scheduler="serial", progress=False)
     store = tmp_path / "st.zarr"
@@ -637,10 +639,7 @@ def test_seventh_run_store_findings(tmp_path):
     from auvtrack.studies import open_results, run_study
     from auvtrack.studies.study import parse_study
 
-    from scenario_text import study_head
-
-    text = study_head("gh", 4, 1, 2) + ('[base.simulation]\nduration = 0.2\ndt = 0.01\ncontrol_rate_hz = 100.0\n'
-                                        '[base.actuators]\ntype = "ideal"\n')
+    text = _tiny_study("gh", 4, 2)
     run_study(parse_study(text, "st.toml"), tmp_path, scheduler="serial", progress=False)
     meta_file = tmp_path / "gh.zarr" / ".zmetadata"
     meta = json.loads(meta_file.read_text())
