@@ -23,6 +23,13 @@ if sys.argv[2] == "thread":
         time.sleep(0.3)
         (out / "thread").write_text("joined")
     threading.Thread(target=late).start()  # not a daemon: an ordinary exit waits for it
+if sys.argv[2].startswith("signal"):  # a signal while the exit waits for a thread (a sweep's pool)
+    import os, signal
+    def late():
+        time.sleep(1.0)
+        os.kill(os.getpid(), getattr(signal, sys.argv[2][6:]))
+        time.sleep(60)
+    threading.Thread(target=late).start()
 print("x" * 100, end="")  # stays in the pipe's block buffer until an exit flushes it
 from auvtrack.cli import console_main
 console_main(sys.argv[3:])
@@ -52,6 +59,19 @@ def test_a_running_thread_gets_the_ordinary_exit(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "thread").read_text() == "joined"  # os._exit would have killed it
     assert (tmp_path / "atexit").read_text() == "ran"
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_signal_while_the_exit_waits_for_a_thread_ends_it_with_the_commands_code(tmp_path, sig):
+    """main() has restored Python's handlers when the ordinary exit waits for a thread: a
+    SIGTERM had ended the process -15, a SIGINT had raised KeyboardInterrupt in the wait
+    (eighth fuzz run: `auvtrack sweep` leaves thread pools). Now: the command's code, at once."""
+    import time
+
+    t0 = time.monotonic()
+    r = _child(tmp_path, "signal" + sig, "vehicles")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, (r.returncode, r.stderr)
+    assert "bluerov2_heavy" in r.stdout and time.monotonic() - t0 < 40  # not the thread's 60 s
 
 
 def test_the_switch_and_python_m(tmp_path):

@@ -33,6 +33,30 @@ def test_a_swallowed_signal_is_still_reported(monkeypatch, capsys, signum, code,
     assert cli.main(["scenarios"]) == 0  # the next command starts with a clean ledger
 
 
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_swallowed_by_a_ctypes_callback_prints_no_traceback(monkeypatch, signum, code):
+    """llvmlite calls back into Python through ctypes while numba loads: the handler's
+    exception raised there is swallowed and had been printed by ``sys.unraisablehook`` as
+    "Exception ignored on calling ctypes callback function" with a traceback (eighth fuzz
+    run). Other unraisable exceptions still reach the hook."""
+    import ctypes
+    import sys
+
+    printed = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: printed.append(type(u.exc_value).__name__))
+
+    def command(args):
+        ctypes.CFUNCTYPE(None)(lambda: 1 / 0)()  # not a signal's: printed as before
+        ctypes.CFUNCTYPE(None)(lambda: signal.raise_signal(signum))()  # C calls the handler's frame
+        return cli.EXIT_OK
+
+    monkeypatch.setattr(cli, "_cmd_vehicles", command)
+    hook = sys.unraisablehook
+    assert cli.main(["vehicles"]) == code
+    assert printed == ["ZeroDivisionError"]
+    assert sys.unraisablehook is hook  # restored after the command
+
+
 @pytest.mark.parametrize("first, second, code", [(signal.SIGINT, signal.SIGTERM, 130),
                                                  (signal.SIGTERM, signal.SIGINT, 143)])
 def test_the_first_signal_decides_the_exit_code(monkeypatch, first, second, code):

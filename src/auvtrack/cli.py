@@ -589,13 +589,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     armed = arm()  # the arrival order of two signals (the first decides the exit code)
     SIGNALS.reset()
     old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    hook = sys.unraisablehook
+    if main_thread:
+        sys.unraisablehook = _swallowed_signal_hook(hook)
     try:
         return _main(argv)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        sys.unraisablehook = hook
         if armed:
             disarm()
+
+
+def _swallowed_signal_hook(previous):
+    """``sys.unraisablehook`` over a command: the interrupt that a signal handler raised
+    inside a C callback, which swallows it (llvmlite's ctypes callbacks while numba loads),
+    is not printed ("Exception ignored on calling ctypes callback function" and a
+    traceback, eighth fuzz run): the signal is noted (``io.atomic.SIGNALS``) and the
+    command stops at its next :func:`~auvtrack.io.atomic.check_interrupted`. Any other
+    unraisable exception goes to ``previous``."""
+    from .io.atomic import SIGNALS, Terminated
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)) and SIGNALS.first is not None:
+            return
+        previous(unraisable)
+
+    return hook
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -679,17 +700,27 @@ def exit_without_teardown(code: int) -> None:
     the standard streams are flushed; then ``os._exit``. Every file auvtrack writes is
     closed and renamed into place before :func:`main` returns, so nothing is lost. The
     ordinary ``sys.exit`` is used instead when a non-daemon thread is still running (an
-    ordinary exit waits for it), and when ``AUVTRACK_FAST_EXIT=0``.
+    ordinary exit waits for it: a sweep's thread pools), and when ``AUVTRACK_FAST_EXIT=0``;
+    a SIGINT or SIGTERM during that wait ends the process at once, with the command's code.
     """
     others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    on_main = threading.current_thread() is threading.main_thread()
     if others or os.environ.get("AUVTRACK_FAST_EXIT", "1") == "0":
+        if on_main:  # main() has restored Python's handlers: a late SIGTERM had ended it -15, a SIGINT
+            for s in (signal.SIGINT, signal.SIGTERM):  # had raised KeyboardInterrupt in the wait for a thread
+                signal.signal(s, lambda signum, frame: _end_now(code))
         sys.exit(code)
-    if threading.current_thread() is threading.main_thread():  # the work is done: a late signal changes nothing
+    if on_main:  # the work is done: a late signal changes nothing
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, signal.SIG_IGN)
     import atexit
 
     atexit._run_exitfuncs()  # CPython's (and PyPy's) own exit-time call of the handlers
+    _end_now(code)
+
+
+def _end_now(code: int) -> None:
+    """Flush the standard streams and end the process with ``code`` (``os._exit``)."""
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
