@@ -221,6 +221,30 @@ def test_animate_interrupted_leaves_no_temporary_file(tmp_path, exc):
     assert target.read_bytes() == b"old"
 
 
+def test_animate_stops_at_a_noted_signal_whose_exception_was_swallowed(tmp_path):
+    """A SIGTERM whose Terminated a library swallowed during start-up had let animate render
+    every frame (over 30 s) before the CLI reported it (eighth fuzz run): each frame is a
+    safe point (io.atomic.check_interrupted)."""
+    import signal
+
+    from auvtrack.io.atomic import SIGNALS, Terminated
+
+    target = tmp_path / "run.gif"
+    drawn = []
+    SIGNALS.reset()
+    try:
+        def noted(done, total):
+            drawn.append(done)
+            if done == 2:
+                SIGNALS.note(signal.SIGTERM)  # noted, its exception lost
+
+        with pytest.raises(Terminated):
+            animate(_synthetic(), target, fps=10, every=2, progress=noted)
+    finally:
+        SIGNALS.reset()
+    assert drawn == [1, 2] and list(tmp_path.iterdir()) == []
+
+
 def test_animate_rejects_bad_formats_and_options(tmp_path, monkeypatch):
     res = _synthetic()
     with pytest.raises(ConfigError, match=r"\.gif or \.mp4"):

@@ -342,7 +342,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
     ResultFileError
         The output folder does not exist, or the file could not be written.
     """
-    from ..io.atomic import atomic_write, sweep_stale_temp_files
+    from ..io.atomic import atomic_write, check_interrupted, sweep_stale_temp_files
     from ..io.files import as_path
     from ..validation import as_bool
 
@@ -448,6 +448,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
         writer = _writer(fmt, int(fps))
         with writer.saving(fig, rendered, dpi):
             for k in range(len(frames)):
+                check_interrupted()  # a signal whose exception a library swallowed: it had rendered on (eighth fuzz run)
                 draw(k)
                 writer.grab_frame()
                 if callback is not None:
