@@ -164,7 +164,8 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
 
     path = _path(path)
     label = f"results file {str(path)!r}"
-    if variables is not None and (isinstance(variables, (str, bytes)) or not hasattr(variables, "__iter__")):
+    # the iteration protocol is looked up on the type: a class (``dict``) has ``__iter__`` but is not iterable
+    if variables is not None and (isinstance(variables, (str, bytes)) or not hasattr(type(variables), "__iter__")):
         raise ResultFileError(f"{label}: variables: expected a list of result variable names, got {describe(variables)}")
     thin_indices(0, max_points)  # checks max_points before the file is opened
     try:

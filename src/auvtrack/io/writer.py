@@ -339,7 +339,8 @@ def write_pieces(pieces: Iterable, path: str | Path, *, compress: bool | int = F
     as_callback("write_pieces: metadata", metadata, "metadata(piece)")
     from ..sim.result import SimulationResult
 
-    if isinstance(pieces, (SimulationResult, str, bytes, Mapping)) or not hasattr(pieces, "__iter__"):
+    # on the type, as iter() looks it up: the class dict has an __iter__ attribute but is not iterable
+    if isinstance(pieces, (SimulationResult, str, bytes, Mapping)) or not hasattr(type(pieces), "__iter__"):
         raise ArgumentTypeError(f"write_pieces: pieces: expected an iterable of SimulationResult pieces (one "
                                 f"result: [result]), got {describe(pieces)}")
     it = iter(pieces)

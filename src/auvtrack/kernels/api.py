@@ -185,9 +185,10 @@ def pack_initials(initials) -> NDArray[np.float64]:
             X0 = real_array(initials)  # a copy: the caller's array is left alone; not strings
         except TypeError:
             raise ConfigError(f"kernels: initials: expected real numbers, got {describe(initials)}") from None
-    elif isinstance(initials, (str, bytes)) or not hasattr(initials, "__len__"):
-        raise ConfigError(f"kernels: initials: expected an (N, 18) array or a sequence of VehicleState, "
-                          f"got {describe(initials)}")
+    # looked up on the type, as len() and iter() do: the class dict has both attributes but is no sequence
+    elif isinstance(initials, (str, bytes)) or not all(hasattr(type(initials), a) for a in ("__len__", "__iter__")):
+        raise ArgumentTypeError(f"kernels: initials: expected an (N, 18) array or a sequence of VehicleState, "
+                                f"got {describe(initials)}")
     else:
         rows = []
         for i, st in enumerate(initials):  # pack_state's layout, from real numbers only
