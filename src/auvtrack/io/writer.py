@@ -19,12 +19,15 @@ temporary file in the target's folder and renamed over the target only by
 the close and rename; on an error, a signal or :meth:`ResultWriter.abort` the temporary
 file is removed and the target is left as it was. Global attributes (status, message,
 metadata) are written at the close, from the last piece, since a run's status and wall
-time are known only at its end.
+time are known only at its end. A writer dropped without :meth:`~ResultWriter.close` or
+:meth:`~ResultWriter.abort` (garbage-collected, or still open at interpreter exit) is
+aborted by a finalizer: its temporary file is removed.
 """
 
 from __future__ import annotations
 
 import json
+import weakref
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
@@ -94,6 +97,20 @@ def variable_attributes(var) -> dict[str, str]:
     return attrs
 
 
+def _remove_unfinished(file, ds) -> None:
+    """Close the dataset ``ds`` and remove the hidden temporary file of ``file`` (an
+    AtomicFile; either may be None); the target is left as it was. :meth:`ResultWriter.abort`,
+    and the finalizer (``weakref.finalize``, which also runs at interpreter exit) of a
+    writer dropped after its first piece without close or abort."""
+    try:
+        if ds is not None and ds.isopen():
+            ds.close()
+    except Exception:  # already broken: the file is removed anyway
+        pass
+    if file is not None:
+        file.discard()
+
+
 def _label(path: Path) -> str:
     return f"results file {str(path)!r}"
 
@@ -154,6 +171,7 @@ class ResultWriter:
         self.pieces = 0
         self._file = None  # AtomicFile
         self._ds = None  # netCDF4.Dataset
+        self._finalizer: weakref.finalize | None = None  # removes the temporary file of a dropped writer
         self._names: tuple[str, ...] | None = None
         self._t_last: float | None = None
         self._status, self._message, self._metadata = "completed", "", {}
@@ -173,6 +191,7 @@ class ResultWriter:
             self._chunk = min(max(len(first.t), MIN_CHUNK_SAMPLES), MAX_CHUNK_SAMPLES)
         self._file = AtomicFile(self.path)
         ds = self._ds = netCDF4.Dataset(str(self._file.tmp), "w", format="NETCDF4")
+        self._finalizer = weakref.finalize(self, _remove_unfinished, self._file, ds)  # holds no reference to self
         ds.set_auto_maskandscale(False)
         ds.createDimension("time", None)
         for d, size in DIM_SIZES.items():
@@ -287,7 +306,9 @@ class ResultWriter:
 
         try:
             self._ds = None
-            return self._file.commit(finish)
+            path = self._file.commit(finish)
+            self._finalizer.detach()
+            return path
         except Exception as exc:
             self.abort(ds)
             raise ResultFileError(f"{_label(self.path)}: could not be written: {exc}") from exc
@@ -299,14 +320,9 @@ class ResultWriter:
         """Close and remove the temporary file; the target is left as it was."""
         ds = ds if ds is not None else self._ds
         self._ds = None
-        if ds is not None:
-            try:
-                if ds.isopen():
-                    ds.close()
-            except Exception:  # already broken: the file is removed anyway
-                pass
-        if self._file is not None:
-            self._file.discard()
+        _remove_unfinished(self._file, ds)
+        if self._finalizer is not None:
+            self._finalizer.detach()
 
     def __enter__(self) -> "ResultWriter":
         return self
