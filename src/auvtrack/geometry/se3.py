@@ -83,8 +83,9 @@ def se3_matrix(R: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
 
 
 def se3_inverse(R: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Group inverse ``(R^T, -R^T p)``."""
+    """Group inverse ``(R^T, -R^T p)``, new arrays (no output is a view of an input, as in
+    every map here: ``R.T`` had been a writable view of the caller's ``R``)."""
     R = _as_mat(R, "R", finite=True)
     p = _as_vec(p, "p", finite=True)
-    Rt = np.swapaxes(R, -1, -2)
+    Rt = np.swapaxes(R, -1, -2).copy()
     return Rt, -np.einsum("...ij,...j->...i", Rt, p)
