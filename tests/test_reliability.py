@@ -568,7 +568,9 @@ def _kernel_case():
     (lambda k, v, c, tr, s0: k.run_zoh(v, c, tr, s0, 1.0, attitude_tolerance_deg=-1.0), r"attitude_tolerance_deg"),
     (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=2.5), r"decimate: expected an integer >= 1"),
     (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0], 1.0, decimate=True), r"decimate"),
-    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0] * 3, 1e5, decimate=1), r"3 vehicles x 10000001 rows"),
+    # a vehicle has run_zoh's sample cap (1e5 s: 1e7 samples); 3 x 2e6 rows pass it, not the batch's
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0] * 3, 1e5, decimate=1), r"needs 1e\+07 samples"),
+    (lambda k, v, c, tr, s0: k.run_zoh_batch(v, c, tr, [s0] * 3, 2e4, decimate=1), r"3 vehicles x 2000001 rows"),
     (lambda k, v, c, tr, s0: k.simulate_compiled(v, c, tr, s0, 1.0, control_rate=np.array([1.0, 2.0])),
      r"control_rate(_hz)?: expected a positive"),
 ])

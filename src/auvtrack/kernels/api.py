@@ -30,12 +30,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ArgumentTypeError, NotCompiledError, describe
-from ..sim.simulate import _MAX_SAMPLES, check_components
+from ..sim.simulate import _MAX_SAMPLES, _MAX_STEPS, check_components
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
 from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_params, pack_state
 
-__all__ = ["KernelRun", "KernelBatch", "run_zoh", "run_zoh_batch", "loop_timing", "kernel_supports",
+__all__ = ["MAX_BATCH_STEPS", "KernelRun", "KernelBatch", "run_zoh", "run_zoh_batch", "loop_timing", "kernel_supports",
            "simulate_compiled", "run_scenario_compiled", "run_compiled_batch", "simulate_compiled_chunks",
            "run_scenario_compiled_chunks"]
 
@@ -87,10 +87,19 @@ class KernelBatch:
         raise AttributeError(name)
 
 
+MAX_BATCH_STEPS = _MAX_STEPS
+"""Most vehicle-steps (vehicles x integration steps of each) of one batch call
+(:func:`run_zoh_batch`, :func:`~auvtrack.kernels.run_compiled_batch`): one run's own limit
+(``sim.simulate._MAX_STEPS``, ~10 minutes on one core compiled). A batch runs inside numba
+from start to end, where no signal handler (Ctrl-C, an alarm) and no progress callback
+runs, so one call may last no longer than the longest single run; a larger study is split
+into calls (as ``auvtrack study`` does)."""
+
+
 def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = _MAX_SAMPLES):
     """``(period, dt, n_sub, n_periods, rec_every)`` of a compiled run, from ``simulate``'s
-    own check (:func:`~auvtrack.sim.simulate.run_timing`; ``max_samples=None`` for a batch
-    that keeps only summaries). Continuous control is not compiled."""
+    own check (:func:`~auvtrack.sim.simulate.run_timing`, with its sample and step caps;
+    a batch's vehicles each have a single run's limits). Continuous control is not compiled."""
     from ..sim.simulate import run_timing
 
     if control_rate is None:
@@ -98,10 +107,6 @@ def _timing(duration, dt, control_rate, record_dt, *, max_samples: int | None = 
                                "control_rate")
     tm = run_timing(duration, dt, control_rate, record_dt, max_samples=max_samples)
     return tm.period, tm.dt, tm.n_sub, tm.n_periods, tm.rec_every
-
-
-#: a batch keeps no samples unless asked (``decimate``): its rows are capped in :func:`batch_buffers`
-_BATCH_UNCAPPED = None
 
 
 def _tolerances(position_tolerance, attitude_tolerance_deg) -> tuple[float, float]:
@@ -222,15 +227,22 @@ def pack_initials(initials) -> NDArray[np.float64]:
     return np.ascontiguousarray(X0)
 
 
-def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None, width: int):
+def batch_buffers(initials, n_periods: int, rec_every: int, decimate: int | None, width: int, n_sub: int):
     """The packed initial states ``X0`` (N, 18), the record buffer ``(N, rows, width)`` (no
-    rows when ``decimate`` is None), the decimation ``d`` and the summary buffer of a batch."""
+    rows when ``decimate`` is None), the decimation ``d`` and the summary buffer of a batch;
+    at most :data:`MAX_BATCH_STEPS` vehicle-steps (``n_periods * n_sub`` steps a vehicle)
+    in all, else a ParameterError naming the duration and the vehicles."""
+    from ..errors import ParameterError
+
     X0 = pack_initials(initials)
     N = X0.shape[0]
+    if N * n_periods * n_sub > MAX_BATCH_STEPS:  # 1e6 s had run for minutes inside numba, deaf to Ctrl-C
+        raise ParameterError(f"kernels: simulation.duration: {N} vehicles x {n_periods * n_sub} integration steps "
+                             f"each is {N * n_periods * n_sub} vehicle-steps; expected at most {MAX_BATCH_STEPS:.0e} "
+                             "in one batch call (a shorter duration, a larger dt or fewer vehicles a call)")
     if decimate is None:
         return X0, np.empty((N, 0, width)), 1, np.zeros((N, SUMMARY_SIZE))
-    from ..errors import ConfigError, ParameterError
-    from ..sim.simulate import _MAX_STEPS
+    from ..errors import ConfigError
     from ..validation import as_int
 
     try:  # 10**400 overflowed numba's int64 typing; a run has at most _MAX_STEPS samples to thin
@@ -255,15 +267,17 @@ def run_zoh_batch(plant, controller, trajectory, initials, duration: float, *, d
     ``initials``: an array (N, 18) of packed states (:func:`~auvtrack.kernels.packing.pack_state`)
     or a sequence of VehicleState. Settling is judged at every ``record_dt`` as in
     :func:`run_zoh`; with ``decimate = d`` the rows of every ``d``-th record are kept,
-    ``records[i] == run_zoh(... initials[i] ...).records[::d]`` exactly.
+    ``records[i] == run_zoh(... initials[i] ...).records[::d]`` exactly. Each vehicle has
+    :func:`run_zoh`'s size limits, the call at most :data:`MAX_BATCH_STEPS` vehicle-steps.
     """
     from ._loop import run_full_batch
 
     check_components(plant, controller, trajectory, fn="run_zoh_batch")
-    period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt, max_samples=_BATCH_UNCAPPED)
+    # a vehicle has run_zoh's limits (sample and step caps), the call MAX_BATCH_STEPS in all
+    period, dt, n_sub, n_periods, rec_every = _timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, act = _ideal_loop_arrays(plant, controller, trajectory, current,
                                                                            period, n_periods)
-    X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, RECORD_SIZE)
+    X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, RECORD_SIZE, n_sub)
     run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, np.zeros((0, 12)), act, X0, period, dt, n_sub,
                           n_periods, rec_every, d, out, *_tolerances(position_tolerance, attitude_tolerance_deg),
                           summaries)

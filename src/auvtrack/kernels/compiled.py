@@ -536,11 +536,13 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
     (thrusts in the last columns), every ``d``-th recorded row; a batch row is bit for bit
     the row of a single run (``N = 1``). Every vehicle sees the same current path and the
     same noise draws (a fresh sampler of ``noise``, as ``simulate`` per run). No step-size check.
+    Each vehicle has a single run's size limits, the call at most
+    :data:`~auvtrack.kernels.api.MAX_BATCH_STEPS` vehicle-steps.
     """
     from ._loop import run_full_batch
     from .api import KernelBatch, batch_buffers
     from .packing import FULL_FIXED, pack_noise, pack_params
-    from .api import _BATCH_UNCAPPED, _tolerances, loop_timing
+    from .api import _tolerances, loop_timing
     from ..sim.simulate import check_components
 
     check_components(plant, controller, trajectory, None, actuators, fn="run_compiled_batch")
@@ -550,14 +552,14 @@ def run_compiled_batch(plant, controller, trajectory, initials, duration: float,
                               control_rate=control_rate, duration=duration, _packs=packs)
     if not ok:
         raise NotCompiledError(f"kernels: {why}")
-    period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt,
-                                                         max_samples=_BATCH_UNCAPPED)
+    # a vehicle has a single run's limits (sample and step caps), the call MAX_BATCH_STEPS in all
+    period, dt, n_sub, n_periods, rec_every = loop_timing(duration, dt, control_rate, record_dt)
     Pp, Pc, G = pack_params(plant), pack_params(controller.params), packs["controller"]
     Ref, table = reference_arrays(trajectory, period, n_periods)
     act = packs["actuators"]
     E, gm_vel, gm_slope, D = packs["disturbances"]
     nz = pack_noise(noise, n_periods + 1)
-    X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]))
+    X0, out, d, summaries = batch_buffers(initials, n_periods, rec_every, decimate, FULL_FIXED + int(act[0][1]), n_sub)
     run_full_batch(Pp, Pc, G, Ref, table, E, gm_vel, gm_slope, D, nz, act, X0, period, dt, n_sub, n_periods, rec_every,
                           d, out, *_tolerances(position_tolerance, attitude_tolerance_deg), summaries)
     return KernelBatch(summaries, out if decimate is not None else None)
