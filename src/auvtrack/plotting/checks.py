@@ -5,15 +5,20 @@ AttributeError deep inside a drawing call."""
 
 from __future__ import annotations
 
+import numbers
 from typing import Any, Mapping
 
-from ..errors import ConfigError, describe
+from ..errors import ArgumentTypeError, ConfigError, ParameterError, describe
 from ..validation import as_int
 
-__all__ = ["check_result", "check_results", "check_title", "positive_int", "MAX_FPS"]
+__all__ = ["check_result", "check_results", "check_title", "positive_int", "check_dpi", "MAX_FPS", "MAX_DPI"]
 
 #: the largest frame rate of an animation: a GIF frame lasts int(1000 / fps) ms, 0 beyond it
 MAX_FPS = 1000
+
+MAX_DPI = 1000
+"""The finest figure or animation [dots per inch]: a frame of the default 7x6 in at 1000 dpi is
+42 megapixels, a 12x8 in figure 96 (10**400 had overflowed inside matplotlib, 1e5 ran out of memory)."""
 
 
 def check_result(name: str, value: Any):
@@ -50,3 +55,14 @@ def positive_int(name: str, value: Any, *, optional: bool = False) -> int | None
     if optional and value is None:
         return None
     return as_int(name, value, minimum=1)
+
+
+def check_dpi(value: Any) -> int:
+    """``value`` as an int if it is an integer number of dots per inch from 1 to
+    :data:`MAX_DPI` (not a bool): else ArgumentTypeError (not an integer) or ParameterError
+    (out of range) naming ``dpi``, before anything is drawn or written."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ArgumentTypeError(f"dpi: expected an integer number of dots per inch, got {describe(value)}")
+    if not 1 <= value <= MAX_DPI:
+        raise ParameterError(f"dpi: expected 1 to {MAX_DPI} dots per inch, got {describe(value)}")
+    return int(value)

@@ -270,7 +270,9 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     :mod:`auvtrack.io.atomic`) and close the figure. The format is the path's suffix
     (it must have one of the canvas's formats, as the CLI requires: :class:`ConfigError`
     otherwise); a path that cannot be written (a folder, a FIFO, a missing folder, not a
-    str or path) raises :class:`ResultFileError` naming the figure. Returns ``path``."""
+    str or path) raises :class:`ResultFileError` naming the figure; ``dpi`` is an integer from 1
+    to :data:`~auvtrack.plotting.checks.MAX_DPI` (ArgumentTypeError / ParameterError naming
+    it, before anything is written). Returns ``path``."""
     import sys
 
     from ..io.atomic import atomic_write
@@ -279,9 +281,9 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     if not (hasattr(fig, "savefig") and hasattr(fig, "canvas")):  # before the finally: close(None) closes
         raise ConfigError(f"fig: expected a matplotlib Figure, got {describe(fig)}")  # the current figure
     try:
-        from ..validation import as_int
+        from .checks import check_dpi
 
-        as_int("dpi", dpi, minimum=1)
+        dpi = check_dpi(dpi)  # 10**400 had been a ResultFileError "could not be written: int too large"
         path = check_output_path(path, "figure", dict(fig.canvas.get_supported_filetypes()))
         fmt = path.suffix.lower().lstrip(".")
         try:

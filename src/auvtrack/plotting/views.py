@@ -21,11 +21,8 @@ from typing import Callable, Mapping
 import numpy as np
 
 from ..errors import ArgumentTypeError, ConfigError, ResultFileError, describe
-from .checks import MAX_FPS, check_result, check_results, check_title, positive_int
+from .checks import MAX_DPI, MAX_FPS, check_dpi, check_result, check_results, check_title, positive_int  # noqa: F401
 from .figures import _finite, _pyplot
-
-#: the finest animation [dots per inch]: a frame of the default 7x6 in at 1000 dpi is 42 megapixels
-MAX_DPI = 1000
 
 __all__ = ["path_3d_figure", "overlay_figure", "VIEW_VARIABLES", "animate", "animation_formats", "default_animation_suffix",
            "FRAME_COLOURS"]
@@ -355,8 +352,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
         as_bool("progress", progress)
     check_title(title)
     positive_int("max_frames", max_frames)
-    if positive_int("dpi", dpi) > MAX_DPI:  # 10**400 had overflowed inside matplotlib, 1e5 ran out of memory
-        raise ConfigError(f"dpi: expected at most {MAX_DPI} dots per inch, got {describe(dpi)}")
+    check_dpi(dpi)
     fmt = path.suffix.lower().lstrip(".")
     formats = animation_formats()
     if fmt not in ("gif", "mp4"):
