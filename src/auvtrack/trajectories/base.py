@@ -22,11 +22,22 @@ from ..errors import ConfigError, ParameterError, describe
 from ..geometry.so3 import _has_bool
 from ..validation import as_series, real_array
 
-__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "real_values", "MAX_TIME"]
+__all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "real_values", "check_limit",
+           "MAX_TIME", "MAX_RATE", "MAX_COORDINATE"]
 
 MAX_TIME = 1e12
 """Largest accepted ``|t|`` [s] (~31 700 years): beyond it ``omega t`` keeps no digit of an
 angle below 2 pi, and ``t = 1e300`` overflows the closed forms (exp of a constant twist)."""
+MAX_RATE = 1e6
+"""Largest accepted rate of a reference, far beyond any vehicle: angular rates [rad/s],
+angular frequencies ``2 pi f`` [rad/s], speeds [m/s] and accelerations [m/s^2, rad/s^2]
+(a mission's limits, a flip's peak rate). With it and :data:`MAX_COORDINATE` every
+derivative up to the third (``r w^3 <= 1e25``) and the phase ``w t`` over ``|t| <=
+MAX_TIME`` (1e18) stay finite; 1e308 had overflowed the samples."""
+MAX_COORDINATE = 1e7
+"""Largest accepted ``|coordinate|`` of a reference [m] (a waypoint, a centre, a survey's
+extent) and radius / amplitude / offset [m or rad]: with :data:`MAX_RATE` it keeps every
+product of the closed forms finite."""
 
 
 class ReferenceSample(NamedTuple):
@@ -82,6 +93,19 @@ def real_values(name: str, value: object, what: str) -> NDArray[np.float64]:
         return real_array(value)
     except (TypeError, ValueError):
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(value)}") from None
+
+
+def check_limit(name: str, value, limit: float, unit: str, why: str = "") -> None:
+    """Nothing if ``|value|`` (a number, or the largest ``|component|`` of an array) is at
+    most ``limit``; otherwise ParameterError ``"<name>: expected a magnitude of at most
+    <limit> <unit><why>, got <value>"`` (the constructors' check against :data:`MAX_RATE`
+    and :data:`MAX_COORDINATE`). ``value`` is already finite."""
+    if value is None:
+        return
+    magnitude = float(np.max(np.abs(value))) if isinstance(value, np.ndarray) else abs(value)
+    if not magnitude <= limit:
+        shown = value.tolist() if isinstance(value, np.ndarray) else value
+        raise ParameterError(f"{name}: expected a magnitude of at most {limit:g} {unit}{why}, got {describe(shown)}")
 
 
 def _owner(traj: object) -> str:

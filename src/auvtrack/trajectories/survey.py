@@ -19,7 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 from ..validation import as_float, as_vector
-from .waypoints import MAX_COORDINATE, MAX_WAYPOINTS, WaypointMission
+from .base import MAX_COORDINATE
+from .waypoints import MAX_WAYPOINTS, WaypointMission
 
 __all__ = ["lawnmower_waypoints", "survey"]
 

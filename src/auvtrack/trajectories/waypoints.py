@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
-from .base import ReferenceSample, Trajectory, real_values
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, real_values
 
 __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
@@ -70,13 +70,12 @@ __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "Feasibility
 HEADINGS = ("path", "fixed", "towards", "waypoints")
 MAX_WAYPOINTS = 10_000
 """Most waypoints a mission takes (a survey's line count is checked against it)."""
-MAX_COORDINATE = 1e7
-"""Largest |coordinate| of a waypoint [m] (and of a survey's extent): keeps every product finite."""
 MIN_SPEED = 1e-6
-MAX_RATE = 1e6
-"""Largest accepted max_speed [m/s], max_acceleration / max_lateral_acceleration [m/s^2]
-and max_yaw_rate [rad/s] (limits far beyond any vehicle; 1e308 overflowed the timing)."""
-"""Smallest speed limit [m/s]; below it the mission's duration is not representable in practice."""
+"""Smallest speed limit [m/s] (and acceleration [m/s^2], lateral-acceleration [m/s^2],
+yaw-rate [rad/s] limit); below it the mission's duration is not representable in practice
+(5e-324 rad/s had made it infinite). The limits are at most :data:`~.base.MAX_RATE`, the
+waypoints within :data:`~.base.MAX_COORDINATE`; the duration at most
+:data:`~.base.MAX_TIME`."""
 MAX_FEASIBILITY_SAMPLES = 100_000
 """Most time samples :meth:`WaypointMission.feasibility` takes (dt >= duration / this)."""
 MAX_TURN_DEG = 170.0
@@ -330,13 +329,15 @@ class WaypointMission(Trajectory):
         amax = as_float("max_acceleration", self.max_acceleration, positive=True)
         tol = as_float("tolerance", self.tolerance, positive=True)
         radius = None if self.turn_radius is None else as_float("turn_radius", self.turn_radius, positive=True)
-        for name, value, floor, unit in (("max_acceleration", amax, MIN_SPEED, "m/s^2"), ("tolerance", tol, 1e-6, "m"),
-                                         ("turn_radius", radius, 1e-6, "m")):
-            if value is not None and value < floor:
-                raise ConfigError(f"{name}: expected at least {floor:g} {unit}, got {value!r}")
         alat = amax if self.max_lateral_acceleration is None else as_float(
             "max_lateral_acceleration", self.max_lateral_acceleration, positive=True)
         wmax = None if self.max_yaw_rate is None else as_float("max_yaw_rate", self.max_yaw_rate, positive=True)
+        for name, value, floor, unit in (("max_acceleration", amax, MIN_SPEED, "m/s^2"), ("tolerance", tol, 1e-6, "m"),
+                                         ("turn_radius", radius, 1e-6, "m"),
+                                         ("max_lateral_acceleration", alat, MIN_SPEED, "m/s^2"),
+                                         ("max_yaw_rate", wmax, MIN_SPEED, "rad/s")):
+            if value is not None and value < floor:
+                raise ConfigError(f"{name}: expected at least {floor:g} {unit}, got {value!r}")
         for name, value, ceiling, unit in (("max_speed", vmax, MAX_RATE, "m/s"), ("max_acceleration", amax, MAX_RATE, "m/s^2"),
                                            ("max_lateral_acceleration", alat, MAX_RATE, "m/s^2"),
                                            ("max_yaw_rate", wmax, MAX_RATE, "rad/s"), ("tolerance", tol, MAX_COORDINATE, "m"),
@@ -481,6 +482,12 @@ class WaypointMission(Trajectory):
                 timing.append(_Timing(t, T, s0, v0, v1 - v0))
                 t += T
                 s0 += dist
+        if not t <= MAX_TIME:  # each limit has its floor, yet a long path at the slowest ones takes longer
+            raise ConfigError(
+                f"max_speed: the mission's {s:.6g} m take {t:.6g} s within these limits (max_speed = {vmax!r} m/s, "
+                f"max_acceleration = {amax!r} m/s^2, max_lateral_acceleration = {alat!r} m/s^2, max_yaw_rate = "
+                f"{wmax!r} rad/s, speeds); expected a mission of at most {MAX_TIME:g} s: raise the limits or "
+                f"shorten the path")
         set_field(self, "_timing", timing)
         set_field(self, "_t_starts", [tm.t0 for tm in timing])
         set_field(self, "_t_end", t)
