@@ -18,11 +18,19 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ParameterError
 from ..geometry import cross, exp_so3
 from ..validation import as_float, as_rotation, as_vector, set_field
-from .base import ReferenceSample, Trajectory, check_sample_time
+from .base import MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, check_sample_time
 
 __all__ = ["AttitudeFlip", "septic_profile"]
+
+_DS_PEAK = 35.0 / 16.0
+"""Peak of ds/dtau = 140 tau^3 (1 - tau)^3, at tau = 1/2: the flip's peak rate is
+``_DS_PEAK |theta_final| / duration``."""
+_DDS_PEAK = 84.0 * math.sqrt(5.0) / 25.0
+"""Peak of |d2s/dtau2| = 420 tau^2 (1 - tau)^2 |1 - 2 tau|, at tau = (5 -+ sqrt 5) / 10
+(7.513): the flip's peak angular acceleration is ``_DDS_PEAK |theta_final| / duration^2``."""
 
 
 def septic_profile(tau: float) -> tuple[float, float, float]:
@@ -55,9 +63,11 @@ class AttitudeFlip(Trajectory):
     axis : array_like, shape (3,)
         Rotation axis in the body (reference) frame; normalised here, must be non-zero.
     duration : float
-        T [s], positive.
+        T [s], at least ``1 / MAX_RATE`` (1e-6 s).
     theta_final : float, optional
-        Total rotation angle [rad]; default pi (a 180-degree flip).
+        Total rotation angle [rad]; default pi (a 180-degree flip). The peak rate
+        ``35/16 |theta_final| / T`` and peak angular acceleration ``7.513 |theta_final| / T^2``
+        are at most :data:`~auvtrack.trajectories.base.MAX_RATE` (1e6).
     t_start : float, optional
         Start of the manoeuvre [s] (default 0); the attitude is R0 before it and
         ``R0 exp(theta_final hat(axis))`` after ``t_start + duration``.
@@ -94,6 +104,26 @@ class AttitudeFlip(Trajectory):
         set_field(self, "theta_final", as_float("theta_final", self.theta_final))
         set_field(self, "t_start", as_float("t_start", self.t_start))
         set_field(self, "velocity_n", as_vector("velocity_n", self.velocity_n))
+        self._check_rates()
+
+    def _check_rates(self) -> None:
+        """Every rate of the reference at most MAX_RATE (5e-324 s had divided by zero in
+        sample, theta_final = 1e308 rad spun at inf rad/s): the time scale 1 / duration,
+        the peak rate and the peak angular acceleration of the profile, the velocity."""
+        T, th = self.duration, abs(self.theta_final)
+        check_limit("duration", T, MAX_TIME, "s")
+        check_limit("t_start", self.t_start, MAX_TIME, "s")
+        if not 1.0 / T <= MAX_RATE:
+            raise ParameterError(f"duration: expected at least {1.0 / MAX_RATE:g} s (a time scale 1 / duration of at "
+                                 f"most MAX_RATE = {MAX_RATE:g} 1/s), got {T!r}")
+        for what, peak, unit in (("rate", _DS_PEAK * th / T, "rad/s"),
+                                 ("angular acceleration", _DDS_PEAK * th / T / T, "rad/s^2")):
+            if not peak <= MAX_RATE:
+                raise ParameterError(
+                    f"theta_final: a rotation of {self.theta_final!r} rad in duration = {T!r} s peaks at a {what} of "
+                    f"{peak:.6g} {unit}; expected at most MAX_RATE = {MAX_RATE:g} {unit} (a smaller theta_final or "
+                    f"a longer duration)")
+        check_limit("velocity_n", self.velocity_n, MAX_RATE, "m/s")
 
     def angle(self, t: float) -> tuple[float, float, float]:
         """``(theta, theta', theta'')`` at ``t`` [rad, rad/s, rad/s^2]."""
