@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ParameterError
 from ..geometry import exp_se3, rot_z
 from ..validation import as_bool, as_float, as_rotation, as_vector, set_field
-from .base import ReferenceSample, Trajectory
+from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit
 
 __all__ = ["ConstantTwist"]
 
@@ -67,6 +67,8 @@ class ConstantTwist(Trajectory):
         set_field(self, "R0_nr", as_rotation("R0_nr", self.R0_nr))
         set_field(self, "nu_r0", as_vector("nu_r0", self.nu_r0))
         set_field(self, "omega_r", as_vector("omega_r", self.omega_r))
+        check_limit("nu_r0", self.nu_r0, MAX_RATE, "m/s")  # 1e200 had made exp_se3(t zeta_r) NaN
+        check_limit("omega_r", self.omega_r, MAX_RATE, "rad/s")
 
     # -- convenience constructors ---------------------------------------------------
     @classmethod
@@ -76,6 +78,7 @@ class ConstantTwist(Trajectory):
         ``nu_r0 = (speed, 0, 0)``, ``omega_r = 0``: ``p_n(t) = p0_n + t speed R0_nr e1``.
         """
         v = as_float("speed", speed)
+        check_limit("speed", v, MAX_RATE, "m/s")
         return cls(p0_n, R0_nr, (v, 0.0, 0.0), (0.0, 0.0, 0.0))
 
     @classmethod
@@ -109,9 +112,13 @@ class ConstantTwist(Trajectory):
         w = as_float("climb_rate", climb_rate)
         psi = as_float("heading", heading)
         sign = 1.0 if as_bool("clockwise", clockwise) else -1.0
-        if not np.isfinite(v / r):  # a subnormal radius: name the arguments, not the derived omega_r
-            raise ParameterError(f"radius, speed: expected a yaw rate speed / radius that is a finite number, "
-                                 f"got speed = {v!r} m/s over radius = {r!r} m")
+        check_limit("center_n", c, MAX_COORDINATE, "m")
+        check_limit("radius", r, MAX_COORDINATE, "m")
+        check_limit("speed", v, MAX_RATE, "m/s")
+        check_limit("climb_rate", w, MAX_RATE, "m/s")
+        if not abs(v / r) <= MAX_RATE:  # a subnormal radius: name the arguments, not the derived omega_r
+            raise ParameterError(f"radius, speed: expected a yaw rate speed / radius of at most MAX_RATE = "
+                                 f"{MAX_RATE:g} rad/s, got speed = {v!r} m/s over radius = {r!r} m")
         R0 = rot_z(psi)
         # centre of curvature on the starboard (+y) side for a right turn
         p0 = c - sign * r * R0[:, 1]

@@ -35,10 +35,10 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, InputFileError, describe
+from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix, is_rotation, project_so3, rotation_angle
 from ..validation import as_float, as_text, check_time, readonly, set_field
-from .base import ReferenceSample, Trajectory, real_values
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, real_values
 
 __all__ = ["CsvTrajectory", "CSV_COLUMNS", "SparseTrackWarning", "INTERPOLATIONS"]
 
@@ -128,6 +128,14 @@ class CsvTrajectory(Trajectory):
                 f"t: expected strictly increasing times, got t[{i}]={float(t[i])!r} "
                 f"after t[{i - 1}]={float(t[i - 1])!r}"
             )
+        check_limit("t", t, MAX_TIME, "s")
+        gaps = np.diff(t)
+        # knots 1e-300 s apart had overflowed the spline (a bare ValueError); 1e-9: rounding of t[i] - t[i-1]
+        if not gaps.min() >= (1.0 - 1e-9) / MAX_RATE:
+            i = int(np.argmin(gaps)) + 1
+            raise ParameterError(
+                f"t: expected knots at least {1.0 / MAX_RATE:g} s apart (a time scale of at most MAX_RATE = "
+                f"{MAX_RATE:g} 1/s), got t[{i}]={float(t[i])!r} after t[{i - 1}]={float(t[i - 1])!r}")
         n = t.size
         p = real_values("p_n", self.p_n, "positions [m]")
         if p.shape != (n, 3):
@@ -135,6 +143,7 @@ class CsvTrajectory(Trajectory):
         if not np.all(np.isfinite(p)):
             row = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
             raise ConfigError(f"p_n: expected finite positions, got {describe(p[row].tolist())} at row {row}")
+        check_limit("p_n", p, MAX_COORDINATE, "m")  # with the knot spacing: finite spline derivatives
         R = real_values("R_nr", self.R_nr, "rotation matrices")
         if R.shape != (n, 3, 3):
             raise DimensionError(f"R_nr: expected shape ({n}, 3, 3) to match t, got {R.shape}")

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix
 from ..validation import as_bool, as_float, as_vector, set_field
-from .base import ReferenceSample, Trajectory, check_sample_time
+from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit, check_sample_time
 
 __all__ = [
     "PositionCurve",
@@ -50,6 +50,29 @@ __all__ = [
 
 MAX_PITCH = math.radians(80.0)
 """Largest allowed |pitch| excursion [rad] (80 degrees), well away from gimbal lock."""
+
+def _check_lengths(**values: object) -> None:
+    """Each keyword (a radius, amplitude, centre [m]) at most MAX_COORDINATE in magnitude."""
+    for name, value in values.items():
+        check_limit(name, value, MAX_COORDINATE, "m")
+
+
+def _check_rates(**values: tuple[float, str]) -> None:
+    """Each keyword's ``(value, unit)`` (an angular rate, a speed) at most MAX_RATE in
+    magnitude: with :func:`_check_lengths`, ``r w^3`` and ``w t`` stay finite."""
+    for name, (value, unit) in values.items():
+        check_limit(name, value, MAX_RATE, unit)
+
+
+def _check_angle_profile(prefix: str, amplitude: float, frequency: float, offset: float, rate: float) -> None:
+    """A Sinusoid's (or a factory's ``roll_`` / ``pitch_``) amplitude and offset at most
+    MAX_COORDINATE rad, rate and angular frequency ``2 pi frequency`` at most MAX_RATE
+    (frequency 1e308 Hz had overflowed ``om**2`` in evaluate)."""
+    check_limit(f"{prefix}amplitude", amplitude, MAX_COORDINATE, "rad")
+    check_limit(f"{prefix}offset", offset, MAX_COORDINATE, "rad")
+    check_limit(f"{prefix}rate", rate, MAX_RATE, "rad/s")
+    check_limit(f"{prefix}frequency", frequency, MAX_RATE / (2.0 * math.pi), "Hz", " (2 pi frequency <= MAX_RATE)")
+
 
 Derivs = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
@@ -89,7 +112,8 @@ class Helix(PositionCurve):
     radius : float
         Radius r [m], positive.
     angular_rate : float
-        w [rad/s], non-zero; positive runs clockwise seen from above (north -> east).
+        w [rad/s], non-zero, ``|w| <= MAX_RATE`` (1e6; lengths at most MAX_COORDINATE,
+        1e7 m, :mod:`auvtrack.trajectories.base`); positive runs clockwise seen from above.
         The horizontal speed is ``|w| r``.
     climb_rate : float, optional
         Rate of change of depth z [m/s]; NED, so a positive value descends. Default 0.
@@ -125,6 +149,8 @@ class Helix(PositionCurve):
         set_field(self, "center", as_vector("center", self.center, 2))
         set_field(self, "z0", as_float("z0", self.z0))
         set_field(self, "phase", as_float("phase", self.phase))
+        _check_lengths(radius=self.radius, center=self.center, z0=self.z0)
+        _check_rates(angular_rate=(self.angular_rate, "rad/s"), climb_rate=(self.climb_rate, "m/s"))
 
     def derivatives(self, t: float) -> Derivs:
         r, w = self.radius, self.angular_rate
@@ -182,6 +208,9 @@ class FigureEight(PositionCurve):
         set_field(self, "angular_rate", as_float("angular_rate", self.angular_rate, nonzero=True))
         set_field(self, "center", as_vector("center", self.center, 3))
         set_field(self, "depth_amplitude", as_float("depth_amplitude", self.depth_amplitude))
+        _check_lengths(amplitude_x=self.amplitude_x, amplitude_y=self.amplitude_y, center=self.center,
+                       depth_amplitude=self.depth_amplitude)
+        _check_rates(angular_rate=(self.angular_rate, "rad/s"))
 
     def derivatives(self, t: float) -> Derivs:
         A, B, D, w = self.amplitude_x, 0.5 * self.amplitude_y, self.depth_amplitude, self.angular_rate
@@ -203,7 +232,8 @@ class Sinusoid:
     amplitude : float, optional
         [rad]. Default 0.
     frequency : float, optional
-        [Hz] (cycles per second), non-negative. Default 0.
+        [Hz] (cycles per second), non-negative, ``2 pi frequency <= MAX_RATE`` (1e6 rad/s;
+        ``|rate|`` too, ``|amplitude|`` and ``|offset|`` at most MAX_COORDINATE). Default 0.
     phase : float, optional
         [rad]. Default 0.
     offset : float, optional
@@ -230,6 +260,7 @@ class Sinusoid:
         set_field(self, "phase", as_float("phase", self.phase))
         set_field(self, "offset", as_float("offset", self.offset))
         set_field(self, "rate", as_float("rate", self.rate))
+        _check_angle_profile("", self.amplitude, self.frequency, self.offset, self.rate)
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """Angle [rad], rate [rad/s] and acceleration [rad/s^2] at ``t`` [s]."""
@@ -441,10 +472,13 @@ def helix_with_attitude(
     """
     V = as_float("speed", speed, positive=True)
     r = as_float("radius", radius, positive=True)
+    check_limit("speed", V, MAX_RATE, "m/s")
+    check_limit("radius", r, MAX_COORDINATE, "m")
     w = V / r if as_bool("clockwise", clockwise) else -V / r
-    if not (0.0 < abs(w) < math.inf):  # the rate V/r under- or overflows (5e-324 m/s, or m)
+    if not (0.0 < abs(w) <= MAX_RATE):  # the rate V/r under- or overflows (5e-324 m/s, or m)
         raise ParameterError(f"speed / radius: {V!r} m/s on a radius of {r!r} m gives an angular rate V/r = "
-                             f"{abs(w)!r} rad/s; expected a positive finite rate (speed and radius of similar scale)")
+                             f"{abs(w)!r} rad/s; expected a positive rate of at most MAX_RATE = {MAX_RATE:g} rad/s "
+                             f"(speed and radius of similar scale)")
     curve = Helix(r, w, climb_rate, center, z0)
     return _tangent_yaw_with_oscillations(curve, roll_amplitude, roll_frequency, pitch_amplitude,
                                           pitch_frequency, yaw_offset)
@@ -459,6 +493,9 @@ def _tangent_yaw_with_oscillations(curve: PositionCurve, roll_amplitude: float, 
     pitch_amplitude = as_float("pitch_amplitude", pitch_amplitude)
     roll_frequency = as_float("roll_frequency", roll_frequency, nonnegative=True)
     pitch_frequency = as_float("pitch_frequency", pitch_frequency, nonnegative=True)
+    for prefix, amplitude, frequency in (("roll_", roll_amplitude, roll_frequency),
+                                         ("pitch_", pitch_amplitude, pitch_frequency)):
+        _check_angle_profile(prefix, amplitude, frequency, 0.0, 0.0)
     return CurveTrajectory(
         curve,
         roll=Sinusoid(amplitude=roll_amplitude, frequency=roll_frequency),
