@@ -168,9 +168,13 @@ def as_vector(name: str, value: Any, size: int = 3, *, unit: bool = False) -> ND
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name}: expected {size} finite numbers, got {describe(arr.tolist())}")
     if unit:
-        n = float(np.linalg.norm(arr))
+        with np.errstate(over="ignore"):
+            n = float(np.linalg.norm(arr))
         if n < 1e-12:
             raise ParameterError(f"{name}: expected a non-zero direction vector, got {describe(arr.tolist())}")
+        if n == math.inf:  # a finite vector whose norm overflows ([1e308, 1e308, 0] had become a zero axis)
+            arr = arr / float(np.max(np.abs(arr)))
+            n = float(np.linalg.norm(arr))
         arr = arr / n
     return readonly(arr)
 
