@@ -116,7 +116,7 @@ def test_a_transient_outside_the_bound_is_refused_unless_a_margin_is_set():
     ("diameter = 7.6e-9", "disturbance[0].diameter: Input should be greater than or equal to 0.0001"),
     ("length = 3e-5", "disturbance[0].length: Input should be greater than or equal to 0.1"),
     ("length = 30000.0\ndiameter = 0.05\nattachment = [0.5, 0.0, 0.0]",
-     "disturbance[0].attachment: the tether's drag at max_speed = 1 m/s damps the rotation at 1.26e+06 1/s"),
+     "disturbance[0].attachment: the tether's drag at max_speed = 1 m/s damps the rotation at 1.23e+06 1/s"),
     ("length = 90000.0\ndiameter = 0.9\nattachment = [0.0, 0.0, 0.0]", "disturbance[0].length: the tether's drag at max_speed = 1 m/s damps the "
                                          "motion at"),
 ])

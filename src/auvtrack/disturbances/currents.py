@@ -66,7 +66,26 @@ def _g(x: float) -> str:
 
 
 def _norm3(v: NDArray[np.float64]) -> float:
-    return math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
+    """``|v|`` of a 3-vector as a float, ``inf`` only when ``|v|`` itself overflows.
+
+    The sum of squares (bit-identical to the earlier results) when it is a normal finite
+    number; ``math.hypot`` (which scales, so neither overflows nor underflows) otherwise:
+    ``float ** 2`` had raised a bare OverflowError for a component of 1e200."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    s = x * x + y * y + z * z  # products do not raise: an overflow is inf
+    if 1e-290 < s < math.inf:
+        return math.sqrt(s)
+    return math.hypot(x, y, z)
+
+
+def _magnitude(name: str, v: NDArray[np.float64]) -> float:
+    """``|v|`` for a declared bound (e.g. ``max_speed``); ParameterError naming ``name``
+    when it overflows (each component finite, ``[1e308, 1e308, 0]`` is not)."""
+    n = _norm3(v)
+    if not math.isfinite(n):
+        raise ParameterError(f"{name}: expected a vector of finite length, got {describe(v.tolist())} "
+                             f"(its length overflows)")
+    return n
 
 
 # ---------------------------------------------------------------------------------
@@ -105,7 +124,7 @@ class ConstantCurrent:
         v = as_vector("ConstantCurrent.v_c_n (current.velocity_n)", self.v_c_n)  # argument and scenario key
         object.__setattr__(self, "v_c_n", v)
         if self.max_speed is None:
-            object.__setattr__(self, "max_speed", _norm3(v))
+            object.__setattr__(self, "max_speed", _magnitude("ConstantCurrent.v_c_n (current.velocity_n)", v))
         else:
             object.__setattr__(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))

@@ -28,9 +28,10 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross
+from ..models.params import RHO_RANGE
 from ..validation import as_float, as_vector, readonly, shaped_array
 from .base import check_call_time
-from .currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent, _g, _norm3, _ratio
+from .currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent, _g, _magnitude, _norm3, _ratio
 
 __all__ = [
     "ConstantWrench",
@@ -42,6 +43,24 @@ __all__ = [
 ]
 
 _ZERO3 = (0.0, 0.0, 0.0)
+
+#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
+#: (the scenario's ``tether`` keys use the same ranges)
+TETHER_DIAMETER = (1e-4, 1.0)
+TETHER_LENGTH = (0.1, 1e5)
+#: drag coefficients C_d [-] of a tether, a cylinder in cross-flow: about 1.2 below the drag
+#: crisis (Re ~ 1e3-2e5, a 8 mm tether at 0.1-10 m/s), 0.3 past it and down to ~0.1 for a faired
+#: cable; up to ~10 in creeping flow (Re ~ 1, a 0.1 mm fibre at 1 cm/s). Outside, no tether:
+#: 1e-6 had been accepted as a drag that changes nothing
+TETHER_DRAG_COEFFICIENT = (0.1, 10.0)
+
+
+def _in_range(name: str, value: float, bounds: tuple[float, float], unit: str) -> float:
+    """``value`` when in ``[bounds[0], bounds[1]]``; ParameterError naming ``name`` otherwise."""
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        raise ParameterError(f"{name}: expected {lo:g} to {hi:g} {unit}, got {value!r}")
+    return value
 
 
 def _set_bounds(obj: Any, force_max: float, torque_max: float) -> None:
@@ -107,7 +126,8 @@ class ConstantWrench(_Bounded):
     def __post_init__(self) -> None:
         object.__setattr__(self, "force_b", as_vector("disturbance.force_b", self.force_b))
         object.__setattr__(self, "torque_b", as_vector("disturbance.torque_b", self.torque_b))
-        _set_bounds(self, _norm3(self.force_b), _norm3(self.torque_b))
+        _set_bounds(self, _magnitude("disturbance.force_b", self.force_b),
+                    _magnitude("disturbance.torque_b", self.torque_b))
 
     def __call__(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None):
         check_call_time(self, t)
@@ -148,7 +168,8 @@ class ConstantWorldForce(_Bounded):
     def __post_init__(self) -> None:
         object.__setattr__(self, "force_n", as_vector("disturbance.force_n", self.force_n))
         object.__setattr__(self, "torque_b", as_vector("disturbance.torque_b", self.torque_b))
-        _set_bounds(self, _norm3(self.force_n), _norm3(self.torque_b))
+        _set_bounds(self, _magnitude("disturbance.force_n", self.force_n),
+                    _magnitude("disturbance.torque_b", self.torque_b))
 
     def __call__(self, t, p_n, R_nb, nu_b=None, omega_b=None):
         check_call_time(self, t)
@@ -284,7 +305,14 @@ class SinusoidWrench(_Bounded):
         set_(self, "frequency", as_float("disturbance.frequency", self.frequency, nonnegative=True))
         set_(self, "phase", as_float("disturbance.phase", self.phase))
         bf, af, bt, at = self.bias_force, self.force_amplitude, self.bias_torque, self.torque_amplitude
-        _set_bounds(self, max(_norm3(bf + af), _norm3(bf - af)), max(_norm3(bt + at), _norm3(bt - at)))
+        with np.errstate(over="ignore"):  # bias + amplitude may overflow: refused by name below
+            peaks = [max(_norm3(b + a), _norm3(b - a)) for b, a in ((bf, af), (bt, at))]
+        for peak, b, a in zip(peaks, ("bias_force", "bias_torque"), ("force_amplitude", "torque_amplitude")):
+            if not math.isfinite(peak):
+                raise ParameterError(f"disturbance.{a}: expected a wrench of finite size, got {a} = "
+                                     f"{describe(getattr(self, a).tolist())} with {b} = "
+                                     f"{describe(getattr(self, b).tolist())} (|{b} +- {a}| overflows)")
+        _set_bounds(self, *peaks)
 
     def __call__(self, t, p_n=None, R_nb=None, nu_b=None, omega_b=None):
         s = math.sin(2.0 * math.pi * self.frequency * check_call_time(self, t) + self.phase)
@@ -306,13 +334,14 @@ class TetherDrag:
     attachment_b : array_like, shape (3,)
         C_G -> attachment point in the body frame [m].
     diameter : float
-        Tether diameter ``d`` [m], ``> 0``.
+        Tether diameter ``d`` [m], in :data:`TETHER_DIAMETER`.
     length : float
-        Paid-out length ``L`` [m], ``> 0``.
+        Paid-out length ``L`` [m], in :data:`TETHER_LENGTH`.
     drag_coefficient : float, optional
-        ``C_d`` of a cylinder in cross flow [-], ``> 0``, default 1.2.
+        ``C_d`` of a cylinder in cross flow [-], in :data:`TETHER_DRAG_COEFFICIENT`, default 1.2.
     rho : float, optional
-        Water density [kg/m^3], default 1025.
+        Water density [kg/m^3], in :data:`auvtrack.models.params.RHO_RANGE`, default 1025
+        (a scenario passes its vehicle's ``rho``).
     max_speed : float (keyword only)
         Speed [m/s] of the attachment point used for the declared bound
         ``|F| <= 0.5 rho C_d d L max_speed^2``, ``|tau| <= |attachment_b| * that``.
@@ -338,20 +367,26 @@ class TetherDrag:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "attachment_b", as_vector("disturbance.attachment_b", self.attachment_b))
-        set_(self, "diameter", as_float("disturbance.diameter", self.diameter, positive=True))
-        # a tether of length 0 or drag coefficient 0 exerts nothing: its bound ratio would be 0/0
-        set_(self, "length", as_float("disturbance.length", self.length, positive=True))
-        set_(self, "drag_coefficient", as_float("disturbance.drag_coefficient", self.drag_coefficient, positive=True))
-        set_(self, "rho", as_float("disturbance.rho", self.rho, positive=True))
+        # a tether of length 0 or drag coefficient 0 exerts nothing: its bound ratio would be 0/0; rho = 1e-300,
+        # 1e308 or diameter = 5e-324 had run (a drag of nothing, or a divergence)
+        for key, bounds, unit in (("diameter", TETHER_DIAMETER, "m"), ("length", TETHER_LENGTH, "m"),
+                                  ("drag_coefficient", TETHER_DRAG_COEFFICIENT, "(a cylinder in cross-flow)"),
+                                  ("rho", RHO_RANGE, "kg/m^3")):
+            name = f"disturbance.{key}"
+            set_(self, key, _in_range(name, as_float(name, getattr(self, key), positive=True), bounds, unit))
         set_(self, "max_speed", as_float("disturbance.max_speed", self.max_speed, positive=True))
-        k = 0.5 * self.rho * self.drag_coefficient * self.diameter * self.length
+        k = 0.5 * self.rho * self.drag_coefficient * self.diameter * self.length  # at most 1e10 kg/m: finite
         f_max = k * self.max_speed * self.max_speed  # not ** 2: float ** raises OverflowError
-        if not (math.isfinite(f_max) and f_max > 0.0 and math.isfinite(_norm3(self.attachment_b) * f_max)):
+        if not (math.isfinite(f_max) and f_max > 0.0):
             raise ParameterError(
-                f"disturbance.length: expected a tether whose declared force bound 0.5 rho C_d d L max_speed^2 "
-                f"is a positive finite number, got rho={self.rho!r}, drag_coefficient={self.drag_coefficient!r}, "
-                f"diameter={self.diameter!r}, length={self.length!r}, max_speed={self.max_speed!r}"
+                f"disturbance.max_speed: expected a speed whose declared force bound 0.5 rho C_d d L "
+                f"max_speed^2 is a positive finite number, got max_speed={self.max_speed!r} with "
+                f"0.5 rho C_d d L = {k:.4g} kg/m"
             )
+        if not math.isfinite(_norm3(self.attachment_b) * f_max):
+            raise ParameterError(
+                f"disturbance.attachment_b: expected a lever arm whose declared moment bound "
+                f"|attachment_b| * {f_max:.4g} N is finite, got {describe(self.attachment_b.tolist())}")
         set_(self, "_k", k)
 
     @property

@@ -21,9 +21,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
+from ..disturbances.wrenches import TETHER_DIAMETER, TETHER_DRAG_COEFFICIENT, TETHER_LENGTH
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
+from ..models.params import RHO_RANGE
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
 from ..trajectories.flip import septic_profile
@@ -818,9 +820,6 @@ class SinusoidSpec(_Limits):
                               max_force=self.max_force, max_torque=self.max_torque)
 
 
-#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
-TETHER_DIAMETER = (1e-4, 1.0)
-TETHER_LENGTH = (0.1, 1e5)
 #: a tether attachment lies within this many body sizes (:func:`body_size`) of C_G
 TETHER_REACH = 3.0
 
@@ -831,8 +830,10 @@ class TetherSpec(_Section):
     # a 7.6 nm or 7.6 km tether, or one of 30 um, had been accepted (docs/failures.md: tether ranges)
     diameter: Annotated[float, Field(ge=TETHER_DIAMETER[0], le=TETHER_DIAMETER[1])]  # m
     length: Annotated[float, Field(ge=TETHER_LENGTH[0], le=TETHER_LENGTH[1])]  # m (1e30 m had run and diverged)
-    drag_coefficient: float = Field(default=1.2, gt=0, le=100.0)
-    rho: float = Field(default=1025.0, gt=0, le=1e5)  # kg/m^3
+    # TETHER_DRAG_COEFFICIENT: 1e-6 had been accepted, a drag that changes nothing
+    drag_coefficient: float = Field(default=1.2, ge=TETHER_DRAG_COEFFICIENT[0], le=TETHER_DRAG_COEFFICIENT[1])
+    # kg/m^3; default the vehicle's own rho (one water per run); 1e-6 (a tether in vacuum) had run
+    rho: Annotated[float, Field(ge=RHO_RANGE[0], le=RHO_RANGE[1])] | None = None
     max_speed: Annotated[float, Field(gt=0, le=SPEED_LIMIT)]  # m/s, for the declared bound
     WRENCH_KEYS: ClassVar[tuple[str, str]] = ("length", "attachment")
 
@@ -856,7 +857,8 @@ class TetherSpec(_Section):
                 f"max_speed: {self.max_speed:g} m/s is below the speed of the attachment point on the reference, "
                 f"{ref_speed:.4g} m/s at t = {at:.4g} s (through still water, as the drag); expected max_speed >= "
                 f"{ref_speed:.4g} m/s (a bound that does not hold certifies nothing)")
-        td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, self.rho,
+        rho = veh.rho if self.rho is None else self.rho
+        td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, rho,
                         max_speed=self.max_speed)
         # linearised drag of k |v| v at |v| = max_speed: 2 k v; on the rotation through the lever arm
         k2v = 2.0 * td._k * self.max_speed
