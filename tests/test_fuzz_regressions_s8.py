@@ -568,7 +568,7 @@ def test_sixth_run_messages():
     gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
                  'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
                  'sigma = -3.0\nmu = 0.1\nmin = 0.0\nmax = 60.0\n')
-    assert "current.horizontal_angle_deg: sigma: expected a non-negative finite number, got -3.0" in _error(gm)
+    assert "current.horizontal_angle_deg.sigma: expected a non-negative finite number, got -3.0" in _error(gm)
     eight = CIRCLE + '[[disturbance]]\ntype = "constant"\nforce = [211.25, 0.0, 0.0]\n' * 8
     msg = _error(eight)
     assert "too fast for the control period 1/simulation.control_rate_hz = 0.01 s (period * rate = " in msg, msg
@@ -627,7 +627,7 @@ def test_seventh_run_findings():
     gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
                  'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
                  'sigma = 3.0\nmu = 0.1\nmin = 70.0\nmax = 60.0\n')
-    assert "current.horizontal_angle_deg: min: expected min <= mean <= max" in _error(gm)
+    assert "current.horizontal_angle_deg.min: expected min <= mean <= max" in _error(gm)
 
 
 def test_seventh_run_store_findings(tmp_path):

@@ -274,7 +274,7 @@ def test_cli_disturbance_scenario_reports_bounds_and_draws_phi_u_against_phi_u_c
     ('[noise]\nposition_std = -0.1\nseed = 1', r"noise"),
     ('[[disturbance]]\ntype = "internal_model"', r"needs an \[internal_model\] section"),
     ('[current]\ntype = "gauss_markov"\nseed = 1\nspeed = { mean = 0.5, min = 0.0, max = 0.4 }',
-     r"current\.speed: .*mean"),
+     r"current\.speed\.mean: expected min <= mean"),
 ])
 def test_bad_disturbance_sections_name_the_key(snippet, match, minimal_scenario):
     from auvtrack.sim.scenario import build_run, parse_scenario

@@ -172,7 +172,8 @@ class GaussMarkovChannel:
         Mean-reversion rate [1/s] (inverse correlation time), ``>= 0``. ``mu = 0`` is
         the limiting case of a (clipped) random walk.
     min, max : float
-        Finite hard limits of the channel, ``min <= mean <= max``.
+        Finite hard limits of the channel, ``min <= mean <= max``; ``min < max`` when
+        ``sigma > 0`` (``min = max`` with ``sigma = 0`` is a constant channel, :meth:`constant`).
 
     Examples
     --------
@@ -202,6 +203,12 @@ class GaussMarkovChannel:
             raise ParameterError(
                 f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
+            )
+        if self.min == self.max and self.sigma > 0.0:  # the clip holds x at mean: sigma and mu had been ignored
+            raise ParameterError(
+                f"GaussMarkovChannel.max: {self.max!r} equals min, which holds the channel at {self.mean!r} for "
+                f"good, so sigma = {self.sigma!r} and mu = {self.mu!r} are never used; expected max > min (or "
+                f"sigma = 0 for a constant channel)"
             )
 
     @classmethod
@@ -261,6 +268,24 @@ class GaussMarkovChannel:
         return f"[{_g(self.min)}, {_g(self.max)}] {unit}"
 
 
+def check_gauss_markov_step(step: float, duration: float, mus: dict[str, float], *,
+                            duration_key: str = "current.duration") -> None:
+    """A grid step ``step`` [s] that samples a Gauss-Markov path over ``duration`` [s]
+    (named ``duration_key``): shorter than the duration (one sample would make the current
+    constant), and at most every correlation time ``1/mu`` of the channels ``mus``
+    (``{"current.speed": mu, ...}``, 1/s), which the path otherwise does not resolve.
+    ConfigError naming ``current.step`` otherwise; used by :class:`GaussMarkovCurrent` and
+    the scenario's ``[current]``."""
+    if not step < duration:  # one sample for the whole run: sigma and mu set and never used
+        raise ConfigError(f"current.step: {step:g} s is not shorter than {duration_key} = {duration:g} s, "
+                          f"so the current would be constant; expected a step below the duration")
+    for name, mu in mus.items():
+        if mu > 0 and step > 1.0 / mu:  # 0.5 s against 1/mu = 0.1 s had passed
+            raise ConfigError(f"current.step: {step:g} s is longer than the correlation time 1/mu = "
+                              f"{1.0 / mu:.4g} s of {name}, which the sampled path then does not "
+                              f"resolve; expected step <= {1.0 / mu:.4g} s (or a smaller {name}.mu)")
+
+
 def _default_psi() -> GaussMarkovChannel:
     return GaussMarkovChannel.constant(0.0)
 
@@ -307,7 +332,8 @@ class GaussMarkovCurrent:
     horizontal_angle, vertical_angle : GaussMarkovChannel, optional
         ``psi`` and ``gamma`` channels [rad]; default constant 0 (a current to the North).
     step : float, optional
-        Grid step ``h`` [s], default 0.1.
+        Grid step ``h`` [s], default 0.1: below ``duration`` and at most every channel's
+        correlation time ``1/mu`` (:func:`check_gauss_markov_step`).
 
     Attributes
     ----------
@@ -373,6 +399,9 @@ class GaussMarkovCurrent:
         set_(self, "duration", as_float("current.duration", self.duration, positive=True))
         set_(self, "step", as_float("current.step", self.step, positive=True))
         set_(self, "seed", as_seed("current.seed", self.seed))
+        # step = 1e308 (or 1e15) had given a one-sample path
+        check_gauss_markov_step(self.step, self.duration, {f"current.{name}": getattr(self, name).mu for name in
+                                                           ("speed", "horizontal_angle", "vertical_angle")})
         steps = self.duration / self.step  # may be inf (1e308 / 0.1): compared before int()
         if not steps <= 50_000_000:
             raise ConfigError(

@@ -1035,20 +1035,16 @@ class GaussMarkovSpec(_Section):
 
     def build(self, ctx):
         from ..disturbances import GaussMarkovChannel, GaussMarkovCurrent
+        from ..disturbances.currents import check_gauss_markov_step
 
         duration = float(ctx["duration"])
-        if self.step >= duration:  # one sample for the whole run: sigma and mu set and never used
-            raise ConfigError(f"current.step: {self.step:g} s is not shorter than simulation.duration = {duration:g} s, "
-                              f"so the current would be constant; expected a step below the duration")
+        names = ("speed", "horizontal_angle_deg", "vertical_angle_deg")
+        check_gauss_markov_step(self.step, duration, {f"current.{name}": getattr(self, name).mu for name in names
+                                                      if getattr(self, name) is not None},
+                                duration_key="simulation.duration")
         if duration / self.step > MAX_GM_SAMPLES:  # step = 1e-7 s had precomputed for 36 s
             raise ConfigError(f"current.step: {self.step:g} s is {duration / self.step:.3g} samples of the "
                               f"{duration:g} s run; expected at most {MAX_GM_SAMPLES:g} (a larger step)")
-        for name in ("speed", "horizontal_angle_deg", "vertical_angle_deg"):
-            c = getattr(self, name)
-            if c is not None and c.mu > 0 and self.step > 1.0 / c.mu:  # 0.5 s against 1/mu = 0.1 s had passed
-                raise ConfigError(f"current.step: {self.step:g} s is longer than the correlation time 1/mu = "
-                                  f"{1.0 / c.mu:.4g} s of current.{name}, which the sampled path then does not "
-                                  f"resolve; expected step <= {1.0 / c.mu:.4g} s (or a smaller {name}.mu)")
 
         def ch(c, label):
             f = math.radians if label.endswith("_deg") else float
@@ -1056,7 +1052,7 @@ class GaussMarkovSpec(_Section):
                 GaussMarkovChannel(mean=c.mean, sigma=c.sigma, mu=c.mu, min=c.min, max=c.max)
                 return GaussMarkovChannel(mean=f(c.mean), sigma=f(c.sigma), mu=c.mu, min=f(c.min), max=f(c.max))
             except ConfigError as exc:  # name the scenario key, not the class
-                raise type(exc)(f"current.{label}: {str(exc).replace('GaussMarkovChannel.', '')}") from None
+                raise type(exc)(str(exc).replace("GaussMarkovChannel.", f"current.{label}.")) from None
 
         kw = {}
         if self.horizontal_angle_deg is not None:
