@@ -36,6 +36,15 @@ from .base import check_call_time
 #: accepted decay rates eps [1/s] of the internal model (29), like the gains' range
 RATE_RANGE = (1e-12, 1e12)
 
+#: the largest ellipsoid measure ``sqrt(phi' P phi)`` (15) a generated signal may start at: 1e12
+#: times its declared bound, far past any violation a study asks for
+#: (:meth:`InternalModelDisturbance.violating` allows a margin of at most :data:`MAX_MARGIN`) and
+#: far inside overflow (scale = 1e308 had reached the loop as an infinite force, reported as
+#: "force.ellipsoid_ratio: value")
+MAX_START_RATIO = 1e12
+#: the largest margin by which :meth:`InternalModelDisturbance.violating` leaves the bound (15)
+MAX_MARGIN = 1e6
+
 __all__ = ["ConingChannel", "InternalModel", "InternalModelDisturbance"]
 
 
@@ -315,7 +324,9 @@ class InternalModelDisturbance:
     transient_force, transient_torque : ``e0`` of the generator's transient ``e(t)`` [-]
         (in the ``P^1/2``-scaled space), which decays as ``e^{-eps t}`` (21)
     scale : multiplies the model's signal; ``scale != 1`` leaves the model. Use
-        :meth:`violating` to exceed the declared bound by a margin.
+        :meth:`violating` to exceed the declared bound by a margin. The signal at ``t = 0``
+        (scaled model plus transient) must stay within :data:`MAX_START_RATIO` times the
+        bound (15); ``2 pi b_frequency`` [1/s] must lie within :data:`RATE_RANGE`.
 
     Examples
     --------
@@ -342,13 +353,31 @@ class InternalModelDisturbance:
         set_(self, "transient_torque", as_vector("disturbance.transient_torque", self.transient_torque))
         for name in ("b_amplitude", "b_frequency", "scale"):
             set_(self, name, as_float(f"disturbance.{name}", getattr(self, name)))
+        f_max = RATE_RANGE[1] / (2.0 * math.pi)  # 2 pi f within the rates' range
+        if not abs(self.b_frequency) <= f_max:  # 1e308 Hz: sin(inf t) is NaN
+            raise ParameterError(f"disturbance.b_frequency: expected |b_frequency| <= {f_max:.4g} Hz (2 pi f within "
+                                 f"{RATE_RANGE[1]:g} 1/s, the rates' range), got {self.b_frequency!r}")
+        # at t = 0: b = 0 and Xi = Xi0, so |P^1/2 phi(0)| = |scale (I + hat(Xi0)) eta_bar(0) + e0| (16), (21); a
+        # model whose own signal is that large (a huge Xi0) is the model's: the scenario's check of (15) names it
+        for ch, key in ((self.model.force, "transient_force"), (self.model.torque, "transient_torque")):
+            with np.errstate(all="ignore"):
+                own = ch.eta_bar0 + cross(ch.Xi0, ch.eta_bar0)
+                model = float(np.linalg.norm(own))
+                total = float(np.linalg.norm(self.scale * own + getattr(self, key)))
+            if model <= MAX_START_RATIO and not total <= MAX_START_RATIO:
+                name = "scale" if abs(self.scale) * model > 0.5 * MAX_START_RATIO else key
+                value = repr(self.scale) if name == "scale" else describe(getattr(self, key).tolist())
+                raise ParameterError(
+                    f"disturbance.{name}: {value} makes the {ch.name} signal start at sqrt(phi' P phi) = "
+                    f"{total:.4g} (scale = {self.scale!r} times the model's {model:.4g}, plus {key}); expected "
+                    f"at most {MAX_START_RATIO:g} times the bound (15)")
 
     @classmethod
     def violating(cls, model: InternalModel, margin: float, **kw) -> "InternalModelDisturbance":
         """The model's signal rescaled so that at t = 0 its larger ellipsoid measure
         ``sqrt(phi' P phi)`` is ``1 + margin``: outside the declared bound (15) by ``margin``."""
         margin = as_float("disturbance.margin", margin, nonnegative=True)
-        if margin > 1e6:
+        if margin > MAX_MARGIN:
             raise ParameterError(f"disturbance.margin: expected at most 1e6 (1 + margin times the bound), got {margin!r}")
         base = cls(model, **kw)
         r0 = base._peak_ratio_at(0.0)
