@@ -116,7 +116,7 @@ def test_a_transient_outside_the_bound_is_refused_unless_a_margin_is_set():
     ("diameter = 7.6e-9", "disturbance[0].diameter: Input should be greater than or equal to 0.0001"),
     ("length = 3e-5", "disturbance[0].length: Input should be greater than or equal to 0.1"),
     ("length = 30000.0\ndiameter = 0.05\nattachment = [0.5, 0.0, 0.0]",
-     "disturbance[0].attachment: the tether's drag at max_speed = 1 m/s damps the rotation at 1.26e+06 1/s"),
+     "disturbance[0].attachment: the tether's drag at max_speed = 1 m/s damps the rotation at 1.23e+06 1/s"),
     ("length = 90000.0\ndiameter = 0.9\nattachment = [0.0, 0.0, 0.0]", "disturbance[0].length: the tether's drag at max_speed = 1 m/s damps the "
                                          "motion at"),
 ])
@@ -568,7 +568,7 @@ def test_sixth_run_messages():
     gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
                  'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
                  'sigma = -3.0\nmu = 0.1\nmin = 0.0\nmax = 60.0\n')
-    assert "current.horizontal_angle_deg: sigma: expected a non-negative finite number, got -3.0" in _error(gm)
+    assert "current.horizontal_angle_deg.sigma: expected a non-negative finite number, got -3.0" in _error(gm)
     eight = CIRCLE + '[[disturbance]]\ntype = "constant"\nforce = [211.25, 0.0, 0.0]\n' * 8
     msg = _error(eight)
     assert "too fast for the control period 1/simulation.control_rate_hz = 0.01 s (period * rate = " in msg, msg
@@ -627,7 +627,7 @@ def test_seventh_run_findings():
     gm = BASE + ('[current]\ntype = "gauss_markov"\nseed = 1\nstep = 0.05\n[current.speed]\nmean = 0.2\n'
                  'sigma = 0.05\nmu = 0.1\nmin = 0.0\nmax = 0.5\n[current.horizontal_angle_deg]\nmean = 30.0\n'
                  'sigma = 3.0\nmu = 0.1\nmin = 70.0\nmax = 60.0\n')
-    assert "current.horizontal_angle_deg: min: expected min <= mean <= max" in _error(gm)
+    assert "current.horizontal_angle_deg.min: expected min <= mean <= max" in _error(gm)
 
 
 def test_seventh_run_store_findings(tmp_path):

@@ -66,7 +66,26 @@ def _g(x: float) -> str:
 
 
 def _norm3(v: NDArray[np.float64]) -> float:
-    return math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
+    """``|v|`` of a 3-vector as a float, ``inf`` only when ``|v|`` itself overflows.
+
+    The sum of squares (bit-identical to the earlier results) when it is a normal finite
+    number; ``math.hypot`` (which scales, so neither overflows nor underflows) otherwise:
+    ``float ** 2`` had raised a bare OverflowError for a component of 1e200."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    s = x * x + y * y + z * z  # products do not raise: an overflow is inf
+    if 1e-290 < s < math.inf:
+        return math.sqrt(s)
+    return math.hypot(x, y, z)
+
+
+def _magnitude(name: str, v: NDArray[np.float64]) -> float:
+    """``|v|`` for a declared bound (e.g. ``max_speed``); ParameterError naming ``name``
+    when it overflows (each component finite, ``[1e308, 1e308, 0]`` is not)."""
+    n = _norm3(v)
+    if not math.isfinite(n):
+        raise ParameterError(f"{name}: expected a vector of finite length, got {describe(v.tolist())} "
+                             f"(its length overflows)")
+    return n
 
 
 # ---------------------------------------------------------------------------------
@@ -105,7 +124,7 @@ class ConstantCurrent:
         v = as_vector("ConstantCurrent.v_c_n (current.velocity_n)", self.v_c_n)  # argument and scenario key
         object.__setattr__(self, "v_c_n", v)
         if self.max_speed is None:
-            object.__setattr__(self, "max_speed", _norm3(v))
+            object.__setattr__(self, "max_speed", _magnitude("ConstantCurrent.v_c_n (current.velocity_n)", v))
         else:
             object.__setattr__(self, "max_speed", as_float("current.max_speed", self.max_speed, nonnegative=True))
         object.__setattr__(self, "_zero", readonly(np.zeros(3)))
@@ -153,7 +172,8 @@ class GaussMarkovChannel:
         Mean-reversion rate [1/s] (inverse correlation time), ``>= 0``. ``mu = 0`` is
         the limiting case of a (clipped) random walk.
     min, max : float
-        Finite hard limits of the channel, ``min <= mean <= max``.
+        Finite hard limits of the channel, ``min <= mean <= max``; ``min < max`` when
+        ``sigma > 0`` (``min = max`` with ``sigma = 0`` is a constant channel, :meth:`constant`).
 
     Examples
     --------
@@ -183,6 +203,12 @@ class GaussMarkovChannel:
             raise ParameterError(
                 f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
+            )
+        if self.min == self.max and self.sigma > 0.0:  # the clip holds x at mean: sigma and mu had been ignored
+            raise ParameterError(
+                f"GaussMarkovChannel.max: {self.max!r} equals min, which holds the channel at {self.mean!r} for "
+                f"good, so sigma = {self.sigma!r} and mu = {self.mu!r} are never used; expected max > min (or "
+                f"sigma = 0 for a constant channel)"
             )
 
     @classmethod
@@ -242,6 +268,24 @@ class GaussMarkovChannel:
         return f"[{_g(self.min)}, {_g(self.max)}] {unit}"
 
 
+def check_gauss_markov_step(step: float, duration: float, mus: dict[str, float], *,
+                            duration_key: str = "current.duration") -> None:
+    """A grid step ``step`` [s] that samples a Gauss-Markov path over ``duration`` [s]
+    (named ``duration_key``): shorter than the duration (one sample would make the current
+    constant), and at most every correlation time ``1/mu`` of the channels ``mus``
+    (``{"current.speed": mu, ...}``, 1/s), which the path otherwise does not resolve.
+    ConfigError naming ``current.step`` otherwise; used by :class:`GaussMarkovCurrent` and
+    the scenario's ``[current]``."""
+    if not step < duration:  # one sample for the whole run: sigma and mu set and never used
+        raise ConfigError(f"current.step: {step:g} s is not shorter than {duration_key} = {duration:g} s, "
+                          f"so the current would be constant; expected a step below the duration")
+    for name, mu in mus.items():
+        if mu > 0 and step > 1.0 / mu:  # 0.5 s against 1/mu = 0.1 s had passed
+            raise ConfigError(f"current.step: {step:g} s is longer than the correlation time 1/mu = "
+                              f"{1.0 / mu:.4g} s of {name}, which the sampled path then does not "
+                              f"resolve; expected step <= {1.0 / mu:.4g} s (or a smaller {name}.mu)")
+
+
 def _default_psi() -> GaussMarkovChannel:
     return GaussMarkovChannel.constant(0.0)
 
@@ -288,7 +332,8 @@ class GaussMarkovCurrent:
     horizontal_angle, vertical_angle : GaussMarkovChannel, optional
         ``psi`` and ``gamma`` channels [rad]; default constant 0 (a current to the North).
     step : float, optional
-        Grid step ``h`` [s], default 0.1.
+        Grid step ``h`` [s], default 0.1: below ``duration`` and at most every channel's
+        correlation time ``1/mu`` (:func:`check_gauss_markov_step`).
 
     Attributes
     ----------
@@ -354,6 +399,9 @@ class GaussMarkovCurrent:
         set_(self, "duration", as_float("current.duration", self.duration, positive=True))
         set_(self, "step", as_float("current.step", self.step, positive=True))
         set_(self, "seed", as_seed("current.seed", self.seed))
+        # step = 1e308 (or 1e15) had given a one-sample path
+        check_gauss_markov_step(self.step, self.duration, {f"current.{name}": getattr(self, name).mu for name in
+                                                           ("speed", "horizontal_angle", "vertical_angle")})
         steps = self.duration / self.step  # may be inf (1e308 / 0.1): compared before int()
         if not steps <= 50_000_000:
             raise ConfigError(

@@ -21,9 +21,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
+from ..disturbances.wrenches import TETHER_DIAMETER, TETHER_DRAG_COEFFICIENT, TETHER_LENGTH
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
+from ..models.params import RHO_RANGE
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
 from ..trajectories.flip import septic_profile
@@ -818,9 +820,6 @@ class SinusoidSpec(_Limits):
                               max_force=self.max_force, max_torque=self.max_torque)
 
 
-#: tether diameters [m] and lengths [m] accepted: a 0.1 mm fibre to a 1 m cable; 0.1 m to 100 km
-TETHER_DIAMETER = (1e-4, 1.0)
-TETHER_LENGTH = (0.1, 1e5)
 #: a tether attachment lies within this many body sizes (:func:`body_size`) of C_G
 TETHER_REACH = 3.0
 
@@ -831,8 +830,10 @@ class TetherSpec(_Section):
     # a 7.6 nm or 7.6 km tether, or one of 30 um, had been accepted (docs/failures.md: tether ranges)
     diameter: Annotated[float, Field(ge=TETHER_DIAMETER[0], le=TETHER_DIAMETER[1])]  # m
     length: Annotated[float, Field(ge=TETHER_LENGTH[0], le=TETHER_LENGTH[1])]  # m (1e30 m had run and diverged)
-    drag_coefficient: float = Field(default=1.2, gt=0, le=100.0)
-    rho: float = Field(default=1025.0, gt=0, le=1e5)  # kg/m^3
+    # TETHER_DRAG_COEFFICIENT: 1e-6 had been accepted, a drag that changes nothing
+    drag_coefficient: float = Field(default=1.2, ge=TETHER_DRAG_COEFFICIENT[0], le=TETHER_DRAG_COEFFICIENT[1])
+    # kg/m^3; default the vehicle's own rho (one water per run); 1e-6 (a tether in vacuum) had run
+    rho: Annotated[float, Field(ge=RHO_RANGE[0], le=RHO_RANGE[1])] | None = None
     max_speed: Annotated[float, Field(gt=0, le=SPEED_LIMIT)]  # m/s, for the declared bound
     WRENCH_KEYS: ClassVar[tuple[str, str]] = ("length", "attachment")
 
@@ -856,7 +857,8 @@ class TetherSpec(_Section):
                 f"max_speed: {self.max_speed:g} m/s is below the speed of the attachment point on the reference, "
                 f"{ref_speed:.4g} m/s at t = {at:.4g} s (through still water, as the drag); expected max_speed >= "
                 f"{ref_speed:.4g} m/s (a bound that does not hold certifies nothing)")
-        td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, self.rho,
+        rho = veh.rho if self.rho is None else self.rho
+        td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, rho,
                         max_speed=self.max_speed)
         # linearised drag of k |v| v at |v| = max_speed: 2 k v; on the rotation through the lever arm
         k2v = 2.0 * td._k * self.max_speed
@@ -1033,20 +1035,16 @@ class GaussMarkovSpec(_Section):
 
     def build(self, ctx):
         from ..disturbances import GaussMarkovChannel, GaussMarkovCurrent
+        from ..disturbances.currents import check_gauss_markov_step
 
         duration = float(ctx["duration"])
-        if self.step >= duration:  # one sample for the whole run: sigma and mu set and never used
-            raise ConfigError(f"current.step: {self.step:g} s is not shorter than simulation.duration = {duration:g} s, "
-                              f"so the current would be constant; expected a step below the duration")
+        names = ("speed", "horizontal_angle_deg", "vertical_angle_deg")
+        check_gauss_markov_step(self.step, duration, {f"current.{name}": getattr(self, name).mu for name in names
+                                                      if getattr(self, name) is not None},
+                                duration_key="simulation.duration")
         if duration / self.step > MAX_GM_SAMPLES:  # step = 1e-7 s had precomputed for 36 s
             raise ConfigError(f"current.step: {self.step:g} s is {duration / self.step:.3g} samples of the "
                               f"{duration:g} s run; expected at most {MAX_GM_SAMPLES:g} (a larger step)")
-        for name in ("speed", "horizontal_angle_deg", "vertical_angle_deg"):
-            c = getattr(self, name)
-            if c is not None and c.mu > 0 and self.step > 1.0 / c.mu:  # 0.5 s against 1/mu = 0.1 s had passed
-                raise ConfigError(f"current.step: {self.step:g} s is longer than the correlation time 1/mu = "
-                                  f"{1.0 / c.mu:.4g} s of current.{name}, which the sampled path then does not "
-                                  f"resolve; expected step <= {1.0 / c.mu:.4g} s (or a smaller {name}.mu)")
 
         def ch(c, label):
             f = math.radians if label.endswith("_deg") else float
@@ -1054,7 +1052,7 @@ class GaussMarkovSpec(_Section):
                 GaussMarkovChannel(mean=c.mean, sigma=c.sigma, mu=c.mu, min=c.min, max=c.max)
                 return GaussMarkovChannel(mean=f(c.mean), sigma=f(c.sigma), mu=c.mu, min=f(c.min), max=f(c.max))
             except ConfigError as exc:  # name the scenario key, not the class
-                raise type(exc)(f"current.{label}: {str(exc).replace('GaussMarkovChannel.', '')}") from None
+                raise type(exc)(str(exc).replace("GaussMarkovChannel.", f"current.{label}.")) from None
 
         kw = {}
         if self.horizontal_angle_deg is not None:
