@@ -85,17 +85,25 @@ def _wrench(owner: str, wrench) -> NDArray:
     return w
 
 
-def _check(B, thrust_min, thrust_max) -> tuple[NDArray, NDArray, NDArray]:
+def _check(owner: str, B, thrust_min, thrust_max) -> tuple[NDArray, NDArray, NDArray]:
+    """An allocator's ``(B, thrust_min, thrust_max)``; messages name ``owner.thrust_min``
+    (a scalar NaN had read "thrust limits: expected shape (8,), got (1,)", naming neither)."""
     B = _real("configuration matrix B", B)
     if B.ndim != 2 or B.shape[0] != 6 or B.shape[1] < 6:
         raise DimensionError(f"configuration matrix B: expected shape (6, n) with n >= 6, got {B.shape}")
     n = B.shape[1]
-    lo = _real("thrust_min", thrust_min).reshape(-1)
-    hi = _real("thrust_max", thrust_max).reshape(-1)
-    if lo.shape != (n,) or hi.shape != (n,):
-        raise DimensionError(f"thrust limits: expected shape ({n},), got {lo.shape} and {hi.shape}")
-    if not (np.all(np.isfinite(B)) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise ParameterError("B and thrust limits: expected finite numbers")
+    if not np.all(np.isfinite(B)):
+        raise ParameterError(f"{owner}: configuration matrix B: expected finite numbers")
+    limits = []
+    for name, value in (("thrust_min", thrust_min), ("thrust_max", thrust_max)):
+        a = _real(f"{owner}.{name}", value).reshape(-1)
+        if a.shape != (n,):
+            raise DimensionError(f"{owner}.{name}: expected shape ({n},) (one limit [N] per column of B), got "
+                                 f"{describe(value)} of shape {np.shape(value)}")
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"{owner}.{name}: expected finite numbers [N], got {describe(a.tolist())}")
+        limits.append(a)
+    lo, hi = limits
     if np.any(lo > 0) or np.any(hi < 0) or np.any(lo >= hi):
         raise ParameterError(f"thrust limits: expected thrust_min <= 0 <= thrust_max, thrust_min < thrust_max "
                              f"[N], got {lo.tolist()} and {hi.tolist()}")
@@ -145,7 +153,7 @@ class PseudoInverseAllocator:
     """
 
     def __init__(self, B, thrust_min, thrust_max, clip: bool = True) -> None:
-        self.B, self.thrust_min, self.thrust_max = _check(B, thrust_min, thrust_max)
+        self.B, self.thrust_min, self.thrust_max = _check("PseudoInverseAllocator", B, thrust_min, thrust_max)
         self.clip = as_bool("PseudoInverseAllocator.clip", clip)
         pinv = np.linalg.pinv(self.B)  # B^T (B B^T)^-1 for full row rank (Penrose 1955)
         pinv.setflags(write=False)
@@ -191,7 +199,7 @@ class SaturatingAllocator:
 
     def __init__(self, B, thrust_min, thrust_max, weights=None, regularization: float = 1e-10,
                  max_iter: int | None = None) -> None:
-        self.B, self.thrust_min, self.thrust_max = _check(B, thrust_min, thrust_max)
+        self.B, self.thrust_min, self.thrust_max = _check("SaturatingAllocator", B, thrust_min, thrust_max)
         n = self.B.shape[1]
         what = "6 positive finite numbers (Fx, Fy, Fz, Mx, My, Mz)"
         try:
