@@ -144,6 +144,35 @@ MAX_ADDED_RATIO = 100.0
 MAX_EXTENT = 10.0
 
 
+def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
+    """``value`` and the ``limit`` it broke as two strings of ``digits`` significant digits,
+    or as many more as they need to read differently: a refused value never prints as its
+    limit (B/W = 0.0999999999 had read "B/W = 0.1; expected 0.1 to 10")."""
+    for d in range(digits, 18):
+        a, b = _digits(value, d), _digits(limit, d)
+        if a != b:
+            return a, b
+    return repr(float(value)), repr(float(limit))
+
+
+def _digits(x: float, d: int) -> str:
+    """``x`` to ``d`` significant digits, as ``:g`` writes it when that is the same number
+    (1000, not 1e+03)."""
+    s, plain = f"{x:.{d}g}", f"{x:g}"
+    return plain if float(plain) == float(s) else s
+
+
+def _apart_range(value: float, bounds: tuple[float, float], digits: int = 3) -> tuple[str, str, str]:
+    """``value`` outside ``bounds = (lo, hi)`` and both bounds as strings (:func:`apart`
+    against the bound it broke; the other bound as ``:g``)."""
+    lo, hi = bounds
+    if value < lo:
+        got, lo_s = apart(value, lo, digits)
+        return got, lo_s, f"{hi:g}"
+    got, hi_s = apart(value, hi, digits)
+    return got, f"{lo:g}", hi_s
+
+
 def body_length_scale(mass: float, inertia_cg, volume: float) -> float:
     """A body's length scale [m]: its largest radius of gyration ``sqrt(J_max / m)`` or the
     cube root of its displaced volume, whichever is larger (a vehicle file gives no hull
@@ -256,10 +285,11 @@ class VehicleParams:
         check_rigid_inertia("VehicleParams.inertia_cg", self.inertia_cg)
         gyration = math.sqrt(float(np.linalg.eigvalsh(self.inertia_cg)[-1]) / self.mass)
         if not gyration <= MAX_GYRATION_RADIUS:  # a mass of 5e-324 kg with a normal inertia had been accepted
+            got, most = apart(gyration, MAX_GYRATION_RADIUS)
             raise ParameterError(
                 f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of "
                 f"{float(np.linalg.eigvalsh(self.inertia_cg)[-1]):.6g} kg m^2 is a radius of gyration "
-                f"sqrt(J/m) = {gyration:.3g} m; expected at most {MAX_GYRATION_RADIUS:g} m (a body of that size)")
+                f"sqrt(J/m) = {got} m; expected at most {most} m (a body of that size)")
         set_(self, "key", as_text("VehicleParams.key", self.key))
         set_(self, "name", as_text("VehicleParams.name", self.name))
         set_(self, "description", as_text("VehicleParams.description", self.description, nonempty=False))
@@ -291,39 +321,43 @@ class VehicleParams:
                                      f"{getattr(self, key)!r}")
         ratio = self.rho * self.volume / self.mass  # B/W
         if not BUOYANCY_RATIO[0] <= ratio <= BUOYANCY_RATIO[1]:
+            got, lo, hi = _apart_range(ratio, BUOYANCY_RATIO)
             raise ParameterError(
                 f"VehicleParams.volume / mass: {self.volume!r} m^3 displaced by {self.mass!r} kg is a buoyancy "
-                f"B/W = rho volume / mass = {ratio:.3g}; expected {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g} "
-                f"(a submersible: about 1, neutrally buoyant)")
+                f"B/W = rho volume / mass = {got}; expected {lo} to {hi} (a submersible: about 1, neutrally buoyant)")
         J_max = float(np.linalg.eigvalsh(self.inertia_cg)[-1])
         gyration = math.sqrt(J_max / self.mass)
         if not gyration >= MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0):
+            got, least = apart(gyration, MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0))
             raise ParameterError(
                 f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of {J_max:.6g} "
-                f"kg m^2 is a radius of gyration of {gyration:.3g} m in a body of volume {self.volume:.4g} m^3 "
+                f"kg m^2 is a radius of gyration of {got} m in a body of volume {self.volume:.4g} m^3 "
                 f"(size {self.volume ** (1.0 / 3.0):.3g} m); expected at least {MIN_GYRATION_FRACTION:g} of the "
-                f"size (a body, not a point mass)")
+                f"size, {least} m (a body, not a point mass)")
         for key, added, rigid, unit in (("added_mass", self.added_mass, self.mass, "kg"),
                                         ("added_inertia", self.added_inertia, J_max, "kg m^2")):
             largest = float(np.linalg.eigvalsh(added)[-1])
             if not largest <= MAX_ADDED_RATIO * rigid:  # 1e308 on a 124 kg sphere had been accepted
+                got, most = apart(largest, MAX_ADDED_RATIO * rigid, 4)
                 raise ParameterError(
-                    f"VehicleParams.{key}: its largest eigenvalue {largest:.4g} {unit} is more than "
+                    f"VehicleParams.{key}: its largest eigenvalue {got} {unit} is more than "
                     f"{MAX_ADDED_RATIO:g} times the rigid body's {rigid:.4g} {unit}; expected at most "
-                    f"{MAX_ADDED_RATIO * rigid:.4g} {unit}")
+                    f"{most} {unit}")
         scale = body_length_scale(self.mass, self.inertia_cg, self.volume)
         if not float(np.linalg.norm(self.r_B)) <= MAX_EXTENT * scale:
+            got, most = apart(float(np.linalg.norm(self.r_B)), MAX_EXTENT * scale)
             raise ParameterError(
-                f"VehicleParams.r_B: {self.r_B.tolist()} m is {float(np.linalg.norm(self.r_B)):.3g} m from C_G; "
-                f"expected a centre of buoyancy within {MAX_EXTENT:g} body length scales ({MAX_EXTENT * scale:.3g} m; "
+                f"VehicleParams.r_B: {self.r_B.tolist()} m is {got} m from C_G; "
+                f"expected a centre of buoyancy within {MAX_EXTENT:g} body length scales ({most} m; "
                 f"the length scale {scale:.3g} m is the larger of sqrt(J_max/m) and volume^(1/3))")
         for i, th in enumerate(self.thrusters):
             arm = math.sqrt(sum(c * c for c in th.position_b))
             if not arm <= MAX_EXTENT * scale:
+                got, most = apart(arm, MAX_EXTENT * scale)
                 raise ParameterError(
-                    f"VehicleParams.thrusters[{i}].position_b: {list(th.position_b)} m is {arm:.3g} m from C_G; "
+                    f"VehicleParams.thrusters[{i}].position_b: {list(th.position_b)} m is {got} m from C_G; "
                     f"expected a thruster on the body, within {MAX_EXTENT:g} body length scales "
-                    f"({MAX_EXTENT * scale:.3g} m; the length scale {scale:.3g} m is the larger of sqrt(J_max/m) and "
+                    f"({most} m; the length scale {scale:.3g} m is the larger of sqrt(J_max/m) and "
                     f"volume^(1/3))")
 
     # -- derived quantities -------------------------------------------------------
@@ -559,10 +593,11 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
         W, net = mass * g, float(values["net_buoyancy"])
         lo, hi = (BUOYANCY_RATIO[0] - 1.0) * W, (BUOYANCY_RATIO[1] - 1.0) * W
         if not (math.isfinite(volume) and lo <= net <= hi):
+            ratio, r_lo, r_hi = _apart_range((W + net) / W, BUOYANCY_RATIO)
+            got, n_lo, n_hi = _apart_range(net, (lo, hi), 4)
             raise ParameterError(
-                f"{origin}: parameters.net_buoyancy: {net:g} N (B - W) with mass {mass:g} kg (W = {W:.4g} N) is a "
-                f"buoyancy B/W = {(W + net) / W:.3g}; expected B/W in {BUOYANCY_RATIO[0]:g} to {BUOYANCY_RATIO[1]:g}, "
-                f"i.e. net_buoyancy in [{lo:.4g}, {hi:.4g}] N")
+                f"{origin}: parameters.net_buoyancy: {got} N (B - W) with mass {mass:g} kg (W = {W:.4g} N) is a "
+                f"buoyancy B/W = {ratio}; expected B/W in {r_lo} to {r_hi}, i.e. net_buoyancy in [{n_lo}, {n_hi}] N")
     zeros3 = np.zeros(3)
     linear = np.concatenate([need("linear_damping_force", zeros3), need("linear_damping_moment", zeros3)])
     quad = np.concatenate([need("quadratic_damping_force", zeros3), need("quadratic_damping_moment", zeros3)])
