@@ -25,7 +25,8 @@ from ..validation import as_float, shaped_array
 from .errors import TrackingErrors
 
 __all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
-           "controller_state", "check_protocol_call", "compensator_call", "check_rate_args", "MEAS_FIELDS"]
+           "controller_state", "check_protocol_call", "compensator_call", "check_rate_args", "spectral_radius",
+           "check_flag", "MEAS_FIELDS"]
 
 _ND = np.ndarray
 _S3, _S33 = (3,), (3, 3)
@@ -151,12 +152,32 @@ _last_checked: tuple = (None, None)
 
 def check_rate_args(owner: str, plant, speed_scale) -> tuple[VehicleParams, float]:
     """The arguments of a controller's ``rate_bound(plant, speed_scale)``: a VehicleParams
-    and a speed [m/s, rad/s] that is a non-negative number; ``inf`` passes (a speed of
-    1e308 m/s: the step checks then say that no step is stable)."""
+    and a speed [m/s, rad/s] that is a finite non-negative number (inf had passed where -1
+    was refused as "expected a non-negative finite number"; the step checks handle a run
+    whose speed overflows without asking the controller)."""
     params(owner, plant, "plant")
-    if isinstance(speed_scale, (float, np.floating)) and speed_scale == math.inf:
-        return plant, math.inf
     return plant, as_float(f"{owner}: speed_scale", speed_scale, nonnegative=True)
+
+
+def spectral_radius(A: NDArray) -> float:
+    """Largest ``|eigenvalue|`` [1/s] of a linearised loop's matrix ``A``; ``inf`` when an
+    entry is not finite (a gain of 1e308 times an inverse mass overflows) or the eigenvalues
+    are not (numpy had raised a bare LinAlgError): the step checks then say that no step is
+    stable, naming the gains."""
+    if not np.all(np.isfinite(A)):
+        return math.inf
+    with np.errstate(all="ignore"):
+        rate = float(np.abs(np.linalg.eigvals(A)).max())
+    return rate if math.isfinite(rate) else math.inf
+
+
+def check_flag(owner: str, name: str, value: Any) -> bool:
+    """A boolean argument of a public entry point: ``True``/``False`` (numpy's too), else an
+    :class:`~auvtrack.errors.ArgumentTypeError` naming ``owner: name`` (``"no"``, NaN and
+    ``object()`` are truthy, an array has no truth value)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ArgumentTypeError(f"{owner}: {name}: expected True or False, got {describe(value)}")
 
 
 def compensator_call(owner: str, t: Any, xi: Any, size: int, state: tuple) -> tuple:

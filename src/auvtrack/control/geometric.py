@@ -225,11 +225,13 @@ def linearised_rate(Minv: NDArray, Jinv: NDArray, gains: GeometricGains) -> floa
     the Hessian of tr(K - KQ) at I (Lemma 1).
     """
     k1, k2, k3 = gains.K
-    H = np.diag([k2 + k3, k1 + k3, k1 + k2]) * float(gains.shaping.dphi(0.0))
+    with np.errstate(all="ignore"):
+        H = np.diag([k2 + k3, k1 + k3, k1 + k2]) * float(gains.shaping.dphi(0.0))
     rates = []
-    for Ainv, S, L in ((Minv, gains.N, gains.L_nu), (Jinv, H, gains.L_omega)):
-        A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Ainv @ S, -Ainv @ L]])
-        rates.append(np.abs(np.linalg.eigvals(A)).max())
+    with np.errstate(all="ignore"):  # a shaping whose Phi'(0) is 1e308: inf entries, inf rate
+        for Ainv, S, L in ((Minv, gains.N, gains.L_nu), (Jinv, H, gains.L_omega)):
+            A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Ainv @ S, -Ainv @ L]])
+            rates.append(checks.spectral_radius(A))
     return float(max(rates))
 
 

@@ -28,6 +28,8 @@ import numpy as np
 
 from .. import __version__
 from ..actuators import IdealActuation
+from ..control.baselines.open_loop import drag_rate
+from ..control.checks import check_flag, check_rate_args, params as check_params
 from ..control.errors import _tracking_errors as tracking_errors
 from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, describe
 from ..geometry import rotation_angle
@@ -51,53 +53,89 @@ _MAX_SAMPLES = 5_000_000
 def closed_loop_rate_bound(plant: VehicleParams, controller, speed_scale: float = 1.0) -> float:
     """Largest rate [1/s] of the closed loop: the controller's linearised rate
     (``controller.rate_bound``) and the plant's own drag rate at ``speed_scale`` (a held
-    control does not cancel drag within a sample)."""
-    from ..control.checks import check_rate_args
+    control does not cancel drag within a sample).
 
+    ``speed_scale`` is a finite non-negative speed [m/s, rad/s] (inf is refused like -1); a
+    rate beyond the float range (a speed of 1e308 m/s, gains of 1e308) is ``inf``, for which
+    :func:`check_step_sizes` says that no step is stable. ``controller`` is an
+    :class:`~auvtrack.interfaces.Controller` (None and strings had been taken as one)."""
     plant, speed_scale = check_rate_args("closed_loop_rate_bound", plant, speed_scale)  # NaN had returned NaN
+    check_controller("closed_loop_rate_bound", controller)
+    return _closed_loop_rate(plant, controller, speed_scale)
+
+
+def _closed_loop_rate(plant: VehicleParams, controller, speed_scale: float) -> float:
+    """:func:`closed_loop_rate_bound` on checked arguments; an infinite speed gives inf
+    (the step checks' "no step is stable") without asking the controller."""
+    if speed_scale == math.inf:
+        return math.inf
     rates = [float(controller.rate_bound(plant, speed_scale))] if hasattr(controller, "rate_bound") else []
-    drag = plant.linear_damping + 2.0 * plant.quadratic_damping * speed_scale
-    rates.append(np.max(drag[:3] * np.diag(plant.M_inv)))
-    rates.append(np.max(drag[3:] * np.diag(plant.J_inv)))
-    rates.append(restoring_rate(plant))
-    return float(max(rates))
+    rates += [drag_rate(plant, speed_scale), restoring_rate(plant)]
+    return math.inf if any(math.isnan(r) for r in rates) else float(max(rates))
 
 
 def restoring_rate(plant: VehicleParams) -> float:
     """The pendulum rate ``sqrt(B |r_B| / lambda_min(J)) [1/s]`` of the buoyancy moment (2):
     the plant's own oscillation about level, which a held control does not cancel within a
     sample (a 1e9 kg body with a 1 kg m^2 inertia had diverged at its first step unnamed)."""
-    from ..control.checks import params
-
-    params("restoring_rate", plant, "plant")
+    check_params("restoring_rate", plant, "plant")
     with np.errstate(all="ignore"):
         return float(math.sqrt(max(plant.B, 0.0) * float(np.linalg.norm(plant.r_B))
                                / float(np.linalg.eigvalsh(plant.J)[0])))
 
 
+#: the scenario key of the control rate, which the run's messages name (``check_step_sizes``
+#: itself names its argument ``control_period``)
+_RATE_KEY = "simulation.control_rate_hz"
+
+
 def check_step_sizes(plant: VehicleParams, controller, dt: float,
                      control_period: float | None, speed_scale: float = 1.0,
                      compensator_rate: float = 0.0, actuator_rate: float = 0.0,
-                     compensator_source: str | None = None) -> None:
+                     compensator_source: str | None = None, *, period_key: str = "control_period") -> None:
     """Raise :class:`StabilityError` when ``dt`` or the control period is too large.
 
     ``compensator_source``: the scenario key of the compensator's fastest rate (named in
     the message; default the generic "observer gain, eps, kappa or coning rate").
+    ``period_key``: the name a too long control period is given, ``"control_period"`` (in s)
+    or a scenario's ``"simulation.control_rate_hz"`` (the rate in Hz).
 
     The integrator needs ``dt * lambda_max < 2.785`` (RK4's real stability limit; we ask
     for 2.0 to keep accuracy), thruster lags included. A zero-order-hold loop sampled at
     ``T`` needs roughly ``T * lambda_max < 1`` (beyond that the sampled loop can go unstable).
     """
+    if period_key not in ("control_period", _RATE_KEY):
+        raise ParameterError(f"check_step_sizes: period_key: expected 'control_period' or {_RATE_KEY!r}, got "
+                             f"{describe(period_key)}")
+    _check_step_sizes(plant, controller, dt, control_period, speed_scale, compensator_rate, actuator_rate,
+                      compensator_source, period_key=period_key)
+
+
+def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, compensator_rate=0.0,
+                      actuator_rate=0.0, compensator_source=None, *, period_key: str = _RATE_KEY,
+                      reference_turn: tuple[float, float] = (0.0, 0.0)) -> None:
+    """:func:`check_step_sizes`, naming the control period ``period_key`` (the scenario's
+    control rate in Hz for a run, the argument ``control_period`` in s for a direct call),
+    with the reference's fastest turn ``reference_turn = (|omega_r| [rad/s], t [s])`` among
+    the closed loop's rates: the error dynamics (4) are written in the reference frame, so a
+    frame turning at Omega adds Omega to their Jacobian (a reference turning at 1e14 rad/s had
+    just "diverged")."""
     dt = as_float("simulation.dt", dt, positive=True)  # NaN and -1 passed every comparison below
     if control_period is not None:
         control_period = as_float("control_period", control_period, positive=True)
     speed_scale = _rate("speed_scale", speed_scale)  # inf (speed = 1e308): "no step is stable" below
     compensator_rate, actuator_rate = (_rate(name, r) for name, r in (("compensator_rate", compensator_rate),
                                                                       ("actuator_rate", actuator_rate)))
+    if compensator_source is not None and not isinstance(compensator_source, str):  # had been an AttributeError
+        raise ArgumentTypeError(f"check_step_sizes: compensator_source: expected a scenario key (a string) or None, "
+                                f"got {describe(compensator_source)}")
+    check_params("check_step_sizes", plant, "plant")
+    check_controller("check_step_sizes", controller)
     if math.isinf(actuator_rate):
         raise StabilityError("simulation.dt: no step is stable: the thrusters' rate is infinite (a zero time "
                              "constant); expected a positive thruster time constant")
-    lam = closed_loop_rate_bound(plant, controller, speed_scale)
+    lam = _closed_loop_rate(plant, controller, speed_scale)
+    w_ref, t_ref = reference_turn
     if compensator_rate * (control_period or dt) > 1.0:
         T = control_period or dt
         src = compensator_source or "rejection: the compensator's rate (observer gain, eps, kappa or coning rate)"
@@ -114,19 +152,34 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
             f"simulation.dt: {dt:g} s is too large for the thrusters' time constant {1.0 / actuator_rate:.3g} s; "
             f"expected dt <= {2.0 / actuator_rate:.3g} s"
         )
-    if dt * lam > 2.0 or not math.isfinite(lam):
+
+    turning = not w_ref <= lam  # the reference's turn is the fastest rate (NaN: a turn beyond the float range)
+    fastest = (w_ref if math.isfinite(w_ref) else math.inf) if turning else lam
+
+    def cause(T: float, limit: float) -> str:
+        if turning:
+            return (f" from the reference: the reference turns at |omega_r| = {w_ref:.3g} rad/s at t = {t_ref:.6g} s "
+                    f"(the trajectory's rates)" if math.isfinite(w_ref) else
+                    f" from the reference: its angular rate |omega_r| at t = {t_ref:.6g} s is not finite (a turn "
+                    f"beyond the float range; the trajectory's rates)")
+        return _rate_cause(plant, controller, speed_scale, T, limit)
+
+    if dt * fastest > 2.0 or not math.isfinite(fastest):
         raise StabilityError(
             f"simulation.dt: {dt:g} s is too large for stability: the closed loop's fastest rate is "
-            f"{lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, dt, 2.0)}, so RK4 needs dt*rate < 2 (limit "
-            f"{RK4_STABILITY_LIMIT}); expected dt <= {2.0 / lam:.3g} s" if math.isfinite(lam) else
+            f"{fastest:.3g} 1/s{cause(dt, 2.0)}, so RK4 needs dt*rate < 2 (limit "
+            f"{RK4_STABILITY_LIMIT}); expected dt <= {2.0 / fastest:.3g} s" if math.isfinite(fastest) else
             f"simulation.dt: no step is stable: the closed loop's fastest rate is not finite"
-            f"{_rate_cause(plant, controller, speed_scale, dt, 2.0)}; expected finite, physical speeds and gains"
+            f"{cause(dt, 2.0)}; expected finite, physical speeds{', reference rates' if turning else ''} and gains"
         )
-    if control_period is not None and control_period * lam > 1.0:
+    if control_period is not None and control_period * fastest > 1.0:
+        got = (f"{1 / control_period:g} Hz is too slow" if period_key == _RATE_KEY else
+               f"{control_period:g} s is too long")
+        most = (f"a rate >= {fastest:.3g} Hz" if period_key == _RATE_KEY else
+                f"a period <= {1.0 / fastest:.3g} s")
         raise StabilityError(
-            f"simulation.control_rate_hz: {1 / control_period:g} Hz is too slow: the closed loop's "
-            f"fastest rate is {lam:.3g} 1/s{_rate_cause(plant, controller, speed_scale, control_period, 1.0)}; "
-            f"expected a rate >= {lam:.3g} Hz (or smaller gains)"
+            f"{period_key}: {got}: the closed loop's fastest rate is {fastest:.3g} 1/s"
+            f"{cause(control_period, 1.0)}; expected {most} (or {'a slower reference' if turning else 'smaller gains'})"
         )
 
 
@@ -143,17 +196,19 @@ def _rate(name: str, value) -> float:
 def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "RunTiming", compensator=None,
                             actuators=None) -> None:
     """:func:`check_step_sizes` for a run from ``initial`` on ``trajectory``: the speed
-    scale is the reference's speed at t = 0 plus the initial speed plus 0.5 m/s."""
+    scale is the reference's speed at t = 0 plus the initial speed plus 0.5 m/s, and the
+    reference's fastest turn (:func:`reference_turn`) is one of the closed loop's rates."""
     ref0 = trajectory.sample(0.0)
     u_ref, u_init = float(np.linalg.norm(ref0.nu_r0)), float(np.linalg.norm(initial.nu_b))
     speed = u_ref + u_init + 0.5
     sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
     fastest = max(sources, key=sources.get) if sources else None
     try:
-        check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
-                         compensator.rate_bound() if compensator is not None else 0.0,
-                         float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
-                         compensator_source=fastest)
+        _check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
+                          compensator.rate_bound() if compensator is not None else 0.0,
+                          float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
+                          compensator_source=fastest, reference_turn=reference_turn(
+                              trajectory, timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1)))
     except StabilityError as exc:
         if "speed scale" not in str(exc):
             raise
@@ -165,16 +220,42 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
                              f"{u_init:.3g} m/s + 0.5 m/s{turning}") from None
 
 
+#: times at which :func:`reference_turn` samples a run's reference (0 to the duration; at
+#: most the run's control instants): ~5 ms on a helix, where the run samples it 100 times
+#: per simulated second
+REFERENCE_SAMPLES = 101
+
+
+def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFERENCE_SAMPLES) -> tuple[float, float]:
+    """``(max |omega_r| [rad/s], t [s])``: the reference's fastest turn over ``samples``
+    times in ``[0, duration]`` (NaN where a sample's rate is not finite: a turn beyond the
+    float range). A sample that raises an ArithmeticError ends the scan (the run reports it
+    as it happens)."""
+    best, when = 0.0, 0.0
+    with np.errstate(all="ignore"):
+        for t in np.linspace(0.0, duration, samples).tolist():
+            try:
+                w = float(np.linalg.norm(trajectory.sample(t).omega_r))
+            except ArithmeticError:
+                break
+            if not math.isfinite(w):
+                return math.nan, t
+            if w > best:
+                best, when = w, t
+    return best, when
+
+
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:
     """What makes the closed loop too fast for the step ``T``: the run's speed (quadratic
     drag grows with it) when the loop at rest would be slow enough, else the gains."""
     with np.errstate(all="ignore"):
-        at_rest = closed_loop_rate_bound(plant, controller, 0.0)
+        at_rest = _closed_loop_rate(plant, controller, 0.0)
     if math.isfinite(at_rest) and at_rest * T <= limit:
         return (f" at the run's speed scale {speed_scale:.3g} m/s (reference speed plus initial velocity: quadratic "
                 f"drag; {at_rest:.3g} 1/s at rest)")
     restoring = restoring_rate(plant)
-    if restoring * T > limit:  # the vehicle's own pendulum mode, whatever the gains
+    if restoring * T > limit and restoring >= at_rest:  # the vehicle's own pendulum mode is the fastest rate
+        # (a control period of 1e308 s had blamed a 1.9 1/s pendulum for a 21 1/s loop)
         return (f" from the vehicle's restoring moment: its pendulum rate sqrt(B |r_B| / J_min) is {restoring:.3g} "
                 f"1/s (mass, volume, r_B and inertia of the vehicle)")
     return " from the controller gains (controller.*) and the vehicle's damping"
@@ -297,13 +378,7 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
     if not isinstance(plant, VehicleParams):
         raise ArgumentTypeError(f"{fn}: plant: expected a VehicleParams (auvtrack.load_vehicle), got "
                                 f"{describe(plant)}")
-    for attr in ("demand", "initial_state", "derivative", "params", "n_states"):
-        if not hasattr(controller, attr):
-            raise ArgumentTypeError(f"{fn}: controller: expected an auvtrack.interfaces.Controller (missing "
-                                    f".{attr}), got {describe(controller)}")
-    if not isinstance(controller.params, VehicleParams):
-        raise ArgumentTypeError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), "
-                                f"got {describe(controller.params)}")
+    check_controller(fn, controller)
     if not isinstance(trajectory, Trajectory):
         raise ArgumentTypeError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory, got "
                                 f"{describe(trajectory)}")
@@ -314,6 +389,19 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
             if not hasattr(actuators, attr):
                 raise ArgumentTypeError(f"{fn}: actuators: expected an auvtrack.interfaces.Actuators (missing "
                                         f".{attr}), got {describe(actuators)}")
+
+
+def check_controller(fn: str, controller) -> None:
+    """``controller`` has the :class:`~auvtrack.interfaces.Controller` protocol's methods
+    and a VehicleParams model (``rate_bound`` is optional: without it only the plant's own
+    rates are checked), else an ArgumentTypeError naming ``fn``'s ``controller``."""
+    for attr in ("demand", "initial_state", "derivative", "params", "n_states"):
+        if not hasattr(controller, attr):
+            raise ArgumentTypeError(f"{fn}: controller: expected an auvtrack.interfaces.Controller (missing "
+                                    f".{attr}), got {describe(controller)}")
+    if not isinstance(controller.params, VehicleParams):
+        raise ArgumentTypeError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), "
+                                f"got {describe(controller.params)}")
 
 
 def check_initial(fn: str, initial) -> VehicleState:
@@ -483,7 +571,7 @@ def simulate(
     timing = run_timing(duration, dt, control_rate, record_dt)
     duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous = timing
     n_rec = timing.n_samples
-    if check_steps:
+    if check_flag("simulate", "check_steps", check_steps):  # "no" and nan had been true, an array had raised
         check_step_sizes_of_run(plant, controller, trajectory, initial, timing, compensator, actuators)
 
     plant_accel = plant_accelerations(plant, disturbance, current)

@@ -34,7 +34,7 @@ from ...models.plant import body_accelerations, nominal_wrench, restoring_wrench
 from ...trajectories.base import ReferenceSample
 from ...validation import shaped_array
 from ..checks import (array, check_protocol_call, check_rate_args, compensation as _compensation,
-                      params as checks_params, reference)
+                      params as checks_params, reference, spectral_radius)
 
 __all__ = ["OpenLoopController", "reference_wrench", "body_feedforward", "check_params", "drag_rate", "block_rate"]
 
@@ -120,21 +120,25 @@ def _body_feedforward(R_nb: NDArray, ref: ReferenceSample, params: VehicleParams
 
 def drag_rate(plant: VehicleParams, speed_scale: float = 1.0) -> float:
     """The plant's fastest drag rate [1/s] linearised at ``speed_scale`` [m/s, rad/s]
-    (a held control does not cancel drag within a sample)."""
-    drag = plant.linear_damping + 2.0 * plant.quadratic_damping * speed_scale
-    return float(max(np.max(drag[:3] * np.diag(plant.M_inv)), np.max(drag[3:] * np.diag(plant.J_inv))))
+    (a held control does not cancel drag within a sample); inf when it overflows (a speed of
+    1e308 m/s: no step is stable), without a RuntimeWarning."""
+    with np.errstate(over="ignore"):
+        drag = plant.linear_damping + 2.0 * plant.quadratic_damping * speed_scale
+        return float(max(np.max(drag[:3] * np.diag(plant.M_inv)), np.max(drag[3:] * np.diag(plant.J_inv))))
 
 
 def block_rate(Ainv: NDArray, *gains: NDArray) -> float:
     """Largest |eigenvalue| [1/s] of the linear loop ``A e^(n) = -sum_k G_k e^(k)`` written
-    in companion form; ``gains`` are ``(G_0, G_1, ...)`` (e.g. ``(Ki, Kp, Kd)`` for a PID)."""
+    in companion form; ``gains`` are ``(G_0, G_1, ...)`` (e.g. ``(Ki, Kp, Kd)`` for a PID);
+    inf when a gain times the inverse inertia overflows (:func:`~auvtrack.control.checks.spectral_radius`)."""
     n = len(gains)
     A = np.zeros((3 * n, 3 * n))
     for k in range(n - 1):
         A[3 * k:3 * k + 3, 3 * k + 3:3 * k + 6] = np.eye(3)
-    for k, G in enumerate(gains):
-        A[3 * (n - 1):, 3 * k:3 * k + 3] = -Ainv @ G
-    return float(np.abs(np.linalg.eigvals(A)).max())
+    with np.errstate(all="ignore"):  # kp_att = 1e308: inf entries, refused by spectral_radius
+        for k, G in enumerate(gains):
+            A[3 * (n - 1):, 3 * k:3 * k + 3] = -Ainv @ G
+    return spectral_radius(A)
 
 
 @dataclass(frozen=True, eq=False)

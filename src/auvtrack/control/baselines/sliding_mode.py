@@ -161,8 +161,9 @@ class SlidingModeController:
         """Fastest rate [1/s]: the boundary-layer rates ``K/(phi m)`` (the linear gain of
         ``sat`` inside the layer, with the plant's masses), the surface slopes and the drag."""
         plant, speed_scale = check_rate_args("SlidingModeController.rate_bound", plant, speed_scale)
-        layer_p = np.max(self.k_pos / self.phi_pos * np.diag(plant.M_inv))
-        layer_a = np.max(self.k_att / self.phi_att * np.diag(plant.J_inv))
+        with np.errstate(over="ignore"):  # k = 1e308 over phi = 0.1: inf, the "no step is stable" rate
+            layer_p = np.max(self.k_pos / self.phi_pos * np.diag(plant.M_inv))
+            layer_a = np.max(self.k_att / self.phi_att * np.diag(plant.J_inv))
         slopes = max(np.linalg.eigvalsh(self.lambda_pos).max(), np.linalg.eigvalsh(self.lambda_att).max())
         return float(max(layer_p, layer_a, slopes, drag_rate(plant, speed_scale)))
 
