@@ -149,7 +149,7 @@ def test_a_batch_vehicle_has_the_sample_cap_of_a_single_run(loop, no_kernel, fn_
     fn(v, c, tr, [s], 49999.99)
     assert no_kernel == [1]
     with pytest.raises(ParameterError, match=r"simulation.duration: 50000 s at a record interval of 0.01 s needs "
-                                             r"5e\+06 samples; expected at most"):
+                                             r"5000002 samples; expected at most 5e\+06"):
         fn(v, c, tr, [s], 50000.01)
 
 

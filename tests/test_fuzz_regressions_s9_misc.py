@@ -32,3 +32,59 @@ def test_a_zero_or_tiny_direction_is_still_refused():
     for v in ([0.0, 0.0, 0.0], [1e-13, 0.0, 0.0]):
         with pytest.raises(ParameterError, match="axis: expected a non-zero direction"):
             as_vector("axis", v, unit=True)
+
+
+# -- the study runner's step check: the scenario key, and the reference's turn --------------
+def _group(control_rate_hz, omega_z):
+    from types import SimpleNamespace
+
+    import auvtrack as A
+    from auvtrack.trajectories import ConstantTwist
+
+    rov = A.load_vehicle("bluerov2_heavy")
+    ctrl = A.GeometricController(rov, A.GeometricGains(K=[1.0, 1.5, 2.0], L_nu=30.0, L_omega=1.5, N=15.0))
+    run = SimpleNamespace(plant=rov, controller=ctrl, compensator=None, actuators=None,
+                          trajectory=ConstantTwist(np.zeros(3), np.eye(3), np.zeros(3), [0.0, 0.0, omega_z]))
+    sc = SimpleNamespace(simulation=SimpleNamespace(dt=0.005, control_rate_hz=control_rate_hz, duration=2.0))
+    return run, sc
+
+
+def test_a_studys_step_check_names_the_control_rate_key_and_sees_the_reference_turn():
+    """The runner's per-group check (studies.runner._step_size_failures) is simulate's:
+    the too slow control rate is named by its scenario key, and a reference turning faster
+    than the control rate is refused (it had been left to diverge in every run)."""
+    from auvtrack.studies.runner import _step_size_failures
+
+    X = np.zeros((2, 18))
+    X[1, 12:15] = [0.5, 0.0, 0.0]
+    assert _step_size_failures(*_group(100.0, 0.5), X) == [None, None]
+    slow = _step_size_failures(*_group(0.5, 0.0), X)
+    assert all(m and m.startswith("simulation.control_rate_hz: 0.5 Hz is too slow") for m in slow), slow
+    fast = _step_size_failures(*_group(100.0, 150.0), X)
+    assert all(m and "the reference turns at |omega_r| = 150 rad/s" in m for m in fast), fast
+
+
+def test_a_huge_finite_scenario_force_is_named_with_its_value():
+    """|force| of [1e200, 0, 0] N had overflowed to "peak force inf N", and then to the
+    library's "closed_loop_rate_bound: speed_scale: ... inf" (a name the file does not have)."""
+    from auvtrack.errors import StabilityError
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    from scenario_text import station_keeping_text
+
+    text = station_keeping_text(2.0) + '[[disturbance]]\ntype = "constant"\nforce = [1e200, 0.0, 0.0]\n'
+    with pytest.raises(StabilityError, match=r"^disturbance\[0\]\.force: its peak force 1e\+200 N"):
+        build_run(parse_scenario(text, "s.toml"))
+
+
+def test_simulate_compiled_checks_its_check_steps_flag():
+    import auvtrack as A
+    from auvtrack.errors import ArgumentTypeError
+    from auvtrack.kernels import simulate_compiled
+    from auvtrack.trajectories import StationKeeping
+
+    rov = A.load_vehicle("bluerov2_heavy")
+    ctrl = A.GeometricController(rov, A.GeometricGains(K=[1.0, 1.5, 2.0], L_nu=30.0, L_omega=1.5, N=15.0))
+    with pytest.raises(ArgumentTypeError, match="simulate_compiled: check_steps: expected True or False"):
+        simulate_compiled(rov, ctrl, StationKeeping([0.0, 0.0, 2.0]), A.VehicleState.make(), 0.1,
+                          check_steps=np.ones(2))

@@ -140,18 +140,27 @@ def test_step_check_sees_the_reference_turn(rov, ctrl, w, refused):
 
 
 def test_huge_flip_is_refused_at_the_step_check(rov, ctrl):
+    """A flip of 1e5 rad in 20 s (within the references' own MAX_RATE) turns at 1.1e4 rad/s:
+    refused by the step check naming the turn; a reference whose rate is not finite (a
+    user's Trajectory) gets "no step is stable"."""
     from auvtrack.sim.simulate import reference_turn
+    from auvtrack.trajectories.base import ReferenceSample, Trajectory
 
-    fast = AttitudeFlip(np.zeros(3), np.eye(3), [1, 0, 0], 20.0, theta_final=1e15)
+    fast = AttitudeFlip(np.zeros(3), np.eye(3), [1, 0, 0], 20.0, theta_final=1e5)
     w, t = reference_turn(fast, 20.0)
     assert w == pytest.approx(float(np.linalg.norm(fast.sample(10.0).omega_r))) and t == 10.0
-    with pytest.raises(StabilityError, match=r"^simulation\.dt: .*the reference turns at \|omega_r\| = 1\.\d+e\+14 "
+    with pytest.raises(StabilityError, match=r"^simulation\.dt: .*the reference turns at \|omega_r\| = 1\.09e\+04 "
                                              r"rad/s at t = 10 s"):
         A.simulate(rov, ctrl, fast, A.VehicleState.make(), 20.0)
-    inf = AttitudeFlip(np.zeros(3), np.eye(3), [1, 0, 0], 20.0, theta_final=1e308)
+
+    class Spinning(Trajectory):
+        def sample(self, t):
+            w_r = np.array([0.0, 0.0, math.inf if t > 0.05 else 0.0])
+            return ReferenceSample(np.zeros(3), np.eye(3), np.zeros(3), w_r, np.zeros(3), np.zeros(3))
+
     with pytest.raises(StabilityError, match=r"^simulation\.dt: no step is stable: .*its angular rate \|omega_r\| "
                                              r"at t = .* is not finite"):
-        A.simulate(rov, ctrl, inf, A.VehicleState.make(), 0.2)
+        A.simulate(rov, ctrl, Spinning(), A.VehicleState.make(), 0.2)
 
 
 # -- 16 a: limit messages never print a refused value as its limit ------------------------------

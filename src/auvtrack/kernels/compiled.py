@@ -131,12 +131,13 @@ def kernel_supports(run_components, *, control_rate: Any = "from-scenario", dura
 def _validate(plant, controller, trajectory, initial, duration, dt, control_rate, record_dt, actuators,
               compensator, check_steps):
     """The checks and counts of ``simulate`` (the same functions: same errors, same messages)."""
+    from ..control.checks import check_flag
     from ..sim.simulate import check_components, check_initial, check_step_sizes_of_run, run_timing
 
     check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
     initial = check_initial("simulate_compiled", initial)  # None or a class: an ArgumentTypeError
     tm = run_timing(duration, dt, control_rate, record_dt)
-    if check_steps:
+    if check_flag("simulate_compiled", "check_steps", check_steps):
         check_step_sizes_of_run(plant, controller, trajectory, initial, tm, compensator, actuators)
     return initial, tm.duration, tm.dt, tm.period, tm.n_sub, tm.rec_every, tm.n_periods
 

@@ -11,6 +11,7 @@ See ``docs/scenarios.md`` for the full key reference.
 from __future__ import annotations
 
 import math
+import sys
 import re
 import warnings
 from os import PathLike
@@ -737,7 +738,7 @@ class ConstantWrenchSpec(_Limits):
     torque: Vec3 = (0.0, 0.0, 0.0)  # N m, body
 
     def peaks(self):
-        return float(np.linalg.norm(self.force)), float(np.linalg.norm(self.torque))
+        return _length(self.force), _length(self.torque)
 
     def build(self, ctx):
         from ..disturbances import ConstantWrench
@@ -752,7 +753,7 @@ class WorldForceSpec(_Limits):
     torque: Vec3 = (0.0, 0.0, 0.0)  # N m, body
 
     def peaks(self):
-        return float(np.linalg.norm(self.force_n)), float(np.linalg.norm(self.torque))
+        return _length(self.force_n), _length(self.torque)
 
     def build(self, ctx):
         from ..disturbances import ConstantWorldForce
@@ -766,8 +767,7 @@ class StepsSpec(_Limits):
     steps: list[ThrustSegment] = Field(min_length=1)
 
     def peaks(self):
-        return (max(float(np.linalg.norm(st.force)) for st in self.steps),
-                max(float(np.linalg.norm(st.torque)) for st in self.steps))
+        return max(_length(st.force) for st in self.steps), max(_length(st.torque) for st in self.steps)
 
     def build(self, ctx):
         from ..disturbances import StepWrench
@@ -794,8 +794,7 @@ class SinusoidSpec(_Limits):
     def peaks(self):  # |bias + a s| is convex in s = sin(...) in [-1, 1]: its maximum is at s = +-1
         b_f, a_f, b_t, a_t = (np.array(v) for v in (self.bias_force, self.force_amplitude, self.bias_torque,
                                                     self.torque_amplitude))
-        return (float(max(np.linalg.norm(b_f + a_f), np.linalg.norm(b_f - a_f))),
-                float(max(np.linalg.norm(b_t + a_t), np.linalg.norm(b_t - a_t))))
+        return max(_length(b_f + a_f), _length(b_f - a_f)), max(_length(b_t + a_t), _length(b_t - a_t))
 
     @property
     def WRENCH_KEYS(self) -> tuple[str, str]:  # the amplitude, or the bias when the amplitude is 0
@@ -1741,6 +1740,15 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
                current=current, noise=noise, compensator=compensator, actuators=actuators)
 
 
+
+def _length(v) -> float:
+    """``|v|`` of a vector of the file as numpy computes it, or ``math.hypot``'s when that
+    overflows: a force of 1e200 N is 1e200 N (it had been named "peak force inf N")."""
+    with np.errstate(over="ignore"):
+        n = float(np.linalg.norm(v))
+    return n if n < math.inf else math.hypot(*(float(x) for x in np.ravel(v)))
+
+
 def _terminal_speed(force: float, linear: np.ndarray, quadratic: np.ndarray) -> float:
     """The largest speed [m/s or rad/s] at which ``linear v + quadratic v^2 = force`` on one
     axis (the weakest; axes without drag are left out: their rate does not grow with speed)."""
@@ -1791,6 +1799,7 @@ def _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensat
             v_c = sc.current.speed_bound(current)
             extras["current"] = (v_c, v_c, "m/s")
         speed = base + _terminal_speed(force, lin[:3], quad[:3]) + _terminal_speed(torque, lin[3:], quad[3:]) +             (extras["current"][0] if "current" in extras else 0.0)
+        speed = min(speed, sys.float_info.max)  # 1e200 N: a terminal speed past the float range, a finite scale
         lam = closed_loop_rate_bound(veh, ctrl, speed)
         if lam <= limit:
             return

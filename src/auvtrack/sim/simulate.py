@@ -282,18 +282,23 @@ _MAX_STEPS = 1_000_000_000
 
 def check_run_size(duration: float, dt: float, record_dt: float, n_steps: int, n_samples: int, *,
                    max_samples: int | None = _MAX_SAMPLES) -> None:
-    """The size limits of one run (``simulate`` and the compiled loop alike): at most
-    ``max_samples`` recorded samples (:data:`_MAX_SAMPLES`; None: no limit, for a batch
-    that keeps only summaries) and :data:`_MAX_STEPS` integration steps, or a
-    ParameterError naming ``simulation.duration``."""
+    """The size limits of one run (``simulate``, the compiled loop and each vehicle of a
+    batch alike): at most ``max_samples`` recorded samples (:data:`_MAX_SAMPLES`; None: no
+    limit) and :data:`_MAX_STEPS` integration steps, or a ParameterError naming
+    ``simulation.duration``. The counts are printed with the digits that tell them from
+    the limit (5,000,002 samples had read "5e+06; expected at most 5e+06")."""
+    from ..models.params import apart
+
     if max_samples is not None and n_samples > max_samples:
+        got, most = apart(n_samples, max_samples)
         raise ParameterError(
-            f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs {n_samples:.3g} "
-            f"samples; expected at most {max_samples:.0e} (a shorter duration or a larger record_dt)")
+            f"simulation.duration: {duration:g} s at a record interval of {record_dt:g} s needs {got} "
+            f"samples; expected at most {most} (a shorter duration or a larger record_dt)")
     if n_steps > _MAX_STEPS:
+        got, most = apart(n_steps, _MAX_STEPS)
         raise ParameterError(
-            f"simulation.duration: {duration:g} s at dt = {dt:g} s is {n_steps:.3g} integration steps; expected at "
-            f"most {_MAX_STEPS:.0e} (a shorter duration or a larger dt)")
+            f"simulation.duration: {duration:g} s at dt = {dt:g} s is {got} integration steps; expected at "
+            f"most {most} (a shorter duration or a larger dt)")
 
 
 def _count(name: str, total: float, unit: float, what: str) -> int:
@@ -443,7 +448,7 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
     finite positive numbers (not strings or booleans), a step that divides the control
     period, a record interval that is a multiple of it and divides the duration, a
     duration of whole periods, and the size limits (:func:`check_run_size`;
-    ``max_samples=None`` for a batch that keeps only summaries). ``control_rate=None`` is
+    ``max_samples=None``: no sample limit). ``control_rate=None`` is
     continuous control (the period is ``dt``; ``record_dt`` defaults to ~0.01 s)."""
     duration = as_float("simulation.duration", duration, positive=True)
     dt = as_float("simulation.dt", dt, positive=True)

@@ -214,18 +214,20 @@ def _step_size_failures(run, sc, X) -> list[str | None]:
     """Per packed state (rows of ``X``), the step-size error ``simulate`` would raise (None:
     accepted). The check grows with the initial speed, so the group's fastest start is tried
     first."""
-    from ..sim.simulate import check_step_sizes
+    from ..sim.simulate import REFERENCE_SAMPLES, _check_step_sizes, reference_turn
 
     sim = sc.simulation
     period = 1.0 / sim.control_rate_hz
     ref_speed = float(np.linalg.norm(run.trajectory.sample(0.0).nu_r0))
     comp = run.compensator.rate_bound() if run.compensator is not None else 0.0
     act = float(run.actuators.rate_bound()) if hasattr(run.actuators, "rate_bound") else 0.0
+    # the group's reference turns as simulate's check sees it (sim.simulate.check_step_sizes_of_run)
+    turn = reference_turn(run.trajectory, sim.duration, min(REFERENCE_SAMPLES, int(sim.duration / period) + 1))
 
     def check(nu):
         try:
-            check_step_sizes(run.plant, run.controller, sim.dt, period, ref_speed + float(np.linalg.norm(nu)) + 0.5,
-                             comp, act)
+            _check_step_sizes(run.plant, run.controller, sim.dt, period, ref_speed + float(np.linalg.norm(nu)) + 0.5,
+                              comp, act, period_key="simulation.control_rate_hz", reference_turn=turn)
         except AuvtrackError as exc:
             return str(exc)
         return None
