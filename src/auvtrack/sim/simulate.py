@@ -208,7 +208,7 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
                           compensator.rate_bound() if compensator is not None else 0.0,
                           float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
                           compensator_source=fastest, reference_turn=reference_turn(
-                              trajectory, timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1)))
+                              trajectory, timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period))
     except StabilityError as exc:
         if "speed scale" not in str(exc):
             raise
@@ -226,14 +226,21 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
 REFERENCE_SAMPLES = 101
 
 
-def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFERENCE_SAMPLES) -> tuple[float, float]:
+def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFERENCE_SAMPLES,
+                   period: float | None = None) -> tuple[float, float]:
     """``(max |omega_r| [rad/s], t [s])``: the reference's fastest turn over ``samples``
     times in ``[0, duration]`` (NaN where a sample's rate is not finite: a turn beyond the
-    float range). A sample that raises an ArithmeticError ends the scan (the run reports it
-    as it happens)."""
+    float range). With ``period`` the times are control instants ``k * period`` (the times
+    the loop samples the reference anyway, so a tabulated reference gains no new ones). A
+    sample that raises an ArithmeticError ends the scan (the run reports it as it happens)."""
+    if period is None:
+        times = np.linspace(0.0, duration, samples).tolist()
+    else:
+        n = max(int(round(duration / period)), 0)
+        times = [k * period for k in sorted({round(i * n / max(samples - 1, 1)) for i in range(samples)})]
     best, when = 0.0, 0.0
     with np.errstate(all="ignore"):
-        for t in np.linspace(0.0, duration, samples).tolist():
+        for t in times:
             try:
                 w = float(np.linalg.norm(trajectory.sample(t).omega_r))
             except ArithmeticError:

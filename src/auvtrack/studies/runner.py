@@ -222,7 +222,7 @@ def _step_size_failures(run, sc, X) -> list[str | None]:
     comp = run.compensator.rate_bound() if run.compensator is not None else 0.0
     act = float(run.actuators.rate_bound()) if hasattr(run.actuators, "rate_bound") else 0.0
     # the group's reference turns as simulate's check sees it (sim.simulate.check_step_sizes_of_run)
-    turn = reference_turn(run.trajectory, sim.duration, min(REFERENCE_SAMPLES, int(sim.duration / period) + 1))
+    turn = reference_turn(run.trajectory, sim.duration, min(REFERENCE_SAMPLES, int(sim.duration / period) + 1), period)
 
     def check(nu):
         try:
