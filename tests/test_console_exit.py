@@ -23,10 +23,21 @@ if sys.argv[2] == "thread":
         time.sleep(0.3)
         (out / "thread").write_text("joined")
     threading.Thread(target=late).start()  # not a daemon: an ordinary exit waits for it
+if sys.argv[2] == "teardown":  # a signal in the interpreter's teardown, after its signal handlers are reset
+    import os, signal
+    class Late:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.2)
+    late_object = Late()  # a global of __main__: destroyed with the modules, the last step of the teardown
+    threading.Thread(target=time.sleep, args=(0.3,)).start()  # a non-daemon thread: the ordinary exit
 if sys.argv[2].startswith("signal"):  # a signal while the exit waits for a thread (a sweep's pool)
     import os, signal
     def late():
-        time.sleep(1.0)
+        for _ in range(6000):  # until the command has returned and the exit waits for this thread
+            if "exit_without_teardown" in getattr(signal.getsignal(signal.SIGTERM), "__qualname__", ""):
+                break
+            time.sleep(0.01)
         os.kill(os.getpid(), getattr(signal, sys.argv[2][6:]))
         time.sleep(60)
     threading.Thread(target=late).start()
@@ -72,6 +83,14 @@ def test_a_signal_while_the_exit_waits_for_a_thread_ends_it_with_the_commands_co
     r = _child(tmp_path, "signal" + sig, "vehicles")
     assert r.returncode == 0 and "Traceback" not in r.stderr, (r.returncode, r.stderr)
     assert "bluerov2_heavy" in r.stdout and time.monotonic() - t0 < 40  # not the thread's 60 s
+
+
+def test_a_signal_in_the_interpreters_teardown_changes_nothing(tmp_path):
+    """The teardown of an ordinary exit resets Python-level handlers to SIG_DFL: a SIGTERM
+    there had ended a finished sweep -15 (ninth fuzz run). The handlers are SIG_IGN by then."""
+    r = _child(tmp_path, "teardown", "vehicles")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, (r.returncode, r.stderr)
+    assert (tmp_path / "atexit").read_text() == "ran"
 
 
 def test_the_switch_and_python_m(tmp_path):

@@ -706,9 +706,14 @@ def exit_without_teardown(code: int) -> None:
     others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
     on_main = threading.current_thread() is threading.main_thread()
     if others or os.environ.get("AUVTRACK_FAST_EXIT", "1") == "0":
-        if on_main:  # main() has restored Python's handlers: a late SIGTERM had ended it -15, a SIGINT
-            for s in (signal.SIGINT, signal.SIGTERM):  # had raised KeyboardInterrupt in the wait for a thread
+        if on_main:  # main() has restored the earlier handlers: a late SIGTERM had ended the process -15
+            import atexit
+
+            for s in (signal.SIGINT, signal.SIGTERM):  # while the exit waits for the threads: end at once
                 signal.signal(s, lambda signum, frame: _end_now(code))
+            # then ignored: the interpreter's teardown resets a Python handler to SIG_DFL, not SIG_IGN
+            # (atexit runs after the wait for the threads; the last registered runs first)
+            atexit.register(lambda: [signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)])
         sys.exit(code)
     if on_main:  # the work is done: a late signal changes nothing
         for s in (signal.SIGINT, signal.SIGTERM):
