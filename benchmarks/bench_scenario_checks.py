@@ -2,7 +2,10 @@
 (``ConingChannel.peak_ratio``), the speed check of disturbances and currents against the
 step, tether, vehicle and period checks. Times ``load_scenario`` + ``build_run`` of every
 bundled scenario, ``load_study("almost_global")`` (each grid cell is built), and
-``peak_ratio`` alone on three channels (few turns, the bundled one, >5000 turns). With
+``peak_ratio`` alone on three channels (few turns, the bundled one, >5000 turns). Session 9
+added the run's step check, ``check_step_sizes_of_run`` (which every ``simulate`` and
+compiled run calls first; it now samples the reference's turn at up to 101 control
+instants): timed per bundled scenario as ``step:<name>``. With
 ``--baseline SRC`` (the ``src`` folder of a checkout before the checks, e.g. a worktree of
 5264c20) the scenario and study timings run on that code too, interleaved, in the same
 conditions; compare only within one run.
@@ -35,6 +38,18 @@ best = 1e9
 for _ in range(3):
     t0 = time.perf_counter(); load_study("almost_global"); best = min(best, time.perf_counter() - t0)
 rows.append(("study:almost_global", best))
+from auvtrack.sim.simulate import check_step_sizes_of_run, run_timing
+for f in files:  # the run's step check, as simulate calls it
+    sc = load_scenario(f); run = build_run(sc); sim = sc.simulation
+    rate = None if sim.control_rate_hz == "continuous" else sim.control_rate_hz
+    tm = run_timing(sim.duration, sim.dt, rate, sim.record_dt)
+    best = 1e9
+    for _ in range(5):
+        t0 = time.perf_counter()
+        check_step_sizes_of_run(run.plant, run.controller, run.trajectory, run.initial, tm, run.compensator,
+                                run.actuators)
+        best = min(best, time.perf_counter() - t0)
+    rows.append(("step:" + os.path.basename(f)[:-5], best))
 print(";".join(f"{n}={t:.5f}" for n, t in rows))
 """
 
@@ -65,10 +80,11 @@ def main() -> None:
         t = min(t, now2.get(name, t))
         b = f"{1e3 * old[name]:9.2f}" if name in old else f"{'-':>9s}"
         print(f"{name:36s} {1e3 * t:9.2f} {b}")
-    total = sum(min(t, now2.get(n, t)) for n, t in now.items() if not n.startswith("study:"))
-    if old:
-        print(f"{'all bundled scenarios':36s} {1e3 * total:9.2f} "
-              f"{1e3 * sum(t for n, t in old.items() if not n.startswith('study:')):9.2f}")
+    for prefix, label in (("", "all bundled scenarios"), ("step:", "step checks of all bundled")):
+        names = [n for n in now if (n.startswith(prefix) if prefix else ":" not in n)]
+        total = sum(min(now[n], now2.get(n, now[n])) for n in names)
+        if old:
+            print(f"{label:36s} {1e3 * total:9.2f} {1e3 * sum(old.get(n, 0.0) for n in names):9.2f}")
     channels = {
         "few turns (60 s, 4 deg/s)": (ConingChannel(P=[0.01] * 3, estimate0=[5, -3, 2], Xi0=[0.1, 0, 0.2], eps=0.02,
                                                     zeta=np.radians([0, 2, 4]), kappa=0.01), 60.0),

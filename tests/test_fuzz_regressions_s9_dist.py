@@ -50,7 +50,8 @@ def test_huge_finite_vectors_are_accepted_or_refused_by_name():
     assert ConstantWrench(BIG).max_force == 1e200
     assert ConstantWorldForce(BIG).max_force == 1e200
     assert SinusoidWrench(BIG, [0, 0, 0], 0.1).max_force == 1e200
-    assert TetherDrag(BIG, 0.01, 20.0, max_speed=1.0).max_torque == pytest.approx(1e200 * 123.0)
+    with pytest.raises(ParameterError, match=r"disturbance\.attachment_b: expected a point on the vehicle"):
+        TetherDrag(BIG, 0.01, 20.0, max_speed=1.0)  # the ninth run: within TETHER_MAX_REACH of C_G
     over = [1.7e308, 1.7e308, 0.0]  # each component finite, the length not
     for make, key in [(lambda: ConstantCurrent(over), r"ConstantCurrent\.v_c_n"),
                       (lambda: ConstantWrench([1, 0, 0], over), r"disturbance\.torque_b"),
@@ -86,8 +87,11 @@ def test_scenario_tether_ranges_are_the_library_s():
                           ("drag_coefficient", "1e-06",
                            "disturbance[0].drag_coefficient: Input should be greater than or equal to 0.1")]:
         assert msg in _error(TETHER.replace(tether, f"{tether}{key} = {bad}\n"), ConfigError)
-    run = build_run(parse_scenario(TETHER.replace(tether, f"{tether}rho = 100.0\n"), "s.toml", folder=BUNDLED))
-    assert _tether(run).rho == 100.0
+    run = build_run(parse_scenario(TETHER.replace(tether, f"{tether}rho = 1000.0\n"), "s.toml", folder=BUNDLED))
+    assert _tether(run).rho == 1000.0
+    # another water than the vehicle's (ninth run: 100 beside the BlueROV2's 1000 had run without a word)
+    assert ("disturbance[0].rho: 100 kg/m^3 is not the vehicle's water (bluerov2_heavy: rho = 1000 kg/m^3"
+            in _error(TETHER.replace(tether, f"{tether}rho = 100.0\n"), ConfigError))
 
 
 def test_scenario_tether_water_is_the_vehicle_s():

@@ -189,9 +189,9 @@ def test_save_figure_names_a_bad_dpi_before_writing(loop, tmp_path):
     from auvtrack.plotting.checks import MAX_DPI
 
     res = loop[-1]
-    for bad, exc, match in [(10 ** 400, ParameterError, f"dpi: expected 1 to {MAX_DPI} dots per inch"),
-                            (MAX_DPI + 1, ParameterError, f"dpi: expected 1 to {MAX_DPI} dots per inch, got 1001"),
-                            (0, ParameterError, "dpi: expected 1 to"),
+    for bad, exc, match in [(10 ** 400, ParameterError, f"dpi: expected 10 to {MAX_DPI} dots per inch"),
+                            (MAX_DPI + 1, ParameterError, f"dpi: expected 10 to {MAX_DPI} dots per inch, got 1001"),
+                            (0, ParameterError, "dpi: expected 10 to"), (5, ParameterError, "dpi: expected 10 to"),
                             (150.0, ArgumentTypeError, "dpi: expected an integer number of dots per inch"),
                             (True, ArgumentTypeError, "dpi: expected an integer"),
                             ("110", ArgumentTypeError, "dpi: expected an integer")]:
@@ -207,7 +207,7 @@ def test_animate_and_save_figure_share_the_dpi_rule(loop, tmp_path):
     from auvtrack.plotting.checks import MAX_DPI
 
     assert views.MAX_DPI == MAX_DPI == 1000
-    with pytest.raises(ParameterError, match=re.escape(f"dpi: expected 1 to {MAX_DPI} dots per inch, got 1001")):
+    with pytest.raises(ParameterError, match=re.escape(f"dpi: expected 10 to {MAX_DPI} dots per inch, got 1001")):
         views.animate(loop[-1], tmp_path / "a.gif", dpi=MAX_DPI + 1)
     with pytest.raises(AuvtrackError, match="dpi"):
         views.animate(loop[-1], tmp_path / "a.gif", dpi=2.5)

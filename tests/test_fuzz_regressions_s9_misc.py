@@ -88,3 +88,152 @@ def test_simulate_compiled_checks_its_check_steps_flag():
     with pytest.raises(ArgumentTypeError, match="simulate_compiled: check_steps: expected True or False"):
         simulate_compiled(rov, ctrl, StationKeeping([0.0, 0.0, 2.0]), A.VehicleState.make(), 0.1,
                           check_steps=np.ones(2))
+
+
+# -- the ninth run's findings -----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def loop():
+    import auvtrack as A
+
+    rov = A.load_vehicle("bluerov2_heavy")
+    return rov, A.GeometricController(rov, A.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+
+
+@pytest.mark.parametrize("t_start", [0.375, 0.1])
+def test_a_flip_between_the_step_checks_samples_is_seen(loop, t_start):
+    """A 180-degree flip in 0.05 s (peak 137 rad/s) at 20 Hz control: refused when it started
+    at a sampled instant, run when it fell between two of the 101 samples (ninth run)."""
+    import auvtrack as A
+    from auvtrack.errors import StabilityError
+
+    flip = AttitudeFlip(np.zeros(3), np.eye(3), [1, 0, 0], 0.05, t_start=t_start)
+    assert flip.peak_turn_times() == (t_start + 0.025,)
+    with pytest.raises(StabilityError, match=r"the reference turns at \|omega_r\| = 137 rad/s at t = "):
+        A.simulate(*loop, flip, A.VehicleState.make(), 40.0, control_rate=20.0)
+
+
+@pytest.mark.parametrize("phase", [np.pi / 2, 0.0])
+def test_a_profile_turning_between_the_control_instants_is_seen(loop, phase):
+    """A yaw sinusoid at the control rate, phase pi/2: ~0 rad/s at every control instant,
+    628 rad/s between them; it had run and diverged at 0.01 s. The curve's bound
+    |roll'| + |pitch'| + |yaw'| (the Euler-rate map's columns are unit vectors) is seen."""
+    import auvtrack as A
+    from auvtrack.errors import StabilityError
+    from auvtrack.trajectories import CurveTrajectory, Helix, Sinusoid
+
+    ref = CurveTrajectory(Helix(3.0, 0.1), yaw=Sinusoid(1.0, 100.0, phase=phase))
+    assert ref.turn_rate_bound() == pytest.approx(200 * np.pi)
+    dense = max(np.linalg.norm(ref.sample(t).omega_r) for t in np.arange(0.0, 0.02, 1e-5))
+    assert dense <= ref.turn_rate_bound() * (1 + 1e-12)
+    with pytest.raises(StabilityError, match=r"the reference turns at \|omega_r\| = 628 rad/s"):
+        A.simulate(*loop, ref, A.VehicleState.make(p_n=[3, 0, 0]), 2.0)
+
+
+def test_the_curve_turn_bound_holds_over_random_profiles():
+    from auvtrack.trajectories import CurveTrajectory, FigureEight, Helix, Sinusoid
+
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        s = [Sinusoid(*rng.uniform(0, 0.3, 2), phase=rng.uniform(0, 6)) for _ in range(3)]
+        helix = CurveTrajectory(Helix(3.0, rng.uniform(-0.5, 0.5)), roll=s[0], pitch=s[1])
+        prescribed = CurveTrajectory(FigureEight(5.0, 3.0, 0.1), roll=s[0], pitch=s[1], yaw=s[2])
+        for ref in (helix, prescribed):
+            w = max(np.linalg.norm(ref.sample(t).omega_r) for t in np.linspace(0, 30, 301))
+            assert w <= ref.turn_rate_bound() * (1 + 1e-12)
+    assert CurveTrajectory(FigureEight(5.0, 3.0, 0.1)).turn_rate_bound() is None  # tangent yaw: sampled
+
+
+def test_csv_knots_within_max_rate_of_each_other():
+    """Finite knots within the limits, an 8e5 m jump in 0.07 s beside knots 2.6e-6 s apart, had
+    made scipy's splines NaN: a bare ValueError from the constructor (ninth run)."""
+    from auvtrack.trajectories import CsvTrajectory
+    from auvtrack.trajectories.base import MAX_RATE
+
+    t = np.array([0.0, 1.0, 1.07, 2.0])
+    R = np.broadcast_to(np.eye(3), (4, 3, 3))
+    ok = np.array([[0.0, 0, 0], [1, 0, 0], [1 + 0.9 * MAX_RATE * 0.07, 0, 0], [2e5, 0, 0]])
+    CsvTrajectory(t, ok, R)
+    bad = ok.copy()
+    bad[2, 0] = 1 + 1.1 * MAX_RATE * 0.07
+    with pytest.raises(ParameterError, match=r"p_n: rows 1 and 2 are 1\.1e\+06 m/s apart .* expected at most "
+                                             r"MAX_RATE = 1e\+06 m/s between knots"):
+        CsvTrajectory(t, bad, R)
+
+
+def test_a_thrust_schedule_has_a_step_budget_and_the_references_limits():
+    import auvtrack as A
+    from auvtrack.errors import ConfigError
+    from auvtrack.trajectories import ThrustSchedule
+    from auvtrack.trajectories.thrust import MAX_SCHEDULE_STEPS
+
+    rov = A.load_vehicle("bluerov2_heavy")
+    sched = [(0.0, [0.0, 7.0, 0.0], [0.32, 0.0, 0.0])]
+    with pytest.raises(ConfigError, match=f"duration: 2400 s of this schedule needs more than {MAX_SCHEDULE_STEPS} "
+                                          "integration steps"):
+        ThrustSchedule(rov, [0, 0, 0], np.eye(3), [0, 0, 0], [0, 0, 0.014], sched, 2400.0)
+    for kw, match in [(dict(nu0=[1e200, 0, 0]), "nu0: expected a magnitude of at most 1e\\+06 m/s"),
+                      (dict(omega0=[0, 0, 2e6]), "omega0: expected a magnitude of at most 1e\\+06 rad/s"),
+                      (dict(p0_n=[2e7, 0, 0]), "p0_n: expected a magnitude of at most 1e\\+07 m")]:
+        args = dict(p0_n=[0, 0, 0], nu0=[0, 0, 0], omega0=[0, 0, 0]) | kw
+        with pytest.raises(ParameterError, match=match):
+            ThrustSchedule(rov, args["p0_n"], np.eye(3), args["nu0"], args["omega0"], sched, 10.0)
+    with pytest.raises(ParameterError, match=r"schedule\[0\]\.force_b: expected a magnitude of at most 1e\+06 N"):
+        ThrustSchedule(rov, [0, 0, 0], np.eye(3), [0, 0, 0], [0, 0, 0], [(0.0, [1e9, 0, 0], [0, 0, 0])], 10.0)
+
+
+def test_a_library_tether_is_attached_within_reach():
+    from auvtrack.disturbances import TetherDrag
+    from auvtrack.disturbances.wrenches import TETHER_MAX_REACH
+
+    TetherDrag([TETHER_MAX_REACH, 0, 0], 0.01, 20.0, max_speed=1.0)
+    with pytest.raises(ParameterError, match=r"disturbance\.attachment_b: expected a point on the vehicle, within "
+                                             r"100 m of C_G, got \[1000\.0, 0\.0, 0\.0\]"):
+        TetherDrag([1000.0, 0, 0], 0.01, 20.0, max_speed=1.0)
+
+
+def test_scenario_findings_of_the_ninth_run(tmp_path):
+    """A circle at 1e-300 m/s had run as "a straight line at 0 m/s"; helix_attitude's centre
+    and z0 had no position bound (1e6 m diverged at the first step); a torque of 1e308 N m had
+    overflowed the speed check's bisection into a library name; a thrust schedule of more
+    segments than the step budget had built for minutes."""
+    import re
+
+    from auvtrack.errors import AuvtrackError, ConfigError
+    from auvtrack.sim.scenario import build_run, parse_scenario
+    from auvtrack.trajectories import ThrustSchedule
+    from auvtrack.trajectories.thrust import MAX_SCHEDULE_STEPS
+
+    from scenario_text import station_keeping_text
+
+    def error(text):
+        with pytest.raises(AuvtrackError) as info:
+            build_run(parse_scenario(text, "s.toml"))
+        return str(info.value)
+
+    base = station_keeping_text(2.0)
+    circle = base.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
+                          'type = "circle"\ncenter = [0.0, 0.0, 2.0]\nradius = 3.0\nspeed = 1e-300')
+    assert "speed: expected |speed| >= MIN_SPEED = 1e-06 m/s on a circle or helix" in error(circle)
+    helix = base.replace('type = "station_keeping"\nposition = [0.0, 0.0, 2.0]', 'type = "helix_attitude"\nz0 = 1e6')
+    assert re.search(r"trajectory\.z0: .*less than or equal to 100000", error(helix))
+    torque = base + '[[disturbance]]\ntype = "constant"\ntorque = [1e308, 0.0, 0.0]\n'
+    assert error(torque).startswith("disturbance[0].torque: its peak torque 1e+308 N m")
+    import auvtrack as A
+
+    rows = [(float(k), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]) for k in range(MAX_SCHEDULE_STEPS + 1)]
+    with pytest.raises(ConfigError, match=f"schedule: {MAX_SCHEDULE_STEPS + 1} segments; expected at most"):
+        ThrustSchedule(A.load_vehicle("bluerov2_heavy"), [0, 0, 0], np.eye(3), [0, 0, 0], [0, 0, 0], rows, 1e4)
+
+
+def test_a_scenario_naming_its_own_results_file_runs_twice_in_its_folder(tmp_path, monkeypatch):
+    """The [output] results of a scenario had counted as one of its inputs once it existed:
+    the second run in the scenario's folder was refused, "is a file this run reads"."""
+    from auvtrack import cli
+
+    from scenario_text import station_keeping_text
+
+    (tmp_path / "s.toml").write_text(station_keeping_text(0.2) + '[output]\nresults = "mine.nc"\nfigure = ""\n')
+    monkeypatch.chdir(tmp_path)
+    for _ in range(2):
+        assert cli.main(["run", "s.toml", "-q"]) == 0
+    assert (tmp_path / "mine.nc").is_file()

@@ -163,7 +163,9 @@ def test_csv_knots_closer_than_one_over_max_rate_are_refused():
             _csv(dt)
     with pytest.raises(ParameterError, match=r"^p_n: expected a magnitude of at most 1e\+07 m"):
         _csv(1.0, 1e300)
-    assert _finite(_csv(1e-6, MAX_COORDINATE / 15), (1.5e-6, 2.5e-6))
+    with pytest.raises(ParameterError, match=r"^p_n: rows 0 and 1 are .* m/s apart"):  # ninth run: knot speeds
+        _csv(1e-6, MAX_COORDINATE / 15)
+    assert _finite(_csv(1e-6, 0.1), (1.5e-6, 2.5e-6))
 
 
 # -- the property: accepted means finite (or a named error) for every |t| <= MAX_TIME ------------

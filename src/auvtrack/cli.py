@@ -371,7 +371,14 @@ def _input_files(sc, scenario_arg) -> list[Path]:
     """The files a run reads: the scenario file, and every string of the scenario that names
     an existing file beside it (a CSV track, a vehicle file, a depth profile)."""
     found = [Path(scenario_arg)] if scenario_arg is not None and Path(scenario_arg).is_file() else []
-    return found + _files_named(sc.model_dump(), sc.folder)
+    return found + _files_named(_without_outputs(sc.model_dump()), sc.folder)
+
+
+def _without_outputs(tables):
+    """``tables`` without its ``[output]`` table: the results file and figure it names are the
+    run's outputs, not inputs (a scenario with ``[output] results = ...`` had been refused on its
+    second run in its own folder: "is a file this run reads")."""
+    return {k: v for k, v in tables.items() if k != "output"} if isinstance(tables, dict) else tables
 
 
 def _study_inputs(study, study_arg) -> list[Path]:
@@ -384,7 +391,8 @@ def _study_inputs(study, study_arg) -> list[Path]:
         raw = parse_toml(study.text, "study") if study.text else {}
     except ConfigError:
         raw = {}
-    return found + _files_named(raw, study.folder) + _files_named(study.base, study.folder)
+    return found + _files_named(_without_outputs(raw), study.folder) + _files_named(_without_outputs(study.base),
+                                                                             study.folder)
 
 
 def _files_named(tables, folder) -> list[Path]:

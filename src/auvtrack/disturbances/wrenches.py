@@ -53,6 +53,9 @@ TETHER_LENGTH = (0.1, 1e5)
 #: cable; up to ~10 in creeping flow (Re ~ 1, a 0.1 mm fibre at 1 cm/s). Outside, no tether:
 #: 1e-6 had been accepted as a drag that changes nothing
 TETHER_DRAG_COEFFICIENT = (0.1, 10.0)
+#: a tether's attachment lies within this distance [m] of C_G in the library (no vehicle is as
+#: large; a scenario holds it within 3 body sizes of its own vehicle, sim.scenario.TETHER_REACH)
+TETHER_MAX_REACH = 100.0
 
 
 def _in_range(name: str, value: float, bounds: tuple[float, float], unit: str) -> float:
@@ -367,6 +370,11 @@ class TetherDrag:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "attachment_b", as_vector("disturbance.attachment_b", self.attachment_b))
+        reach = _norm3(self.attachment_b)
+        if not reach <= TETHER_MAX_REACH:  # 1e3 m had run "completed", 1e200 m diverged unnamed
+            raise ParameterError(f"disturbance.attachment_b: expected a point on the vehicle, within "
+                                 f"{TETHER_MAX_REACH:g} m of C_G, got {describe(self.attachment_b.tolist())} "
+                                 f"({reach:.4g} m away)")
         # a tether of length 0 or drag coefficient 0 exerts nothing: its bound ratio would be 0/0; rho = 1e-300,
         # 1e308 or diameter = 5e-324 had run (a drag of nothing, or a divergence)
         for key, bounds, unit in (("diameter", TETHER_DIAMETER, "m"), ("length", TETHER_LENGTH, "m"),

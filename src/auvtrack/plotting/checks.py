@@ -11,12 +11,15 @@ from typing import Any, Mapping
 from ..errors import ArgumentTypeError, ConfigError, ParameterError, describe
 from ..validation import as_int
 
-__all__ = ["check_result", "check_results", "check_title", "positive_int", "check_dpi", "MAX_FPS", "MAX_DPI"]
+__all__ = ["check_result", "check_results", "check_title", "positive_int", "check_dpi", "MAX_FPS", "MAX_DPI", "MIN_DPI"]
 
 #: the largest frame rate of an animation: a GIF frame lasts int(1000 / fps) ms, 0 beyond it
 MAX_FPS = 1000
 
 MAX_DPI = 1000
+MIN_DPI = 10
+"""The coarsest [dots per inch]: below ~6 dpi FreeType refuses the labels' size ("invalid ppem
+value", a write error at dpi 1-5 in the ninth fuzz run); 10 dpi is a 70x60 pixel thumbnail."""
 """The finest figure or animation [dots per inch]: a frame of the default 7x6 in at 1000 dpi is
 42 megapixels, a 12x8 in figure 96 (10**400 had overflowed inside matplotlib, 1e5 ran out of memory)."""
 
@@ -58,11 +61,11 @@ def positive_int(name: str, value: Any, *, optional: bool = False) -> int | None
 
 
 def check_dpi(value: Any) -> int:
-    """``value`` as an int if it is an integer number of dots per inch from 1 to
-    :data:`MAX_DPI` (not a bool): else ArgumentTypeError (not an integer) or ParameterError
+    """``value`` as an int if it is an integer number of dots per inch from
+    :data:`MIN_DPI` to :data:`MAX_DPI` (not a bool): else ArgumentTypeError (not an integer) or ParameterError
     (out of range) naming ``dpi``, before anything is drawn or written."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ArgumentTypeError(f"dpi: expected an integer number of dots per inch, got {describe(value)}")
-    if not 1 <= value <= MAX_DPI:
-        raise ParameterError(f"dpi: expected 1 to {MAX_DPI} dots per inch, got {describe(value)}")
+    if not MIN_DPI <= value <= MAX_DPI:
+        raise ParameterError(f"dpi: expected {MIN_DPI} to {MAX_DPI} dots per inch, got {describe(value)}")
     return int(value)

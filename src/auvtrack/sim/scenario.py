@@ -222,8 +222,8 @@ class HelixAttitudeSpec(_Oscillations):
     radius: Length = 3.0
     speed: Speed = 0.4
     climb_rate: Speed = 0.05
-    center: Annotated[tuple[float, float], Strict(False)] = (0.0, 0.0)
-    z0: float = 2.0
+    center: Annotated[tuple[Coordinate, Coordinate], Strict(False)] = (0.0, 0.0)  # within POSITION_LIMIT, as every
+    z0: Coordinate = 2.0  # position (1e6 m had diverged at the first step)
     clockwise: bool = True
 
     def build(self, ctx):
@@ -236,7 +236,7 @@ class FigureEightSpec(_Oscillations):
     amplitude_x: Length = 8.0
     amplitude_y: Length = 8.0
     period: float = Field(default=2 * math.pi / 0.04, gt=0, le=1e7)  # 1e7 s: 116 days per loop
-    center: Vec3 = (0.0, 0.0, 5.0)
+    center: Position3 = (0.0, 0.0, 5.0)  # within POSITION_LIMIT
     depth_amplitude: Coordinate = 1.0
     roll_amplitude_deg: AngleDeg = 10.0
     pitch_amplitude_deg: AngleDeg = 8.0
@@ -856,7 +856,10 @@ class TetherSpec(_Section):
                 f"max_speed: {self.max_speed:g} m/s is below the speed of the attachment point on the reference, "
                 f"{ref_speed:.4g} m/s at t = {at:.4g} s (through still water, as the drag); expected max_speed >= "
                 f"{ref_speed:.4g} m/s (a bound that does not hold certifies nothing)")
-        rho = veh.rho if self.rho is None else self.rho
+        if self.rho is not None and self.rho != veh.rho:  # 100 beside a 1000 kg/m^3 vehicle had run without a word
+            raise ConfigError(f"rho: {self.rho:g} kg/m^3 is not the vehicle's water ({veh.key}: rho = {veh.rho:g} "
+                              f"kg/m^3; one water per run, as the buoyancy's); expected rho = {veh.rho:g} or no rho")
+        rho = veh.rho
         td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, rho,
                         max_speed=self.max_speed)
         # linearised drag of k |v| v at |v| = max_speed: 2 k v; on the rotation through the lever arm
@@ -1753,7 +1756,7 @@ def _terminal_speed(force: float, linear: np.ndarray, quadratic: np.ndarray) -> 
     """The largest speed [m/s or rad/s] at which ``linear v + quadratic v^2 = force`` on one
     axis (the weakest; axes without drag are left out: their rate does not grow with speed)."""
     speeds = []
-    for a, b in zip(linear, quadratic):
+    for a, b in zip(map(float, linear), map(float, quadratic)):  # Python floats: an overflow is inf, unwarned
         if b > 0:
             speeds.append((-a + math.sqrt(a * a + 4.0 * b * force)) / (2.0 * b))
         elif a > 0:
@@ -1805,7 +1808,7 @@ def _check_disturbance_speeds(sc, veh, ctrl, traj, x0, parts, current, compensat
             return
         lo, hi = base, speed  # the largest speed scale the step allows (geometric steps across decades)
         for _ in range(200):
-            mid = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
+            mid = math.sqrt(lo) * math.sqrt(hi) if hi > 2.0 * lo else lo + 0.5 * (hi - lo)  # no lo * hi overflow
             lo, hi = (mid, hi) if closed_loop_rate_bound(veh, ctrl, mid) <= limit else (lo, mid)
             if hi - lo <= 1e-6 * lo:
                 break

@@ -158,7 +158,9 @@ def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, co
 
     def cause(T: float, limit: float) -> str:
         if turning:
-            return (f" from the reference: the reference turns at |omega_r| = {w_ref:.3g} rad/s at t = {t_ref:.6g} s "
+            where = (f"at t = {t_ref:.6g} s" if math.isfinite(t_ref) else
+                     "at times between the control instants (the bound of its profiles' rates)")
+            return (f" from the reference: the reference turns at |omega_r| = {w_ref:.3g} rad/s {where} "
                     f"(the trajectory's rates)" if math.isfinite(w_ref) else
                     f" from the reference: its angular rate |omega_r| at t = {t_ref:.6g} s is not finite (a turn "
                     f"beyond the float range; the trajectory's rates)")
@@ -231,13 +233,18 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
     """``(max |omega_r| [rad/s], t [s])``: the reference's fastest turn over ``samples``
     times in ``[0, duration]`` (NaN where a sample's rate is not finite: a turn beyond the
     float range). With ``period`` the times are control instants ``k * period`` (the times
-    the loop samples the reference anyway, so a tabulated reference gains no new ones). A
-    sample that raises an ArithmeticError ends the scan (the run reports it as it happens)."""
+    the loop samples the reference anyway, so a tabulated reference gains no new ones), and
+    the reference's own :meth:`~auvtrack.trajectories.base.Trajectory.peak_turn_times`; its
+    :meth:`~auvtrack.trajectories.base.Trajectory.turn_rate_bound`, when larger, is returned
+    with the time NaN (a profile turning between the instants). A sample that raises an ArithmeticError ends the scan (the run reports it as it happens)."""
     if period is None:
         times = np.linspace(0.0, duration, samples).tolist()
     else:
         n = max(int(round(duration / period)), 0)
         times = [k * period for k in sorted({round(i * n / max(samples - 1, 1)) for i in range(samples)})]
+    known = isinstance(trajectory, Trajectory)
+    times += [float(t) for t in (trajectory.peak_turn_times() if known else ()) if 0.0 <= t <= duration]
+    bound = trajectory.turn_rate_bound() if known else None  # a profile at the control rate: samples miss it
     best, when = 0.0, 0.0
     with np.errstate(all="ignore"):
         for t in times:
@@ -249,6 +256,8 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
                 return math.nan, t
             if w > best:
                 best, when = w, t
+    if bound is not None and bound > best:
+        return float(bound), math.nan  # no time: "up to" in the message
     return best, when
 
 

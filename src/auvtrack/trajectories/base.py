@@ -38,6 +38,12 @@ MAX_COORDINATE = 1e7
 """Largest accepted ``|coordinate|`` of a reference [m] (a waypoint, a centre, a survey's
 extent) and radius / amplitude / offset [m or rad]: with :data:`MAX_RATE` it keeps every
 product of the closed forms finite."""
+MIN_SPEED = 1e-6
+"""Smallest speed [m/s] of a moving reference (a circle's or helix's, a mission's limits,
+with its acceleration [m/s^2], lateral-acceleration [m/s^2] and yaw-rate [rad/s] limits):
+below it the run's duration is not representable in practice (5e-324 rad/s had made a
+mission infinite; a 1e-300 m/s circle had run as "a straight line at 0 m/s", its radius and
+direction unused)."""
 
 
 class ReferenceSample(NamedTuple):
@@ -147,6 +153,18 @@ class Trajectory(ABC):
     def describe(self) -> str:
         """One line for summaries and figure titles."""
         return self.kind
+
+    def turn_rate_bound(self) -> float | None:
+        """An upper bound on ``|omega_r(t)|`` [rad/s] over all t, where the reference's form
+        gives one (``sim.simulate.reference_turn`` takes it with its samples, which a profile
+        oscillating at the control rate can fall between); None by default (sampled only)."""
+        return None
+
+    def peak_turn_times(self) -> tuple[float, ...]:
+        """Times [s] at which ``|omega_r|`` peaks in a manoeuvre shorter than a run's control
+        period, which the step check's samples (``sim.simulate.reference_turn``) could fall
+        between; none by default (smooth references, sampled)."""
+        return ()
 
 
 def sample_many(traj: Trajectory, times: NDArray[np.float64]) -> ReferenceSample:

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ParameterError
 from ..geometry import exp_se3, rot_z
 from ..validation import as_bool, as_float, as_rotation, as_vector, set_field
-from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit
+from .base import MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit
 
 __all__ = ["ConstantTwist"]
 
@@ -115,6 +115,9 @@ class ConstantTwist(Trajectory):
         check_limit("center_n", c, MAX_COORDINATE, "m")
         check_limit("radius", r, MAX_COORDINATE, "m")
         check_limit("speed", v, MAX_RATE, "m/s")
+        if abs(v) < MIN_SPEED:
+            raise ParameterError(f"speed: expected |speed| >= MIN_SPEED = {MIN_SPEED:g} m/s on a circle or helix (slower "
+                                 f"is station keeping: radius and clockwise unused), got {v!r}")
         check_limit("climb_rate", w, MAX_RATE, "m/s")
         if not abs(v / r) <= MAX_RATE:  # a subnormal radius: name the arguments, not the derived omega_r
             raise ParameterError(f"radius, speed: expected a yaw rate speed / radius of at most MAX_RATE = "

@@ -158,6 +158,15 @@ class CsvTrajectory(Trajectory):
                 f"R_nr: expected consecutive attitudes less than {_MAX_STEP_ANGLE:.3f} rad apart, got "
                 f"{steps[i]:.3f} rad between rows {i} and {i + 1} (sample the attitude more densely)"
             )
+        # the knots' own speeds and turn rates within MAX_RATE, as every reference's (a 8e5 m jump in
+        # 0.07 s beside knots 2.6e-6 s apart had made scipy's splines NaN: a bare ValueError)
+        for key, rate, unit in (("p_n", np.linalg.norm(np.diff(p, axis=0), axis=1) / gaps, "m/s"),
+                                ("R_nr", steps / gaps, "rad/s")):
+            if not np.all(rate <= MAX_RATE):
+                i = int(np.argmax(~(rate <= MAX_RATE)))
+                raise ParameterError(
+                    f"{key}: rows {i} and {i + 1} are {float(rate[i]):.3g} {unit} apart (t = {float(t[i])!r} to "
+                    f"{float(t[i + 1])!r} s); expected at most MAX_RATE = {MAX_RATE:g} {unit} between knots")
         set_field(self, "t", readonly(t))
         set_field(self, "p_n", readonly(p))
         set_field(self, "R_nr", readonly(R))
@@ -175,10 +184,18 @@ class CsvTrajectory(Trajectory):
         from scipy.interpolate import CubicSpline, PchipInterpolator  # lazily: scipy.interpolate ~0.4 s to import
         from scipy.spatial.transform import Rotation, RotationSpline
 
-        pos = CubicSpline(t, p, axis=0) if self.interpolation == "cubic" else PchipInterpolator(t, p, axis=0)
-        set_field(self, "_pos", pos)
-        set_field(self, "_rot", RotationSpline(t, Rotation.from_matrix(R)))
-        dev, t_dev = self._knot_deviation()
+        try:
+            with np.errstate(all="ignore"):
+                pos = CubicSpline(t, p, axis=0) if self.interpolation == "cubic" else PchipInterpolator(t, p, axis=0)
+                set_field(self, "_pos", pos)
+                set_field(self, "_rot", RotationSpline(t, Rotation.from_matrix(R)))
+                dev, t_dev = self._knot_deviation()
+        except ValueError as exc:  # scipy's "array must not contain infs or NaNs": knots too uneven
+            raise ConfigError(f"t: the {self.interpolation} position and attitude splines through these knots are "
+                              f"not finite ({exc}); expected more evenly spaced knot times") from None
+        if not math.isfinite(dev):
+            raise ConfigError(f"t: the {self.interpolation} interpolation through these knots is not finite; "
+                              f"expected more evenly spaced knot times")
         set_field(self, "knot_deviation", dev)
         set_field(self, "knot_deviation_time", t_dev)
         if self.max_deviation is not None and dev > self.max_deviation:

@@ -277,6 +277,11 @@ class Sinusoid:
         """Largest ``|angle|`` over all t (infinite with a non-zero ``rate``)."""
         return math.inf if self.rate != 0.0 else abs(self.offset) + abs(self.amplitude)
 
+    @property
+    def max_rate(self) -> float:
+        """Largest ``|angle'|`` over all t [rad/s]: ``|rate| + |amplitude| 2 pi frequency``."""
+        return abs(self.rate) + abs(self.amplitude) * 2.0 * math.pi * self.frequency
+
 
 @dataclass(frozen=True, eq=False)
 class CurveTrajectory(Trajectory):
@@ -340,6 +345,19 @@ class CurveTrajectory(Trajectory):
             raise ConfigError(
                 f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"
             )
+
+    def turn_rate_bound(self) -> float | None:
+        """``|omega_r| <= |roll'| + |pitch'| + |yaw'|`` over all t: the ZYX Euler-rate map's
+        columns are unit vectors (eq. (3) in Euler angles). The yaw rate is the prescribed
+        profile's, or a helix's ``|angular_rate|`` along its tangent; None for another
+        curve's tangent yaw (its rate follows the curvature: sampled instead)."""
+        if self.yaw is not None:
+            yaw = self.yaw.max_rate
+        elif isinstance(self.curve, Helix):
+            yaw = abs(self.curve.angular_rate)
+        else:
+            return None
+        return self.roll.max_rate + self.pitch.max_rate + yaw
 
     def _yaw(self, t: float, dp: NDArray, ddp: NDArray, dddp: NDArray) -> tuple[float, float, float]:
         if self.yaw is not None:

@@ -142,6 +142,10 @@ class AttitudeFlip(Trajectory):
         dnu = -cross(omega, nu)  # d/dt (R^T v) with R' = R hat(omega_r), eq. (3)
         return ReferenceSample(p, R, nu, omega, dnu, domega)
 
+    def peak_turn_times(self) -> tuple[float, ...]:
+        """The septic profile's rate peaks at mid-manoeuvre: ``35/16 |theta_final| / T``."""
+        return (self.t_start + 0.5 * self.duration,)
+
     def describe(self) -> str:
         return (f"attitude manoeuvre: {math.degrees(self.theta_final):.0f} deg about "
                 f"{np.round(self.axis, 3).tolist()} in {self.duration:g} s")

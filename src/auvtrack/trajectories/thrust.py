@@ -18,10 +18,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError, SimulationError, describe
 from ..geometry import project_so3
-from ..models.params import VehicleParams
+from ..models.params import MAX_THRUST, VehicleParams
 from ..models.plant import body_accelerations, pack_state, plant_rhs, unpack_state
 from ..validation import as_float, as_rotation, as_vector, check_time, readonly, set_field
-from .base import ReferenceSample, Trajectory
+from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit
 
 __all__ = ["ThrustSchedule"]
 
@@ -29,6 +29,11 @@ MAX_DURATION = 1e5
 """Longest schedule [s] (27.8 h): the whole reference is integrated at construction."""
 
 _RTOL = 1e-11
+#: integration steps of the whole schedule at most (DOP853 at rtol 1e-11; ~1 ms a step, 5 ms on
+#: a loaded machine): a construction of seconds, not of hours (7 N and 0.32 N m on a BlueROV2 for
+#: 2400 s, within MAX_DURATION, had integrated for over a minute and reached 258 s in 2000 steps;
+#: the bundled schedule takes ~150 steps)
+MAX_SCHEDULE_STEPS = 2_000
 _ATOL = 1e-12
 
 
@@ -98,6 +103,10 @@ class ThrustSchedule(Trajectory):
         set_field(self, "R0_nr", as_rotation("R0_nr", self.R0_nr))
         set_field(self, "nu0", as_vector("nu0", self.nu0))
         set_field(self, "omega0", as_vector("omega0", self.omega0))
+        # the limits of every reference (trajectories.base): 1e200 had reached plant_rhs as "t: ... nan"
+        check_limit("p0_n", self.p0_n, MAX_COORDINATE, "m")
+        check_limit("nu0", self.nu0, MAX_RATE, "m/s")
+        check_limit("omega0", self.omega0, MAX_RATE, "rad/s")
         T = as_float("duration", self.duration, positive=True)
         if T > MAX_DURATION:  # DOP853 with rtol 1e-11 over 1e308 s never ends
             raise ConfigError(f"duration: expected at most {MAX_DURATION:g} s (integrated at construction), got {T!r}")
@@ -118,6 +127,9 @@ class ThrustSchedule(Trajectory):
             ) from None
         if not rows:
             raise ConfigError("schedule: expected at least one (t, force_b, torque_b) entry, got []")
+        if len(rows) > MAX_SCHEDULE_STEPS:  # each segment is integrated: 90,000 had built for over 100 s
+            raise ConfigError(f"schedule: {len(rows)} segments; expected at most {MAX_SCHEDULE_STEPS} (each is "
+                              f"integrated at construction, MAX_SCHEDULE_STEPS steps in all)")
         times: list[float] = []
         wrenches = []
         for i, row in enumerate(rows):
@@ -129,6 +141,8 @@ class ThrustSchedule(Trajectory):
                 ) from None
             times.append(as_float(f"schedule[{i}].t", t))
             wrenches.append((as_vector(f"schedule[{i}].force_b", f), as_vector(f"schedule[{i}].torque_b", tau)))
+            for key, value, unit in (("force_b", wrenches[-1][0], "N"), ("torque_b", wrenches[-1][1], "N m")):
+                check_limit(f"schedule[{i}].{key}", value, MAX_THRUST, unit, " (models.params.MAX_THRUST per axis)")
         if times[0] != 0.0:
             raise ConfigError(f"schedule[0].t: expected the first switch time to be 0.0 s, got {times[0]!r}")
         for i in range(1, len(times)):
@@ -145,22 +159,34 @@ class ThrustSchedule(Trajectory):
         return np.array(times), tuple(wrenches), clean
 
     def _integrate(self, times: NDArray, wrenches, T: float) -> tuple[Any, ...]:
+        """Each segment integrated as ``solve_ivp(method="DOP853", dense_output=True)`` does
+        (the same steps, the same OdeSolution), at most :data:`MAX_SCHEDULE_STEPS` steps in all."""
+        from scipy.integrate import DOP853, OdeSolution  # lazily (import cost)
+
         x = pack_state(self.p0_n, self.R0_nr, self.nu0, self.omega0)
         ends = list(times[1:]) + [T]
         segments = []
+        steps = 0
         for t0, t1, (f, tau) in zip(times, ends, wrenches):
             u = np.concatenate([f, tau])
-            from scipy.integrate import solve_ivp  # lazily (import cost)
-
-            sol = solve_ivp(
-                plant_rhs, (float(t0), float(t1)), x, method="DOP853", rtol=_RTOL, atol=_ATOL,
-                dense_output=True, args=(u, self.params),  # eq. (1)-(2): R' = R hat(Omega)
-            )
-            if not sol.success:
-                raise SimulationError(f"schedule segment [{t0:g}, {t1:g}] s: integration failed: {sol.message}")
-            segments.append(sol.sol)
-            x = sol.y[:, -1].copy()
-            p, R, nu, om = unpack_state(x)
+            solver = DOP853(lambda t, y: plant_rhs(t, y, u, self.params), float(t0), x, float(t1),  # eq. (1)-(2)
+                            rtol=_RTOL, atol=_ATOL)
+            ts, pieces = [float(t0)], []
+            while solver.status == "running":
+                solver.step()
+                if solver.status == "failed":
+                    raise SimulationError(f"schedule segment [{t0:g}, {t1:g}] s: integration failed: step size "
+                                          f"became too small")
+                ts.append(solver.t)
+                pieces.append(solver.dense_output())
+                steps += 1
+                if steps > MAX_SCHEDULE_STEPS:
+                    raise ConfigError(
+                        f"duration: {T:g} s of this schedule needs more than {MAX_SCHEDULE_STEPS} integration steps "
+                        f"(reached t = {solver.t:.4g} s; the vehicle's response is fast for so long a schedule); "
+                        f"expected a shorter duration or a gentler schedule")
+            segments.append(OdeSolution(ts, pieces))
+            p, R, nu, om = unpack_state(solver.y.copy())
             x = pack_state(p, project_so3(R), nu, om)  # restart each segment on SO(3)
         return tuple(segments)
 

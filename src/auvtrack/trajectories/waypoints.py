@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
-from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, real_values
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, real_values
 
 __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
@@ -70,12 +70,6 @@ __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "Feasibility
 HEADINGS = ("path", "fixed", "towards", "waypoints")
 MAX_WAYPOINTS = 10_000
 """Most waypoints a mission takes (a survey's line count is checked against it)."""
-MIN_SPEED = 1e-6
-"""Smallest speed limit [m/s] (and acceleration [m/s^2], lateral-acceleration [m/s^2],
-yaw-rate [rad/s] limit); below it the mission's duration is not representable in practice
-(5e-324 rad/s had made it infinite). The limits are at most :data:`~.base.MAX_RATE`, the
-waypoints within :data:`~.base.MAX_COORDINATE`; the duration at most
-:data:`~.base.MAX_TIME`."""
 MAX_FEASIBILITY_SAMPLES = 100_000
 """Most time samples :meth:`WaypointMission.feasibility` takes (dt >= duration / this)."""
 MAX_TURN_DEG = 170.0
