@@ -237,3 +237,15 @@ def test_a_scenario_naming_its_own_results_file_runs_twice_in_its_folder(tmp_pat
     for _ in range(2):
         assert cli.main(["run", "s.toml", "-q"]) == 0
     assert (tmp_path / "mine.nc").is_file()
+
+
+def test_a_gauss_markov_step_just_over_its_correlation_time_reads_so():
+    """0.1000001 s against 1/mu = 0.1 s had read "0.1 s is longer than ... 0.1 s"."""
+    from auvtrack.disturbances import GaussMarkovChannel, GaussMarkovCurrent
+    from auvtrack.errors import ConfigError
+
+    ch = GaussMarkovChannel(mean=0.2, sigma=0.05, mu=10.0, min=0.0, max=0.5)
+    with pytest.raises(ConfigError, match=r"current\.step: 0\.1000001 s is longer than the correlation time "
+                                          r"1/mu = 0\.1 s"):
+        GaussMarkovCurrent(speed=ch, duration=10.0, step=0.1000001, seed=1)
+    GaussMarkovCurrent(speed=ch, duration=10.0, step=0.1, seed=1)
