@@ -23,7 +23,7 @@ from ..geometry.so3 import _has_bool
 from ..validation import as_series, real_array
 
 __all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "real_values", "check_limit",
-           "MAX_TIME", "MAX_RATE", "MAX_COORDINATE"]
+           "MAX_TIME", "MAX_RATE", "MAX_COORDINATE", "MIN_SPEED"]
 
 MAX_TIME = 1e12
 """Largest accepted ``|t|`` [s] (~31 700 years): beyond it ``omega t`` keeps no digit of an
