@@ -81,3 +81,21 @@ def describe(value: object, limit: int = 120) -> str:
     """Short printable form of a value for error messages."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
+    """``value`` and the ``limit`` it broke as two strings of ``digits`` significant digits,
+    or as many more as they need to read differently: a refused value never prints as its
+    limit (B/W = 0.0999999999 had read "B/W = 0.1; expected 0.1 to 10")."""
+    for d in range(digits, 18):
+        a, b = _digits(value, d), _digits(limit, d)
+        if a != b:
+            return a, b
+    return repr(float(value)), repr(float(limit))
+
+
+def _digits(x: float, d: int) -> str:
+    """``x`` to ``d`` significant digits, as ``:g`` writes it when that is the same number
+    (1000, not 1e+03)."""
+    s, plain = f"{x:.{d}g}", f"{x:g}"
+    return plain if float(plain) == float(s) else s

@@ -281,7 +281,7 @@ def check_gauss_markov_step(step: float, duration: float, mus: dict[str, float],
                           f"so the current would be constant; expected a step below the duration")
     for name, mu in mus.items():
         if mu > 0 and step > 1.0 / mu:  # 0.5 s against 1/mu = 0.1 s had passed
-            from ..models.params import apart  # the digits that tell them apart (0.1000001 had read "0.1 ... 0.1 s")
+            from ..errors import apart  # the digits that tell them apart (0.1000001 had read "0.1 ... 0.1 s")
 
             got, most = apart(step, 1.0 / mu, 4)
             raise ConfigError(f"current.step: {got} s is longer than the correlation time 1/mu = "

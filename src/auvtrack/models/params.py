@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import G_STANDARD
-from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, apart, describe
 from ..validation import as_bool, as_float, as_text, as_vector, readonly, spd_matrix
 from .frozen_mapping import FrozenMapping
 
@@ -142,24 +142,6 @@ MAX_ADDED_RATIO = 100.0
 #: thrusters and the centre of buoyancy lie within this many body length scales of C_G
 #: (:func:`body_length_scale`; a thruster 100 m from a 13.5 kg body had been accepted)
 MAX_EXTENT = 10.0
-
-
-def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
-    """``value`` and the ``limit`` it broke as two strings of ``digits`` significant digits,
-    or as many more as they need to read differently: a refused value never prints as its
-    limit (B/W = 0.0999999999 had read "B/W = 0.1; expected 0.1 to 10")."""
-    for d in range(digits, 18):
-        a, b = _digits(value, d), _digits(limit, d)
-        if a != b:
-            return a, b
-    return repr(float(value)), repr(float(limit))
-
-
-def _digits(x: float, d: int) -> str:
-    """``x`` to ``d`` significant digits, as ``:g`` writes it when that is the same number
-    (1000, not 1e+03)."""
-    s, plain = f"{x:.{d}g}", f"{x:g}"
-    return plain if float(plain) == float(s) else s
 
 
 def _apart_range(value: float, bounds: tuple[float, float], digits: int = 3) -> tuple[str, str, str]:

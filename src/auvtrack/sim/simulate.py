@@ -303,7 +303,7 @@ def check_run_size(duration: float, dt: float, record_dt: float, n_steps: int, n
     limit) and :data:`_MAX_STEPS` integration steps, or a ParameterError naming
     ``simulation.duration``. The counts are printed with the digits that tell them from
     the limit (5,000,002 samples had read "5e+06; expected at most 5e+06")."""
-    from ..models.params import apart
+    from ..errors import apart
 
     if max_samples is not None and n_samples > max_samples:
         got, most = apart(n_samples, max_samples)
