@@ -3,6 +3,7 @@ swallowed by a library (a ctypes callback), a second signal raised during cleanu
 error that an interrupt caused, the figure process's fork, and Dask's local workers."""
 
 import signal
+import sys
 
 import pytest
 
@@ -264,12 +265,36 @@ def test_the_signal_that_arrived_first_decides_though_python_runs_sigint_first()
     assert not _signal_order._state and signal.set_wakeup_fd(-1) == -1  # given back
 
 
+def _delivered(pid: int, signum: int, timeout: float = 2.0) -> bool:
+    """Wait until the kernel has delivered ``signum`` to process ``pid`` (its bit has left
+    the pending masks of /proc/PID/status), or the process ended; False on timeout."""
+    import time
+
+    bit = 1 << (int(signum) - 1)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            with open(f"/proc/{pid}/status") as fh:
+                masks = [int(line.split()[1], 16) for line in fh if line.startswith(("SigPnd:", "ShdPnd:"))]
+        except (OSError, ValueError, IndexError):
+            return True  # gone
+        if not any(m & bit for m in masks):
+            return True
+    return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the pending masks in /proc")
 def test_sigterm_then_sigint_one_ms_apart_exits_143(tmp_path):
-    """``plot`` spends its time in matplotlib's C code, where both signals become pending
-    (the fuzz case: 6 of 12 exits were 130)."""
+    """SIGTERM, then SIGINT once the kernel has delivered it (the fuzz case: 6 of 12 exits
+    were 130). ``plot`` spends its time in matplotlib's C code, where both signals wait for
+    Python's handlers, which run SIGINT's first; the CLI must report the one that came first.
+
+    The SIGINT is sent only after SIGTERM has left the process's pending masks: sent at
+    once, both could be pending in the kernel together, which then keeps no order between
+    them (docs/failures.md, Signals); the trials had given 130 at random on a busy machine."""
     import os
     import subprocess
-    import sys
+    import time
     from pathlib import Path
 
     import numpy as np
@@ -283,15 +308,21 @@ def test_sigterm_then_sigint_one_ms_apart_exits_143(tmp_path):
                       2.0).save(tmp_path / "r.nc")
     src = str(Path(auvtrack.__file__).resolve().parents[1])
     env = dict(os.environ, PYTHONPATH=src, MPLBACKEND="Agg")
+    cmd = [sys.executable, "-m", "auvtrack", "plot", str(tmp_path / "r.nc"), "-o", str(tmp_path / "p.png")]
+    t0 = time.monotonic()
+    subprocess.run(cmd, env=env, capture_output=True, timeout=120, check=True)
+    whole = time.monotonic() - t0  # the trials spread over this machine's own plot time
     codes = []
-    for delay in (0.5, 0.7, 0.9, 1.1, 1.3, 1.5):
-        p = subprocess.Popen([sys.executable, "-m", "auvtrack", "plot", str(tmp_path / "r.nc"), "-o",
-                              str(tmp_path / "p.png")], env=env, stderr=subprocess.PIPE, text=True)
+    for frac in (0.35, 0.45, 0.55, 0.65, 0.75, 0.85):
+        p = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
         try:
-            p.wait(timeout=delay)
+            p.wait(timeout=frac * whole)
         except subprocess.TimeoutExpired:
             os.kill(p.pid, signal.SIGTERM)
-            os.kill(p.pid, signal.SIGINT)  # at once: both pending when Python next checks
+            assert _delivered(p.pid, signal.SIGTERM)
+            time.sleep(0.001)
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGINT)  # both now wait for Python's handlers
         err = p.communicate(timeout=60)[1]
         codes.append(p.returncode)
         assert "Traceback" not in err, err
