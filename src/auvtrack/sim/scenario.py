@@ -255,12 +255,12 @@ class FigureEightSpec(_Oscillations):
 
 class FlipSpec(_Attitude):
     type: Literal["flip"]
-    position: Vec3 = (0.0, 0.0, 0.0)
+    position: Position3 = (0.0, 0.0, 0.0)  # the other references' limits (had been any finite vector)
     axis: Vec3 = (1.0, 0.0, 0.0)
     angle_deg: float = Field(default=180.0, ge=-1e9, le=1e9)
     duration: Annotated[float, Field(gt=0, le=1e12)]
     t_start: TimeS = 0.0
-    velocity: Vec3 = (0.0, 0.0, 0.0)
+    velocity: Velocity3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
     def _a_flip(self):

@@ -35,9 +35,11 @@ angular frequencies ``2 pi f`` [rad/s], speeds [m/s] and accelerations [m/s^2, r
 derivative up to the third (``r w^3 <= 1e25``) and the phase ``w t`` over ``|t| <=
 MAX_TIME`` (1e18) stay finite; 1e308 had overflowed the samples."""
 MAX_COORDINATE = 1e7
-"""Largest accepted ``|coordinate|`` of a reference [m] (a waypoint, a centre, a survey's
-extent) and radius / amplitude / offset [m or rad]: with :data:`MAX_RATE` it keeps every
-product of the closed forms finite."""
+"""Largest accepted ``|coordinate|`` of a reference [m] (a waypoint, a centre, a start
+position, a look-at point, a survey's extent), radius / amplitude / offset [m or rad] and
+angle [rad] (a phase, a yaw or yaw offset, a survey's orientation): with :data:`MAX_RATE`
+it keeps every product of the closed forms finite, and an angle keeps its digits below
+2 pi to ~1e-9 rad."""
 MIN_SPEED = 1e-6
 """Smallest speed [m/s] of a moving reference (a circle's or helix's, a mission's limits,
 with its acceleration [m/s^2], lateral-acceleration [m/s^2] and yaw-rate [rad/s] limits):

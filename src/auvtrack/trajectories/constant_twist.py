@@ -67,6 +67,7 @@ class ConstantTwist(Trajectory):
         set_field(self, "R0_nr", as_rotation("R0_nr", self.R0_nr))
         set_field(self, "nu_r0", as_vector("nu_r0", self.nu_r0))
         set_field(self, "omega_r", as_vector("omega_r", self.omega_r))
+        check_limit("p0_n", self.p0_n, MAX_COORDINATE, "m")
         check_limit("nu_r0", self.nu_r0, MAX_RATE, "m/s")  # 1e200 had made exp_se3(t zeta_r) NaN
         check_limit("omega_r", self.omega_r, MAX_RATE, "rad/s")
 

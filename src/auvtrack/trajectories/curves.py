@@ -149,6 +149,7 @@ class Helix(PositionCurve):
         set_field(self, "center", as_vector("center", self.center, 2))
         set_field(self, "z0", as_float("z0", self.z0))
         set_field(self, "phase", as_float("phase", self.phase))
+        check_limit("phase", self.phase, MAX_COORDINATE, "rad")  # an angle, as a Sinusoid's offset
         _check_lengths(radius=self.radius, center=self.center, z0=self.z0)
         _check_rates(angular_rate=(self.angular_rate, "rad/s"), climb_rate=(self.climb_rate, "m/s"))
 
@@ -258,6 +259,7 @@ class Sinusoid:
         set_field(self, "amplitude", as_float("amplitude", self.amplitude))
         set_field(self, "frequency", as_float("frequency", self.frequency, nonnegative=True))
         set_field(self, "phase", as_float("phase", self.phase))
+        check_limit("phase", self.phase, MAX_COORDINATE, "rad")  # as the offset (_check_angle_profile)
         set_field(self, "offset", as_float("offset", self.offset))
         set_field(self, "rate", as_float("rate", self.rate))
         _check_angle_profile("", self.amplitude, self.frequency, self.offset, self.rate)
@@ -341,6 +343,7 @@ class CurveTrajectory(Trajectory):
                 f"amplitude={self.pitch.amplitude!r}, rate={self.pitch.rate!r}"
             )
         set_field(self, "yaw_offset", as_float("yaw_offset", self.yaw_offset))
+        check_limit("yaw_offset", self.yaw_offset, MAX_COORDINATE, "rad")
         if self.yaw is not None and self.yaw_offset != 0.0:
             raise ConfigError(
                 f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"

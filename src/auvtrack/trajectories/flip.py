@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..errors import ParameterError
 from ..geometry import cross, exp_so3
 from ..validation import as_float, as_rotation, as_vector, set_field
-from .base import MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, check_sample_time
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, check_sample_time
 
 __all__ = ["AttitudeFlip", "septic_profile"]
 
@@ -124,6 +124,7 @@ class AttitudeFlip(Trajectory):
                     f"{peak:.6g} {unit}; expected at most MAX_RATE = {MAX_RATE:g} {unit} (a smaller theta_final or "
                     f"a longer duration)")
         check_limit("velocity_n", self.velocity_n, MAX_RATE, "m/s")
+        check_limit("p0_n", self.p0_n, MAX_COORDINATE, "m")
 
     def angle(self, t: float) -> tuple[float, float, float]:
         """``(theta, theta', theta'')`` at ``t`` [rad, rad/s, rad/s^2]."""

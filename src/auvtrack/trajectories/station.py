@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..validation import as_rotation, as_vector, set_field
-from .base import ReferenceSample, Trajectory
+from .base import MAX_COORDINATE, ReferenceSample, Trajectory, check_limit
 
 __all__ = ["StationKeeping"]
 
@@ -42,6 +42,7 @@ class StationKeeping(Trajectory):
 
     def __post_init__(self) -> None:
         set_field(self, "p_n", as_vector("p_n", self.p_n))
+        check_limit("p_n", self.p_n, MAX_COORDINATE, "m")  # like every reference's positions
         set_field(self, "R_nr", as_rotation("R_nr", self.R_nr))
 
     def sample(self, t: float) -> ReferenceSample:

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 from ..validation import as_float, as_vector
-from .base import MAX_COORDINATE
+from .base import MAX_COORDINATE, check_limit
 from .waypoints import MAX_WAYPOINTS, WaypointMission
 
 __all__ = ["lawnmower_waypoints", "survey"]
@@ -64,6 +64,7 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
         raise ConfigError(f"width: expected at least line_spacing = {spacing:g} m (two lines), got {width:g} m")
     depth = as_float("depth", depth)
     psi = as_float("orientation", orientation)
+    check_limit("orientation", psi, MAX_COORDINATE, "rad")  # an angle, as a Sinusoid's offset
     if isinstance(side, (bool, np.bool_)) or not isinstance(side, (int, np.integer)) or side not in (1, -1):
         raise ConfigError(f"side: expected 1 (starboard) or -1 (port), got {side!r}")
     along = np.array([math.cos(psi), math.sin(psi)])

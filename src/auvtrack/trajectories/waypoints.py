@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
-from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, real_values
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, check_limit, real_values
 
 __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
@@ -351,6 +351,7 @@ class WaypointMission(Trajectory):
         if not isinstance(self.heading, str) or self.heading not in HEADINGS:
             raise ConfigError(f"heading: expected one of {list(HEADINGS)}, got {describe(self.heading)}")
         yaw = as_float("yaw", self.yaw)
+        check_limit("yaw", yaw, MAX_COORDINATE, "rad")  # an angle, as a Sinusoid's offset
         look = None
         if self.heading == "towards":
             if self.look_at is None:
@@ -359,6 +360,7 @@ class WaypointMission(Trajectory):
             if look.shape not in ((2,), (3,)) or not np.all(np.isfinite(look)):
                 raise ConfigError(f"look_at: expected a finite point (north, east) [m], got {describe(self.look_at)}")
             look = look[:2]
+            check_limit("look_at", look, MAX_COORDINATE, "m")
         elif self.look_at is not None:
             raise ConfigError("look_at: only used with heading = 'towards'")
         att = None
