@@ -1,5 +1,5 @@
 """Regressions of the ninth fuzz run's low findings (issue 7, left in session 9), fixed in
-session 10: each test fails on the code before (3ae0450).
+session 10: each test fails on the code before (3ae0450), but the closed-form checks.
 
 The references' rule extended to the quantities it had left out: a start position or
 look-at point is a coordinate [m] and a phase, yaw, yaw offset or survey orientation an
@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
-from auvtrack.errors import ParameterError
-from auvtrack.trajectories import (AttitudeFlip, ConstantTwist, CurveTrajectory, Helix, Sinusoid, StationKeeping,
+from auvtrack.errors import ConfigError, ParameterError
+from auvtrack.trajectories import (AttitudeFlip, ConstantTwist, CurveTrajectory, FigureEight, Helix, Sinusoid, StationKeeping,
                                    WaypointMission, helix_with_attitude, lawnmower_waypoints)
-from auvtrack.trajectories.base import MAX_COORDINATE
+from auvtrack.trajectories.base import MAX_COORDINATE, MIN_SPEED
 
 W = np.array([[0.0, 0.0, 5.0], [50.0, 0.0, 5.0], [50.0, 50.0, 5.0]])
 JUST_OVER = MAX_COORDINATE * (1 + 1e-12)
@@ -86,3 +86,44 @@ def test_a_scenario_flip_has_the_other_references_position_and_speed_limits(key,
     new = f"position = {value}" if key == "position" else f"t_start = 5.0\nvelocity = {value}"
     with pytest.raises(ConfigError, match=rf"trajectory\.{key}\[\d\]: Input should be"):
         build_run(parse_scenario(text.replace(old, new), "flip.toml", folder=bundled))
+
+
+# -- a curve that yaws along its tangent moves at least MIN_SPEED horizontally -------------
+@pytest.mark.parametrize("make", [
+    lambda: CurveTrajectory(Helix(8.29e-12, 119.3)),
+    lambda: CurveTrajectory(FigureEight(1.04e-9, 1e-6, 6.36e-8)),
+    lambda: CurveTrajectory(FigureEight(1.0, 1.0, 9.9e-7)),
+], ids=["helix", "figure-eight-tiny", "figure-eight-slow"])
+def test_a_tangent_yaw_curve_too_slow_to_have_a_heading_is_refused_when_built(make):
+    """They had been accepted and then refused at every sample ("the path tangent is
+    undefined"), in the middle of a run."""
+    with pytest.raises(ConfigError, match=r"^curve: the yaw follows the path tangent, .* MIN_SPEED = 1e-06 m/s"):
+        make()
+
+
+def test_a_prescribed_yaw_needs_no_horizontal_speed():
+    ref = CurveTrajectory(Helix(8.29e-12, 119.3), yaw=Sinusoid(offset=0.3))
+    assert np.all(np.isfinite(ref.sample(2.0).R_nr))
+
+
+def test_helix_with_attitude_names_its_speed_below_min_speed():
+    with pytest.raises(ParameterError, match=r"^speed: expected at least MIN_SPEED = 1e-06 m/s"):
+        helix_with_attitude(speed=5e-324, radius=2.93e-4)
+    helix_with_attitude(speed=MIN_SPEED, radius=1e-6).sample(3.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_figure_eights_least_horizontal_speed_is_the_closed_form(seed):
+    """``min_t |w| sqrt(A^2 cos^2 wt + B^2 cos^2 2wt)``: a lower bound of every sampled
+    speed, reached within the sampling's resolution, over both branches (A <= 2B and A > 2B)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        A, B = 10.0 ** rng.uniform(-2, 2, 2)
+        w = float(10.0 ** rng.uniform(-2, 1) * rng.choice([-1.0, 1.0]))
+        curve = FigureEight(A, B, w)
+        t = np.linspace(0.0, 2 * np.pi / abs(w), 40001)
+        sampled = np.hypot(A * w * np.cos(w * t), B * w * np.cos(2 * w * t))
+        assert curve.min_horizontal_speed() <= sampled.min() * (1 + 1e-12)
+        assert curve.min_horizontal_speed() >= sampled.min() * (1 - 1e-4)
+        p, dp, _, _ = curve.derivatives(float(t[np.argmin(sampled)]))
+        assert math.hypot(dp[0], dp[1]) == pytest.approx(sampled.min(), rel=1e-12)  # derivatives agree

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix
 from ..validation import as_bool, as_float, as_vector, set_field
-from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit, check_sample_time
+from .base import MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit, check_sample_time
 
 __all__ = [
     "PositionCurve",
@@ -98,6 +98,12 @@ class PositionCurve(ABC):
     @abstractmethod
     def derivatives(self, t: float) -> Derivs:
         """``(p, p', p'', p''')`` at time ``t`` [s], NED, units m, m/s, m/s^2, m/s^3."""
+
+    def min_horizontal_speed(self) -> float | None:
+        """The least ``sqrt(x'^2 + y'^2)`` over all t [m/s], or None when not known in
+        closed form (a :class:`CurveTrajectory` that yaws along the tangent needs it to be
+        at least ``MIN_SPEED``; an unknown one is checked at each sample)."""
+        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,6 +169,10 @@ class Helix(PositionCurve):
         dddp = np.array([r * w**3 * s, -r * w**3 * c, 0.0])
         return p, dp, ddp, dddp
 
+    def min_horizontal_speed(self) -> float:
+        """``|w| r`` [m/s], the same at every t."""
+        return abs(self.angular_rate) * self.radius
+
 
 @dataclass(frozen=True, eq=False)
 class FigureEight(PositionCurve):
@@ -222,6 +232,15 @@ class FigureEight(PositionCurve):
         ddp = np.array([-A * w**2 * s1, -4 * B * w**2 * s2, -D * w**2 * s1])
         dddp = np.array([-A * w**3 * c1, -8 * B * w**3 * c2, -D * w**3 * c1])
         return p, dp, ddp, dddp
+
+    def min_horizontal_speed(self) -> float:
+        """``|w| sqrt(min_u A^2 u + B^2 (2u - 1)^2)`` over ``u = cos^2(wt)`` in [0, 1] [m/s]
+        (``cos 2wt = 2u - 1``): ``|w| sqrt(A^2/2 - A^4 / (16 B^2))`` where ``A <= 2B``, else
+        ``|w| B`` (at u = 0)."""
+        A, B = self.amplitude_x, self.amplitude_y
+        q = A / B  # in units of B: A^2 / 2 - A^4 / (16 B^2) = B^2 (q^2 / 2 - q^4 / 16)
+        f = q * q * (0.5 - q * q / 16.0) if q <= 2.0 else 1.0
+        return abs(self.angular_rate) * B * math.sqrt(f)
 
 
 @dataclass(frozen=True)
@@ -348,6 +367,12 @@ class CurveTrajectory(Trajectory):
             raise ConfigError(
                 f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"
             )
+        slowest = self.curve.min_horizontal_speed() if self.yaw is None else None
+        if slowest is not None and not slowest >= MIN_SPEED:  # had been refused only when sampled
+            raise ConfigError(
+                f"curve: the yaw follows the path tangent, which needs a horizontal speed of at least MIN_SPEED = "
+                f"{MIN_SPEED:g} m/s at every t; this {type(self.curve).__name__}'s falls to {slowest:.3g} m/s "
+                f"(a larger angular_rate or size, or a prescribed yaw)")
 
     def turn_rate_bound(self) -> float | None:
         """``|omega_r| <= |roll'| + |pitch'| + |yaw'|`` over all t: the ZYX Euler-rate map's
@@ -495,6 +520,9 @@ def helix_with_attitude(
     r = as_float("radius", radius, positive=True)
     check_limit("speed", V, MAX_RATE, "m/s")
     check_limit("radius", r, MAX_COORDINATE, "m")
+    if V < MIN_SPEED:  # the tangent yaw's floor (CurveTrajectory), named by this argument
+        raise ParameterError(f"speed: expected at least MIN_SPEED = {MIN_SPEED:g} m/s (the yaw follows the path "
+                             f"tangent), got {V!r}")
     w = V / r if as_bool("clockwise", clockwise) else -V / r
     if not (0.0 < abs(w) <= MAX_RATE):  # the rate V/r under- or overflows (5e-324 m/s, or m)
         raise ParameterError(f"speed / radius: {V!r} m/s on a radius of {r!r} m gives an angular rate V/r = "
