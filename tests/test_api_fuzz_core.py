@@ -232,13 +232,17 @@ def test_result_copy_flag(copy_flag):
 
 
 def test_check_step_sizes_checks_its_numbers(veh, ctrl):
+    from auvtrack.sim.simulate import _check_step_sizes
+
     for dt in (math.nan, -1.0, None, "0.01"):
-        with pytest.raises(ConfigError, match=r"simulation.dt: expected a positive finite number"):
+        with pytest.raises(ConfigError, match=r"^dt: expected a positive finite number"):  # its own argument
             check_step_sizes(veh, ctrl, dt, 0.01)
     with pytest.raises(ConfigError, match=r"control_period"):
         check_step_sizes(veh, ctrl, 0.005, -0.01)
-    with pytest.raises(StabilityError, match=r"thrusters' rate is infinite"):
+    with pytest.raises(StabilityError, match=r"^actuator_rate: inf 1/s: no step is stable"):
         check_step_sizes(veh, ctrl, 0.005, 0.01, actuator_rate=math.inf)
+    with pytest.raises(StabilityError, match=r"^simulation\.dt: no step is stable: the thrusters' rate is infinite"):
+        _check_step_sizes(veh, ctrl, 0.005, 0.01, actuator_rate=math.inf)  # a run's: the scenario's key
     with pytest.raises(StabilityError, match=r"time constant 0.01 s; expected dt <= 0.02 s"):
         check_step_sizes(veh, ctrl, 0.05, None, actuator_rate=100.0)  # 2 / rate, 1 / rate
     check_step_sizes(veh, ctrl, 0.005, 0.01)

@@ -71,7 +71,7 @@ def test_closed_loop_rate_bound_overflow_is_inf_without_a_warning(rov, ctrl):
         assert closed_loop_rate_bound(rov, ctrl, 1e308) == math.inf
         # check_step_sizes says so by name, infinite speed included (it does not ask the controller)
         for speed in (1e308, math.inf):
-            with pytest.raises(StabilityError, match=r"^simulation\.dt: no step is stable: .*speed scale"):
+            with pytest.raises(StabilityError, match=r"^dt: no step is stable: .*speed scale"):  # its argument
                 check_step_sizes(rov, ctrl, 0.005, 0.01, speed_scale=speed)
 
 

@@ -327,27 +327,33 @@ class ThrustScheduleSpec(_Attitude):
         # body makes; |omega| <= |omega0| + max|tau| T / lambda_min(J) (Euler's equations, drag only slows it)
         T = float(ctx["duration"])
         lam = float(np.linalg.eigvalsh(params.J).min())
-        tau = max(float(np.linalg.norm(seg.torque)) for seg in self.segments)
-        turns = (float(np.linalg.norm(np.radians(self.angular_velocity_deg_s))) + tau * T / lam) * T / (2 * math.pi)
+        tau = max(_length(seg.torque) for seg in self.segments)
+        spun = _length(np.radians(self.angular_velocity_deg_s)) * T / (2 * math.pi)  # initial spin
+        torqued = tau * T / lam * T / (2 * math.pi)
+        turns = spun + torqued
         if not turns <= MAX_SCHEDULE_TURNS:
             i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].torque)))
+            culprit = (f"trajectory.angular_velocity_deg_s: {list(self.angular_velocity_deg_s)} deg/s" if spun >= torqued
+                       else f"trajectory.segments[{i}].torque: {list(self.segments[i].torque)} N m")  # the larger part
             raise ConfigError(
-                f"trajectory.segments[{i}].torque: {list(self.segments[i].torque)} N m would spin the vehicle up to "
-                f"{turns:.3g} turns in {T:g} s (bound from lambda_min(J) = {lam:.3g} kg m^2); expected at most "
-                f"{MAX_SCHEDULE_TURNS:g} turns (smaller torques, angular_velocity_deg_s or a shorter run)")
+                f"{culprit} would spin the vehicle up to {turns:.3g} turns in {T:g} s ({spun:.3g} from the initial "
+                f"spin, {torqued:.3g} from the torques, bound from lambda_min(J) = {lam:.3g} kg m^2); expected at "
+                f"most {MAX_SCHEDULE_TURNS:g} turns (smaller torques, angular_velocity_deg_s or a shorter run)")
         # and the speed: |v| <= |v0| + min(F T / lambda_min(M), terminal speed against drag); 1e10 N had
         # integrated for 93 s (1e30: for ever) into a reference at 1e4 m/s
-        f_max = max(float(np.linalg.norm(seg.force)) for seg in self.segments)
-        v0 = float(np.linalg.norm(self.velocity))
+        f_max = max(_length(seg.force) for seg in self.segments)
+        v0 = _length(self.velocity)
         m_min = float(np.linalg.eigvalsh(params.M).min())
         with np.errstate(all="ignore"):
             reach = min(f_max * T / m_min, _terminal_speed(f_max, params.linear_damping[:3],
                                                            params.quadratic_damping[:3]) or math.inf)
         if not v0 + reach <= SPEED_LIMIT:
             i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].force)))
+            culprit = (f"trajectory.velocity: {list(self.velocity)} m/s" if v0 >= reach
+                       else f"trajectory.segments[{i}].force: {list(self.segments[i].force)} N")  # the larger part
             raise ConfigError(
-                f"trajectory.segments[{i}].force: {list(self.segments[i].force)} N would drive the reference up to "
-                f"{v0 + reach:.3g} m/s in {T:g} s (bound from lambda_min(M) = {m_min:.3g} kg and the drag); expected "
+                f"{culprit} would drive the reference up to {v0 + reach:.3g} m/s in {T:g} s ({v0:.3g} initially, "
+                f"{reach:.3g} from the forces, bound from lambda_min(M) = {m_min:.3g} kg and the drag); expected "
                 f"at most {SPEED_LIMIT:g} m/s (smaller forces, velocity or a shorter run)")
         try:
             return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
@@ -431,7 +437,16 @@ class _MissionSpec(_Section):
             warnings.warn(FeasibilityWarning(
                 f"trajectory.check_feasibility: the thrust check assumes still water: the {current.type!r} current "
                 f"is not constant (only a constant current is included in the demand)"), stacklevel=2)
-        report = traj.feasibility(veh, margin=self.thrust_margin, current=v_c)
+        from ..trajectories.waypoints import MAX_FEASIBILITY_SAMPLES
+
+        step = 0.1  # WaypointMission.feasibility's default sampling step [s]
+        if traj.t_end > step * MAX_FEASIBILITY_SAMPLES:  # its "dt" is no key of the scenario's
+            raise ConfigError(
+                f"trajectory.check_feasibility: the mission lasts {traj.t_end:.6g} s, longer than the thrust check "
+                f"covers ({MAX_FEASIBILITY_SAMPLES} samples {step:g} s apart: {step * MAX_FEASIBILITY_SAMPLES:g} s); "
+                f"expected a shorter mission (max_speed = {self.max_speed:g} m/s higher, or shorter legs) or "
+                f"check_feasibility = false")
+        report = traj.feasibility(veh, margin=self.thrust_margin, current=v_c, dt=step)
         if not report.feasible:
             raise ConfigError(
                 f"trajectory.max_speed / max_acceleration: infeasible mission: {report.message()}; expected "

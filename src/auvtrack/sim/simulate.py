@@ -120,7 +120,9 @@ def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, co
     the closed loop's rates: the error dynamics (4) are written in the reference frame, so a
     frame turning at Omega adds Omega to their Jacobian (a reference turning at 1e14 rad/s had
     just "diverged")."""
-    dt = as_float("simulation.dt", dt, positive=True)  # NaN and -1 passed every comparison below
+    direct = period_key == "control_period"  # a call of check_step_sizes: its own arguments' names
+    dt_key = "dt" if direct else "simulation.dt"
+    dt = as_float(dt_key, dt, positive=True)  # NaN and -1 passed every comparison below
     if control_period is not None:
         control_period = as_float("control_period", control_period, positive=True)
     speed_scale = _rate("speed_scale", speed_scale)  # inf (speed = 1e308): "no step is stable" below
@@ -132,7 +134,9 @@ def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, co
     check_params("check_step_sizes", plant, "plant")
     check_controller("check_step_sizes", controller)
     if math.isinf(actuator_rate):
-        raise StabilityError("simulation.dt: no step is stable: the thrusters' rate is infinite (a zero time "
+        raise StabilityError("actuator_rate: inf 1/s: no step is stable (a zero thruster time constant); expected a "
+                             "finite rate" if direct else
+                             "simulation.dt: no step is stable: the thrusters' rate is infinite (a zero time "
                              "constant); expected a positive thruster time constant")
     lam = _closed_loop_rate(plant, controller, speed_scale)
     w_ref, t_ref = reference_turn
@@ -149,7 +153,7 @@ def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, co
         )
     if dt * actuator_rate > 2.0:
         raise StabilityError(
-            f"simulation.dt: {dt:g} s is too large for the thrusters' time constant {1.0 / actuator_rate:.3g} s; "
+            f"{dt_key}: {dt:g} s is too large for the thrusters' time constant {1.0 / actuator_rate:.3g} s; "
             f"expected dt <= {2.0 / actuator_rate:.3g} s"
         )
 
@@ -168,10 +172,10 @@ def _check_step_sizes(plant, controller, dt, control_period, speed_scale=1.0, co
 
     if dt * fastest > 2.0 or not math.isfinite(fastest):
         raise StabilityError(
-            f"simulation.dt: {dt:g} s is too large for stability: the closed loop's fastest rate is "
+            f"{dt_key}: {dt:g} s is too large for stability: the closed loop's fastest rate is "
             f"{fastest:.3g} 1/s{cause(dt, 2.0)}, so RK4 needs dt*rate < 2 (limit "
             f"{RK4_STABILITY_LIMIT}); expected dt <= {2.0 / fastest:.3g} s" if math.isfinite(fastest) else
-            f"simulation.dt: no step is stable: the closed loop's fastest rate is not finite"
+            f"{dt_key}: no step is stable: the closed loop's fastest rate is not finite"
             f"{cause(dt, 2.0)}; expected finite, physical speeds{', reference rates' if turning else ''} and gains"
         )
     if control_period is not None and control_period * fastest > 1.0:
