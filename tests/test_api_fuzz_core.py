@@ -148,7 +148,7 @@ def test_frozen_mapping_is_read_only_and_pickles():
 
 # -- 4. extreme finite numbers --------------------------------------------------------------
 def test_subnormal_line_spacing():
-    with pytest.raises(ConfigError, match=r"line_spacing: .*expected a larger line_spacing"):
+    with pytest.raises(ConfigError, match=r"^line_spacing: expected at least 1e-06 m"):  # a mission's shortest leg
         lawnmower_waypoints([0, 0], 20.0, 10.0, 5e-324, 2.0)
     with pytest.raises(ConfigError, match=r"line_spacing"):
         survey([0, 0], 20.0, 10.0, 5e-324, 2.0, max_speed=0.5, max_acceleration=0.2, tolerance=0.3)

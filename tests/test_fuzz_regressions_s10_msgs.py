@@ -81,3 +81,63 @@ def test_check_step_sizes_names_its_own_arguments():
         check_step_sizes(veh, ctrl, 1.0, None)
     with pytest.raises(StabilityError, match=r"^simulation\.dt: 1 s is too large for stability"):
         check_step_sizes(veh, ctrl, 1.0, None, period_key="simulation.control_rate_hz")
+
+
+# -- the ninth run's API messages (its item 24) ------------------------------------------------
+def test_a_waypoint_just_beyond_the_limit_prints_the_digits_that_tell_it_apart():
+    from auvtrack.trajectories import WaypointMission
+
+    with pytest.raises(ConfigError, match=r"within \+-1e\+07 m, got 10000000.00001 m$"):  # had read "got 1e+07 m"
+        WaypointMission([[0, 0, 1], [1e7 * (1 + 1e-12), 0, 1]], max_speed=1.0, max_acceleration=1.0, tolerance=0.3)
+
+
+def test_a_record_interval_that_does_not_divide_the_duration_prints_both_in_full():
+    from auvtrack.trajectories import StationKeeping
+
+    veh = auvtrack.load_vehicle("bluerov2_heavy")
+    ctrl = auvtrack.GeometricController(veh, auvtrack.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+    with pytest.raises(ConfigError, match=r"divisor of the duration 5000000\.01 s .*got 100\.0 s"):  # "5e+06 s"
+        auvtrack.simulate(veh, ctrl, StationKeeping([0, 0, 0]), auvtrack.VehicleState.make(), 5000000.01,
+                          record_dt=100.0)
+
+
+@pytest.mark.parametrize("kw, named", [(dict(bias_force=[1.7e308, 1.7e308, 0]), "bias_force"),
+                                       (dict(bias_torque=[0, -1.7e308, 1.7e308]), "bias_torque")])
+def test_an_overflowing_sinusoid_wrench_names_its_larger_part(kw, named):
+    from auvtrack.disturbances import SinusoidWrench
+
+    with pytest.raises(ConfigError, match=rf"^disturbance\.{named}: expected a wrench of finite size"):
+        SinusoidWrench([1, 0, 0], [0, 0, 1], 0.1, **kw)  # had named force_amplitude / torque_amplitude
+
+
+@pytest.mark.parametrize("kw, named", [(dict(length=5e-324), "length"), (dict(line_spacing=5e-7), "line_spacing")])
+def test_a_survey_leg_below_a_missions_shortest_names_its_key(kw, named):
+    from auvtrack.trajectories import lawnmower_waypoints
+    from auvtrack.trajectories.waypoints import MIN_LEG
+
+    args = dict(origin=[0, 0], length=10.0, width=10.0, line_spacing=5.0, depth=3.0) | kw
+    args["width"] = 2 * args["line_spacing"]  # two lines
+    with pytest.raises(ConfigError, match=rf"^{named}: expected at least 1e-06 m"):  # "waypoint 1 repeats 0"
+        lawnmower_waypoints(**args)
+    assert MIN_LEG == 1e-6
+
+
+def test_a_mission_sampled_before_it_starts_names_its_owner():
+    from auvtrack.trajectories import WaypointMission
+
+    m = WaypointMission([[0, 0, 1], [5, 0, 1]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3)
+    with pytest.raises(ConfigError, match=r"^WaypointMission\.sample: t: expected a finite time >= 0 s"):
+        m.sample(-1.0)
+    assert m.sample(m.t_end + 100.0).p_n.tolist() == [5.0, 0.0, 1.0]  # after the end: the last waypoint
+
+
+def test_the_batch_cap_is_exported_by_kernels_without_numba():
+    import subprocess
+    import sys
+
+    code = ("import sys; from auvtrack import kernels; from auvtrack.kernels import api; "
+            "assert kernels.MAX_BATCH_STEPS == api.MAX_BATCH_STEPS == 10**9; print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**__import__("os").environ, "PYTHONPATH": str(Path(auvtrack.__file__).parents[1])})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"

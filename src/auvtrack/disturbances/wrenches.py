@@ -312,6 +312,8 @@ class SinusoidWrench(_Bounded):
             peaks = [max(_norm3(b + a), _norm3(b - a)) for b, a in ((bf, af), (bt, at))]
         for peak, b, a in zip(peaks, ("bias_force", "bias_torque"), ("force_amplitude", "torque_amplitude")):
             if not math.isfinite(peak):
+                if np.max(np.abs(getattr(self, b))) > np.max(np.abs(getattr(self, a))):  # name the larger part
+                    a, b = b, a
                 raise ParameterError(f"disturbance.{a}: expected a wrench of finite size, got {a} = "
                                      f"{describe(getattr(self, a).tolist())} with {b} = "
                                      f"{describe(getattr(self, b).tolist())} (|{b} +- {a}| overflows)")

@@ -49,6 +49,7 @@ __all__ = [
     "record_slices", "RECORD_COLUMNS", "RECORD_SIZE", "SUMMARY_FIELDS", "SUMMARY_SIZE", "run_zoh",
     "run_zoh_batch", "KernelRun", "KernelBatch", "kernel_supports", "simulate_compiled", "run_scenario_compiled",
     "run_compiled_batch", "simulate_compiled_chunks", "run_scenario_compiled_chunks", "pack_actuators", "pack_environment", "pack_noise", "FULL_COLUMNS", "FULL_FIXED",
+    "MAX_BATCH_STEPS",
 ]
 
 MIN_NUMBA = (0, 59)
@@ -58,7 +59,7 @@ _LAZY = {
     "run_compiled_batch": "api", "run_scenario_compiled_chunks": "api",
     "run_full_kernel": "_loop", "run_full_batch_kernel": "_loop",
     "allocate_saturating": "_loop", "thruster_command": "_loop", "KernelRun": "api", "KernelBatch": "api", "loop_timing": "api",
-    "cache_is_warm": "api",
+    "cache_is_warm": "api", "MAX_BATCH_STEPS": "api",
     "integrate_zoh_steps": "_core", "reference_table": "_core", "simulate_compiled_chunks": "api",
     "exp_so3": "_core", "dexp_inv_so3": "_core", "tracking_errors": "_core", "body_accelerations": "_core",
     "geometric_control": "_core", "lyapunov_function": "_core", "dissipation_rate": "_core",
@@ -126,6 +127,8 @@ def available() -> Availability:
 
 
 def _require_numba(name: str) -> None:
+    if name == "MAX_BATCH_STEPS":  # a number: readable without numba
+        return
     ok = available()
     if not ok:
         raise ImportError(f"auvtrack.kernels.{name}: {ok.reason}")

@@ -502,8 +502,8 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
         raise ParameterError(f"simulation.duration: expected a multiple of the "
                              f"{'step dt' if continuous else 'control period'} {period:g} s, got {duration:g} s")
     if n_periods % rec_every:
-        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration:g} s (so that the "
-                             f"final state is recorded), got {record_dt:g} s")
+        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration!r} s (so that the "
+                             f"final state is recorded), got {record_dt!r} s")  # :g had read 5e+06 for 5000000.01
     timing = RunTiming(duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous)
     check_run_size(duration, dt, record_dt, timing.n_steps, timing.n_samples, max_samples=max_samples)
     return timing

@@ -58,12 +58,12 @@ from typing import Any, ClassVar, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ArgumentTypeError, ConfigError, DimensionError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, apart, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
 from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, check_limit, real_values
 
-__all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS",
+__all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS", "MIN_LEG",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
            "blend_geometry"]
 
@@ -72,6 +72,8 @@ MAX_WAYPOINTS = 10_000
 """Most waypoints a mission takes (a survey's line count is checked against it)."""
 MAX_FEASIBILITY_SAMPLES = 100_000
 """Most time samples :meth:`WaypointMission.feasibility` takes (dt >= duration / this)."""
+MIN_LEG = 1e-6
+"""Shortest leg between consecutive waypoints [m] (a shorter one repeats a waypoint)."""
 MAX_TURN_DEG = 170.0
 """Largest turn angle at a waypoint [deg]; the blend's set-back ``d`` grows as 1/(1 + cos Delta)."""
 
@@ -234,10 +236,14 @@ class _Timing:
 class WaypointMission(Trajectory):
     """A timed, smooth SE(3) reference through a polygon of waypoints.
 
+    The mission starts at rest at the first waypoint at t = 0: :meth:`sample` takes
+    ``0 <= t`` (after ``t_end`` it holds the last waypoint), unlike the periodic and
+    closed-form references, which take any ``|t| <= MAX_TIME``.
+
     Parameters
     ----------
     waypoints : array_like, shape (n, 3)
-        Positions, NED [m], n >= 2; consecutive ones distinct.
+        Positions, NED [m], n >= 2; consecutive ones at least ``MIN_LEG`` (1e-6 m) apart.
     max_speed : float
         Cruise speed limit [m/s] (> 0).
     max_acceleration : float
@@ -307,13 +313,13 @@ class WaypointMission(Trajectory):
         if W.shape[0] > MAX_WAYPOINTS:
             raise ConfigError(f"waypoints: expected at most {MAX_WAYPOINTS} waypoints, got {W.shape[0]}")
         if np.abs(W).max() > MAX_COORDINATE:
-            raise ConfigError(f"waypoints: expected coordinates within +-{MAX_COORDINATE:g} m, got "
-                              f"{float(np.abs(W).max()):.3g} m")
+            got, most = apart(float(np.abs(W).max()), MAX_COORDINATE)  # 1e7 (1 + 1e-12) had read "1e+07"
+            raise ConfigError(f"waypoints: expected coordinates within +-{most} m, got {got} m")
         n = W.shape[0]
         legs = np.diff(W, axis=0)
         lengths = np.linalg.norm(legs, axis=1)
-        if np.any(lengths < 1e-6):
-            i = int(np.argmax(lengths < 1e-6))
+        if np.any(lengths < MIN_LEG):
+            i = int(np.argmax(lengths < MIN_LEG))
             raise ConfigError(f"waypoints: waypoint {i + 1} repeats waypoint {i} ({W[i].tolist()}); expected "
                               f"distinct consecutive waypoints")
         dirs = legs / lengths[:, None]
@@ -611,7 +617,8 @@ class WaypointMission(Trajectory):
     def sample(self, t: float) -> ReferenceSample:
         t = float(t)
         if not (t >= 0.0 and math.isfinite(t)):
-            raise ConfigError(f"t: expected a finite time >= 0 s, got {describe(t)}")
+            raise ConfigError(f"{type(self).__name__}.sample: t: expected a finite time >= 0 s (a mission starts "
+                              f"at its first waypoint at t = 0), got {describe(t)}")
         s, v, a = self._progress(t)
         p = self._piece_at(s)
         pos, T, Ts, Tss = self._geom(p, s)
