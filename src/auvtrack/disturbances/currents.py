@@ -48,6 +48,14 @@ __all__ = [
 
 _CSV_COLUMNS = ("depth", "north", "east", "down")
 
+MIN_RANGE_OF_SPREAD = 1e-6
+"""A Gauss-Markov channel with ``sigma > 0`` needs ``max - min`` above this fraction of its
+stationary spread ``sigma / sqrt(2 mu)`` ..."""
+MIN_RANGE_OF_VALUE = 1e-12
+"""... and above this fraction of ``max(|min|, |max|)`` (the limits' own rounding): a
+narrower clip holds the channel at its mean (``max = min + 1e-15`` had "completed" with
+sigma and mu unused)."""
+
 
 # ---------------------------------------------------------------------------------
 # small shared helpers (also used by wrenches.py and noise.py)
@@ -172,8 +180,10 @@ class GaussMarkovChannel:
         Mean-reversion rate [1/s] (inverse correlation time), ``>= 0``. ``mu = 0`` is
         the limiting case of a (clipped) random walk.
     min, max : float
-        Finite hard limits of the channel, ``min <= mean <= max``; ``min < max`` when
-        ``sigma > 0`` (``min = max`` with ``sigma = 0`` is a constant channel, :meth:`constant`).
+        Finite hard limits of the channel, ``min <= mean <= max``; when ``sigma > 0``,
+        ``max - min`` above ``MIN_RANGE_OF_SPREAD`` (1e-6) of the spread ``sigma / sqrt(2 mu)``
+        (``sigma`` for ``mu = 0``) and ``MIN_RANGE_OF_VALUE`` (1e-12) of ``max(|min|, |max|)``
+        (``min = max`` with ``sigma = 0`` is a constant channel, :meth:`constant`).
 
     Examples
     --------
@@ -204,11 +214,17 @@ class GaussMarkovChannel:
                 f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
             )
-        if self.min == self.max and self.sigma > 0.0:  # the clip holds x at mean: sigma and mu had been ignored
+        width = self.max - self.min  # the clip holds x within it: sigma and mu had been ignored at 0 or 1e-15
+        # the stationary standard deviation; a random walk's (mu = 0) spread after 1 s
+        spread = self.sigma / math.sqrt(2.0 * self.mu) if self.mu > 0.0 else self.sigma
+        if self.sigma > 0.0 and not (width > MIN_RANGE_OF_SPREAD * spread and
+                                     width > MIN_RANGE_OF_VALUE * max(abs(self.min), abs(self.max))):
+            near = (f"equals min, which holds the channel at {self.mean!r} for good" if width == 0.0 else
+                    f"is only {width:.3g} above min = {self.min!r}, which holds the channel at {self.mean!r}")
             raise ParameterError(
-                f"GaussMarkovChannel.max: {self.max!r} equals min, which holds the channel at {self.mean!r} for "
-                f"good, so sigma = {self.sigma!r} and mu = {self.mu!r} are never used; expected max > min (or "
-                f"sigma = 0 for a constant channel)"
+                f"GaussMarkovChannel.max: {self.max!r} {near}, so sigma = {self.sigma!r} and mu = {self.mu!r} are "
+                f"never used; expected max - min above {MIN_RANGE_OF_SPREAD:g} of the spread sigma / sqrt(2 mu) = "
+                f"{spread:.3g} and {MIN_RANGE_OF_VALUE:g} of the limits (or sigma = 0 for a constant channel)"
             )
 
     @classmethod

@@ -360,8 +360,9 @@ class ThrustScheduleSpec(_Attitude):
                                   np.radians(self.angular_velocity_deg_s),
                                   [(s.t, s.force, s.torque) for s in self.segments], ctx["duration"])
         except ConfigError as exc:  # the library's schedule[i].force_b is the file's segments[i].force
-            msg = re.sub(r"^(ThrustSchedule\.)?schedule\[(\d+)\](\.(t|force|torque)(_b)?)?",
-                         lambda m: f"trajectory.segments[{m[2]}]" + (f".{m[4]}" if m[4] else ""), str(exc))
+            msg = re.sub(r"^(ThrustSchedule\.)?schedule(\[(\d+)\](\.(t|force|torque)(_b)?)?)?",
+                         lambda m: "trajectory.segments" + (f"[{m[3]}]" if m[3] else "") + (f".{m[5]}" if m[5] else ""),
+                         str(exc))  # the count too: "schedule: 90000 segments" had kept the library's name
             raise type(exc)(msg) from None
 
 
@@ -457,7 +458,7 @@ class _MissionSpec(_Section):
 
 class WaypointsSpec(_MissionSpec):
     type: Literal["waypoints"]
-    positions: list[Vec3] = Field(min_length=2)  # NED [m]
+    positions: list[Position3] = Field(min_length=2)  # NED [m], within POSITION_LIMIT as other positions
     speeds: list[float] | None = None  # per leg [m/s], at most max_speed
     headings_deg: list[AngleDeg] | None = None  # per waypoint (level attitude)
     attitudes_rpy_deg: list[Angles3Deg] | None = None  # per waypoint
@@ -515,11 +516,11 @@ class WaypointsSpec(_MissionSpec):
 
 class SurveySpec(_MissionSpec):
     type: Literal["survey"]
-    origin: Annotated[tuple[float, float], Strict(False)] = (0.0, 0.0)  # first corner (north, east) [m]
-    length: float = Field(gt=0)  # m, along the lines
-    width: float = Field(gt=0)  # m, across the lines
-    line_spacing: float = Field(gt=0)  # m
-    depth: float  # m, NED (positive down)
+    origin: Annotated[tuple[Coordinate, Coordinate], Strict(False)] = (0.0, 0.0)  # first corner (north, east) [m]
+    length: Length  # m, along the lines
+    width: Length  # m, across the lines
+    line_spacing: Length  # m
+    depth: Coordinate  # m, NED (positive down)
     orientation_deg: AngleDeg = 0.0  # direction of the first line, from north
     side: Literal["starboard", "port"] = "starboard"  # where the next lines lie
 

@@ -209,12 +209,18 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
     speed = u_ref + u_init + 0.5
     sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
     fastest = max(sources, key=sources.get) if sources else None
+    w_ref, t_w, far, t_far = _reference_scan(trajectory, timing.duration, _reference_times(
+        timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period))
+    if not far <= REFERENCE_REACH:
+        raise ParameterError(
+            f"trajectory: the reference reaches a coordinate of {far:.6g} m at t = {t_far:.6g} s; expected at most "
+            f"{REFERENCE_REACH:g} m from the origin (half the run's divergence limit {_DIVERGENCE_LIMIT:g}: a state "
+            f"beyond it ends a run as diverged; move the origin of the reference closer)")
     try:
         _check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
                           compensator.rate_bound() if compensator is not None else 0.0,
                           float(actuators.rate_bound()) if hasattr(actuators, "rate_bound") else 0.0,
-                          compensator_source=fastest, reference_turn=reference_turn(
-                              trajectory, timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period))
+                          compensator_source=fastest, reference_turn=(w_ref, t_w))
     except StabilityError as exc:
         if "speed scale" not in str(exc):
             raise
@@ -232,6 +238,15 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
 REFERENCE_SAMPLES = 101
 
 
+def _reference_times(duration: float, samples: int, period: float | None) -> list[float]:
+    """The times :func:`reference_turn` samples: ``samples`` in ``[0, duration]``, control
+    instants ``k * period`` with ``period``."""
+    if period is None:
+        return np.linspace(0.0, duration, samples).tolist()
+    n = max(int(round(duration / period)), 0)
+    return [k * period for k in sorted({round(i * n / max(samples - 1, 1)) for i in range(samples)})]
+
+
 def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFERENCE_SAMPLES,
                    period: float | None = None) -> tuple[float, float]:
     """``(max |omega_r| [rad/s], t [s])``: the reference's fastest turn over ``samples``
@@ -241,28 +256,38 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
     the reference's own :meth:`~auvtrack.trajectories.base.Trajectory.peak_turn_times`; its
     :meth:`~auvtrack.trajectories.base.Trajectory.turn_rate_bound`, when larger, is returned
     with the time NaN (a profile turning between the instants). A sample that raises an ArithmeticError ends the scan (the run reports it as it happens)."""
-    if period is None:
-        times = np.linspace(0.0, duration, samples).tolist()
-    else:
-        n = max(int(round(duration / period)), 0)
-        times = [k * period for k in sorted({round(i * n / max(samples - 1, 1)) for i in range(samples)})]
+    return _reference_scan(trajectory, duration, _reference_times(duration, samples, period))[:2]
+
+
+def _reference_scan(trajectory, duration: float, times: list[float]) -> tuple[float, float, float, float]:
+    """:func:`reference_turn` at ``times`` (the reference's peak turn times added), and the
+    largest ``|p_n|`` entry [m] of the samples with its time: ``(w, t_w, p, t_p)``."""
     known = isinstance(trajectory, Trajectory)
-    times += [float(t) for t in (trajectory.peak_turn_times() if known else ()) if 0.0 <= t <= duration]
+    times = times + [float(t) for t in (trajectory.peak_turn_times() if known else ()) if 0.0 <= t <= duration]
     bound = trajectory.turn_rate_bound() if known else None  # a profile at the control rate: samples miss it
-    best, when = 0.0, 0.0
+    best, when, far, where = 0.0, 0.0, 0.0, 0.0
     with np.errstate(all="ignore"):
         for t in times:
             try:
-                w = float(np.linalg.norm(trajectory.sample(t).omega_r))
+                ref = trajectory.sample(t)
+                w = float(np.linalg.norm(ref.omega_r))
+                p = float(np.max(np.abs(ref.p_n)))
             except ArithmeticError:
                 break
+            if not p <= far:  # a non-finite position is beyond any reach: inf
+                far, where = (p if math.isfinite(p) else math.inf), t
             if not math.isfinite(w):
-                return math.nan, t
+                return math.nan, t, far, where
             if w > best:
                 best, when = w, t
     if bound is not None and bound > best:
-        return float(bound), math.nan  # no time: "up to" in the message
-    return best, when
+        return float(bound), math.nan, far, where  # no time: "up to" in the message
+    return best, when, far, where
+
+
+#: the farthest a reference may go from the origin [m]: half the divergence limit, so that a
+#: vehicle on it is not stopped as "diverged" (a mission at 1e6 m had ended so at t = 0.01 s)
+REFERENCE_REACH = 0.5 * _DIVERGENCE_LIMIT
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:

@@ -151,6 +151,10 @@ class ThrustSchedule(Trajectory):
                     f"schedule[{i}].t: expected strictly increasing switch times, got {times[i]!r} "
                     f"after {times[i - 1]!r}"
                 )
+            if not times[i] - times[i - 1] >= 1.0 / MAX_RATE:  # as a CSV track's knots (1e-9 s had been taken)
+                raise ConfigError(
+                    f"schedule[{i}].t: expected switch times at least {1.0 / MAX_RATE:g} s apart (a time scale of at "
+                    f"most MAX_RATE = {MAX_RATE:g} 1/s), got {times[i]!r} after {times[i - 1]!r}")
         if times[-1] >= T:
             raise ConfigError(
                 f"schedule[{len(times) - 1}].t: expected a switch time below duration={T!r}, got {times[-1]!r}"
