@@ -328,3 +328,46 @@ def test_sigterm_then_sigint_one_ms_apart_exits_143(tmp_path):
         assert "Traceback" not in err, err
     assert set(codes) <= {0, 143} and 143 in codes, codes
     assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]
+
+
+_TRACE_SIGNAL = r'''
+import os, signal, sys
+from auvtrack import cli
+sig = getattr(signal, "SIG" + os.environ["WHICH"])
+code = cli._main_with_handlers.__code__
+lines = open(code.co_filename).read().splitlines()
+start = next(i + 1 for i in range(code.co_firstlineno, len(lines)) if lines[i - 1].strip() == "finally:")
+target = start + int(os.environ["AFTER"])  # the signal at this line of the finally, or the first after
+sent = []
+def tracer(frame, event, arg):
+    if frame.f_code is not code:
+        return None
+    def local(frame, event, arg):
+        if event == "line" and not sent and frame.f_lineno >= target:
+            sent.append(frame.f_lineno); os.kill(os.getpid(), sig)
+        return local
+    return local
+sys.settrace(tracer)
+cli.console_main(["vehicles"])
+'''
+
+
+@pytest.mark.parametrize("which", ["INT", "TERM"])
+@pytest.mark.parametrize("after", [-1, 0, 1, 2, 3, 4])
+def test_a_signal_as_the_command_returns_is_no_traceback(which, after):
+    """The tenth fuzz run: a signal in ``main``'s ``finally``, once ``_main`` had returned,
+    while it restored the handlers one at a time (``raise_for_signal`` still on the other),
+    escaped as a traceback (-2, or exit 1 with ``Terminated: 15``). Sent at each line of
+    that ``finally`` (and just before it): exit 0 or 130 / 143, no traceback."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    import auvtrack
+
+    env = dict(os.environ, PYTHONPATH=str(Path(auvtrack.__file__).resolve().parents[1]), MPLBACKEND="Agg",
+               WHICH=which, AFTER=str(after))
+    r = subprocess.run([sys.executable, "-c", _TRACE_SIGNAL], env=env, capture_output=True, text=True, timeout=120,
+                       preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert "Traceback" not in r.stderr, r.stderr
+    assert r.returncode in (0, 130 if which == "INT" else 143), (r.returncode, r.stderr)

@@ -588,7 +588,21 @@ def _warn(msg: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (never calls sys.exit itself)."""
-    from .io.atomic import SIGNALS, raise_for_signal
+    return _main_with_handlers(argv, restore=True)
+
+
+def _main_with_handlers(argv: Sequence[str] | None, *, restore: bool) -> int:
+    """:func:`main` with auvtrack's SIGINT / SIGTERM handlers over the command; afterwards
+    both are ignored, then the earlier handlers are restored (``restore``) or left ignored
+    (the program, which ends next: :func:`console_main`).
+
+    A signal as the command returns is its exit code (130 / 143), not a traceback (the
+    tenth fuzz run: one restored handler beside ``raise_for_signal`` on the other had let
+    a KeyboardInterrupt or Terminated out, -2 / exit 1). Every bytecode from the handlers'
+    installation to SIG_IGN is inside the ``try``, and ``raise_for_signal`` raises once
+    per burst (:data:`~auvtrack.io.atomic.SIGNAL_BURST_S`), so the ``except`` that ignores
+    both is not itself interrupted."""
+    from .io.atomic import SIGNALS, Terminated, raise_for_signal
 
     # the handlers first, before numpy loads: a signal from here on is exit 130/143, no traceback
     from ._signal_order import arm, disarm
@@ -596,15 +610,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     armed = arm()  # the arrival order of two signals (the first decides the exit code)
     SIGNALS.reset()
-    old = {s: signal.signal(s, raise_for_signal) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    old: dict = {}
     hook = sys.unraisablehook
-    if main_thread:
-        sys.unraisablehook = _swallowed_signal_hook(hook)
     try:
-        return _main(argv)
+        if main_thread:
+            sys.unraisablehook = _swallowed_signal_hook(hook)
+            for s in (signal.SIGINT, signal.SIGTERM):
+                old[s] = signal.signal(s, raise_for_signal)
+        code = _main(argv)
+        for s in old:
+            signal.signal(s, signal.SIG_IGN)  # done: no handler of ours is left to raise
+        return code
+    except (KeyboardInterrupt, Terminated):  # a signal outside _main's own handling (as it returned)
+        for s in old:
+            signal.signal(s, signal.SIG_IGN)  # a second signal of the burst is only noted meanwhile
+        return _interrupted(SIGNALS.first or signal.SIGINT)
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+        for s in old:
+            signal.signal(s, signal.SIG_IGN)  # also after an unexpected exception
+        if restore:
+            for s, h in old.items():
+                signal.signal(s, h)
         sys.unraisablehook = hook
         if armed:
             disarm()
@@ -695,7 +721,7 @@ def console_main(argv: Sequence[str] | None = None) -> None:
     """The ``auvtrack`` program (its console script and ``python -m auvtrack``):
     :func:`main`, then the process ends with its exit code, without the interpreter's
     teardown where that is safe (:func:`exit_without_teardown`)."""
-    exit_without_teardown(main(argv))
+    exit_without_teardown(_main_with_handlers(argv, restore=False))  # the signals stay ignored until then
 
 
 def exit_without_teardown(code: int) -> None:

@@ -7,6 +7,9 @@ can fix the file without reading a traceback.
 
 from __future__ import annotations
 
+import numbers
+import sys
+
 __all__ = [
     "AuvtrackError",
     "ConfigError",
@@ -86,7 +89,16 @@ def describe(value: object, limit: int = 120) -> str:
 def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
     """``value`` and the ``limit`` it broke as two strings of ``digits`` significant digits,
     or as many more as they need to read differently: a refused value never prints as its
-    limit (B/W = 0.0999999999 had read "B/W = 0.1; expected 0.1 to 10")."""
+    limit (B/W = 0.0999999999 had read "B/W = 0.1; expected 0.1 to 10").
+
+    ``value`` and ``limit`` are real numbers (floats, or integers within the float range),
+    ``digits`` an integer in [1, 17]."""
+    for name, x in (("value", value), ("limit", limit)):
+        if (isinstance(x, bool) or not isinstance(x, numbers.Real)
+                or (isinstance(x, numbers.Integral) and abs(x) > sys.float_info.max)):  # 10**400: OverflowError
+            raise ArgumentTypeError(f"apart: {name}: expected a real number (float), got {describe(x)}")
+    if isinstance(digits, bool) or not isinstance(digits, numbers.Integral) or not 1 <= digits <= 17:
+        raise ArgumentTypeError(f"apart: digits: expected an integer in [1, 17], got {describe(digits)}")
     for d in range(digits, 18):
         a, b = _digits(value, d), _digits(limit, d)
         if a != b:

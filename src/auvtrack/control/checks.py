@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
 from ..models.params import VehicleParams
 from ..trajectories.base import MAX_TIME, ReferenceSample
-from ..validation import as_float, shaped_array
+from ..validation import as_float, real_array, shaped_array
 from .errors import TrackingErrors
 
 __all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
@@ -163,12 +163,31 @@ def spectral_radius(A: NDArray) -> float:
     """Largest ``|eigenvalue|`` [1/s] of a linearised loop's matrix ``A``; ``inf`` when an
     entry is not finite (a gain of 1e308 times an inverse mass overflows) or the eigenvalues
     are not (numpy had raised a bare LinAlgError): the step checks then say that no step is
-    stable, naming the gains."""
+    stable, naming the gains.
+
+    ``A`` is a non-empty square matrix of real numbers (a float32/float64 ndarray as it is,
+    anything else converted to float); else an ArgumentTypeError (not real numbers) or a
+    DimensionError (not a non-empty square matrix) naming ``spectral_radius: A``."""
+    if type(A) is not _ND or A.ndim != 2 or A.shape[0] != A.shape[1] or not A.size or A.dtype.char not in "fd":
+        A = _square_matrix(A)  # the callers' float matrices skip this
     if not np.all(np.isfinite(A)):
         return math.inf
     with np.errstate(all="ignore"):
         rate = float(np.abs(np.linalg.eigvals(A)).max())
     return rate if math.isfinite(rate) else math.inf
+
+
+def _square_matrix(A: Any) -> NDArray[np.float64]:
+    """The slow path of :func:`spectral_radius`: numpy had raised LinAlgError for a scalar or a
+    (3, 4) matrix, ValueError for a (0, 0) one and TypeError for None or "1"."""
+    owner, what = "spectral_radius: A", "a non-empty square matrix of real numbers"
+    try:
+        a = real_array(A)
+    except TypeError:
+        raise ArgumentTypeError(f"{owner}: expected {what}, got {describe(A)}") from None
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or not a.size:
+        raise DimensionError(f"{owner}: expected {what} (shape (n, n), n >= 1), got {describe(A)} of shape {a.shape}")
+    return a
 
 
 def check_flag(owner: str, name: str, value: Any) -> bool:

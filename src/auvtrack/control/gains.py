@@ -49,6 +49,15 @@ GAIN_RANGE = (1e-12, 1e12)
 units: beyond them the products of the law (8)-(9) lose all precision or overflow."""
 
 
+SCALE_RANGE = GAIN_RANGE
+"""Smallest and largest accepted :class:`SaturatedPotential` scale ``s`` [sqrt(N m)]: ``s^2``
+[J] then lies in ``[1e-24, 1e24]`` and never overflows or underflows (``s = 1.4e154`` had
+made ``s**2`` raise OverflowError, ``s = 1e-200`` had made ``U(0)`` NaN), and with ``N`` in
+:data:`GAIN_RANGE` the force bound ``sqrt(lambda_max(N)) s`` is within ``[1e-18, 1e18]`` N,
+beyond any thrust (:data:`~auvtrack.models.params.MAX_THRUST` is 1e6 N): a larger ``s``
+bounds nothing, use :class:`QuadraticPotential`."""
+
+
 def _positive(name: str, value: Any, unit: str) -> float:
     """A positive finite float, not a bool or a string (GainError naming ``name``)."""
     try:
@@ -242,16 +251,24 @@ class SaturatedPotential:
     Parameters
     ----------
     scale : float
-        ``s`` [sqrt(J) = sqrt(N m)], positive: ``s^2`` is the potential energy ``x'N x`` at
-        which the potential turns from quadratic to linear. The force bound is
-        ``sqrt(lambda_max(N)) s`` [N]; :meth:`for_force_bound` picks ``s`` from it.
+        ``s`` [sqrt(J) = sqrt(N m)] in :data:`SCALE_RANGE` ``[1e-12, 1e12]``: ``s^2`` is the
+        potential energy ``x'N x`` at which the potential turns from quadratic to linear.
+        The force bound is ``sqrt(lambda_max(N)) s`` [N]; :meth:`for_force_bound` picks ``s``
+        from it. Beyond the range ``s^2`` overflows or underflows (GainError naming
+        ``SaturatedPotential.scale``).
     """
 
     scale: float
     kind: str = field(default="saturated", init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "scale", _positive("SaturatedPotential.scale", self.scale, "sqrt(N m)"))
+        scale = _positive("SaturatedPotential.scale", self.scale, "sqrt(N m)")
+        lo, hi = SCALE_RANGE
+        if not lo <= scale <= hi:  # 1.4e154 had overflowed s**2 in value()/gradient() (a bare OverflowError)
+            raise GainError(f"SaturatedPotential.scale: expected a scale in [{lo:g}, {hi:g}] sqrt(N m) "
+                            f"(SCALE_RANGE: s^2 stays within the float range; for no bound use "
+                            f"QuadraticPotential), got {describe(self.scale)}")
+        object.__setattr__(self, "scale", scale)
 
     @classmethod
     def for_force_bound(cls, force: float, N: Any) -> "SaturatedPotential":
@@ -259,10 +276,11 @@ class SaturatedPotential:
         force = _positive("SaturatedPotential.for_force_bound.force", force, "N")
         lam = float(np.linalg.eigvalsh(spd_matrix("SaturatedPotential.for_force_bound.N", N))[-1])
         scale = force / math.sqrt(lam)
-        if not 0.0 < scale < math.inf:
+        lo, hi = SCALE_RANGE
+        if not lo <= scale <= hi:
             raise GainError(f"SaturatedPotential.for_force_bound.force: {force!r} N with lambda_max(N) = {lam:.3g} N/m "
-                            f"gives the scale force/sqrt(lambda_max) = {scale!r}; expected a force for which it is a "
-                            f"positive finite number")
+                            f"gives the scale force/sqrt(lambda_max) = {scale!r}; expected a force for which it is "
+                            f"in [{lo:g}, {hi:g}] sqrt(N m) (SCALE_RANGE)")
         return cls(scale)
 
     def _root(self, x, N):

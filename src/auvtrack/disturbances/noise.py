@@ -20,6 +20,9 @@ from .currents import _g
 
 __all__ = ["MeasurementNoise", "NoiseSampler"]
 
+MAX_ATTITUDE_STD = 2.0 * np.pi
+"""Largest attitude noise standard deviation [rad] (the scenario's 360 deg)."""
+
 _FIELDS = (
     ("position_std", "m"),
     ("attitude_std", "rad"),
@@ -59,7 +62,8 @@ class MeasurementNoise:
     position_std : float or array_like (3,)
         Standard deviation of ``n_p`` per NED axis [m].
     attitude_std : float or array_like (3,)
-        Standard deviation of ``n_theta`` per body axis [rad].
+        Standard deviation of ``n_theta`` per body axis [rad], at most ``MAX_ATTITUDE_STD``
+        (2 pi).
     velocity_std : float or array_like (3,)
         Standard deviation of ``n_nu`` per body axis [m/s].
     angular_velocity_std : float or array_like (3,)
@@ -89,6 +93,10 @@ class MeasurementNoise:
     def __post_init__(self) -> None:
         for name, _unit in _FIELDS:
             object.__setattr__(self, name, _std3(name, getattr(self, name)))
+        if not np.all(self.attitude_std <= MAX_ATTITUDE_STD):  # 1e200 rad: "completed" in one engine, not the other
+            raise ParameterError(f"noise.attitude_std: expected at most 2 pi = {MAX_ATTITUDE_STD:.6g} rad per axis (a "
+                                 f"full turn: a larger spread is already a uniformly random attitude), got "
+                                 f"{self.attitude_std.tolist()}")
         object.__setattr__(self, "seed", as_seed("noise.seed", self.seed))
 
     def sampler(self) -> "NoiseSampler":

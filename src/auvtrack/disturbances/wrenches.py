@@ -346,7 +346,8 @@ class TetherDrag:
         ``C_d`` of a cylinder in cross flow [-], in :data:`TETHER_DRAG_COEFFICIENT`, default 1.2.
     rho : float, optional
         Water density [kg/m^3], in :data:`auvtrack.models.params.RHO_RANGE`, default 1025
-        (a scenario passes its vehicle's ``rho``).
+        (sea water). It must be the vehicle's own ``rho``: ``simulate`` refuses a tether in
+        other water (one water per run; pass ``rho=plant.rho``, as a scenario does).
     max_speed : float (keyword only)
         Speed [m/s] of the attachment point used for the declared bound
         ``|F| <= 0.5 rho C_d d L max_speed^2``, ``|tau| <= |attachment_b| * that``.

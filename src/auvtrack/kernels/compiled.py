@@ -132,11 +132,12 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
               compensator, check_steps):
     """The checks and counts of ``simulate`` (the same functions: same errors, same messages)."""
     from ..control.checks import check_flag
-    from ..sim.simulate import check_components, check_initial, check_step_sizes_of_run, run_timing
+    from ..sim.simulate import check_components, check_initial, check_step_sizes_of_run, check_time_span, run_timing
 
     check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
     initial = check_initial("simulate_compiled", initial)  # None or a class: an ArgumentTypeError
     tm = run_timing(duration, dt, control_rate, record_dt)
+    check_time_span("simulate_compiled", trajectory, tm.duration)
     if check_flag("simulate_compiled", "check_steps", check_steps):
         check_step_sizes_of_run(plant, controller, trajectory, initial, tm, compensator, actuators)
     return initial, tm.duration, tm.dt, tm.period, tm.n_sub, tm.rec_every, tm.n_periods
@@ -247,12 +248,13 @@ def _prepare(plant, controller, trajectory, initial, duration, dt, control_rate,
         raise ParameterError(f"kernels: derive: expected 'kernel' or 'recorder', got {describe(derive)}")
     if control_rate is None:
         raise NotCompiledError("kernels: continuous control (control_rate=None) is not compiled")
-    from ..sim.simulate import check_components, check_hooks, check_vbar_weights
+    from ..sim.simulate import check_components, check_hooks, check_vbar_weights, check_water
 
     # simulate's type errors first (a NED vector is also a current here)
     check_components(plant, controller, trajectory, None, actuators, fn="simulate_compiled")
     check_hooks(current if callable(current) else None, disturbance, compensator, noise, None, metadata)
     check_vbar_weights(compensator, controller)
+    check_water(plant, disturbance, "simulate_compiled")
     ok, why = kernel_supports(dict(plant=plant, controller=controller, trajectory=trajectory, actuators=actuators,
                                    current=current, disturbance=disturbance, compensator=compensator, noise=noise),
                               control_rate=control_rate, duration=duration)

@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
 from ..disturbances.wrenches import TETHER_DIAMETER, TETHER_DRAG_COEFFICIENT, TETHER_LENGTH
-from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, describe
+from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, apart, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
 from ..models.params import RHO_RANGE
@@ -873,8 +873,9 @@ class TetherSpec(_Section):
                 f"{ref_speed:.4g} m/s at t = {at:.4g} s (through still water, as the drag); expected max_speed >= "
                 f"{ref_speed:.4g} m/s (a bound that does not hold certifies nothing)")
         if self.rho is not None and self.rho != veh.rho:  # 100 beside a 1000 kg/m^3 vehicle had run without a word
-            raise ConfigError(f"rho: {self.rho:g} kg/m^3 is not the vehicle's water ({veh.key}: rho = {veh.rho:g} "
-                              f"kg/m^3; one water per run, as the buoyancy's); expected rho = {veh.rho:g} or no rho")
+            got, want = apart(self.rho, veh.rho)  # 1000.0000001 had read "1000 ... rho = 1000"
+            raise ConfigError(f"rho: {got} kg/m^3 is not the vehicle's water ({veh.key}: rho = {want} "
+                              f"kg/m^3; one water per run, as the buoyancy's); expected rho = {veh.rho!r} or no rho")
         rho = veh.rho
         td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, rho,
                         max_speed=self.max_speed)

@@ -104,7 +104,7 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     for 2.0 to keep accuracy), thruster lags included. A zero-order-hold loop sampled at
     ``T`` needs roughly ``T * lambda_max < 1`` (beyond that the sampled loop can go unstable).
     """
-    if period_key not in ("control_period", _RATE_KEY):
+    if not isinstance(period_key, str) or period_key not in ("control_period", _RATE_KEY):  # an array: bare ValueError
         raise ParameterError(f"check_step_sizes: period_key: expected 'control_period' or {_RATE_KEY!r}, got "
                              f"{describe(period_key)}")
     _check_step_sizes(plant, controller, dt, control_period, speed_scale, compensator_rate, actuator_rate,
@@ -236,6 +236,8 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
 #: most the run's control instants): ~5 ms on a helix, where the run samples it 100 times
 #: per simulated second
 REFERENCE_SAMPLES = 101
+#: the most samples :func:`reference_turn` takes (each is one ``sample(t)`` call)
+MAX_REFERENCE_SAMPLES = 100_000
 
 
 def _reference_times(duration: float, samples: int, period: float | None) -> list[float]:
@@ -255,7 +257,26 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
     the loop samples the reference anyway, so a tabulated reference gains no new ones), and
     the reference's own :meth:`~auvtrack.trajectories.base.Trajectory.peak_turn_times`; its
     :meth:`~auvtrack.trajectories.base.Trajectory.turn_rate_bound`, when larger, is returned
-    with the time NaN (a profile turning between the instants). A sample that raises an ArithmeticError ends the scan (the run reports it as it happens)."""
+    with the time NaN (a profile turning between the instants). A sample that raises an ArithmeticError ends the scan (the run reports it as it happens).
+
+    ``duration`` is in ``[0, MAX_TIME]``, ``samples`` an integer in ``[1, MAX_REFERENCE_SAMPLES]``
+    and ``period`` None or positive with at most ``1e9`` periods in ``duration`` (each had
+    been taken unchecked: bare ZeroDivisionError / OverflowError, 1e9 samples for minutes)."""
+    from ..trajectories.base import MAX_TIME
+    from ..validation import as_int
+
+    if not isinstance(trajectory, Trajectory) and not callable(getattr(trajectory, "sample", None)):
+        raise ArgumentTypeError(f"reference_turn: trajectory: expected a Trajectory (with sample(t)), got "
+                                f"{describe(trajectory)}")
+    duration = as_float("reference_turn: duration", duration, nonnegative=True)
+    if duration > MAX_TIME:
+        raise ParameterError(f"reference_turn: duration: expected at most MAX_TIME = {MAX_TIME:g} s, got {duration!r}")
+    samples = as_int("reference_turn: samples", samples, minimum=1, maximum=MAX_REFERENCE_SAMPLES)
+    if period is not None:
+        period = as_float("reference_turn: period", period, positive=True)
+        if not duration / period <= _MAX_STEPS:
+            raise ParameterError(f"reference_turn: period: {period!r} s gives {duration / period:.3g} periods in "
+                                 f"duration = {duration!r} s; expected at most {_MAX_STEPS:g}")
     return _reference_scan(trajectory, duration, _reference_times(duration, samples, period))[:2]
 
 
@@ -398,6 +419,35 @@ def check_hooks(current=None, disturbance=None, compensator=None, noise=None, pr
         raise ArgumentTypeError(f"simulate: metadata: expected a mapping of names to values, got {type(metadata).__name__}")
 
 
+def check_time_span(fn: str, trajectory: Trajectory, duration: float) -> None:
+    """A reference defined only on ``trajectory.time_span()`` (a thrust schedule, a CSV
+    track) covers the run's ``[0, duration]``, else a ParameterError before the run (it had
+    stopped part-way: "t: expected a time in [0, 0.1] s, got 0.12")."""
+    span = trajectory.time_span()
+    if span is not None and not (span[0] <= 0.0 and duration <= span[1]):
+        raise ParameterError(f"{fn}: duration: {duration!r} s, but the reference ({type(trajectory).__name__}) is "
+                             f"defined on [{span[0]!r}, {span[1]!r}] s only; expected a run within it (a shorter "
+                             f"duration, or a reference that covers [0, duration])")
+
+
+def check_water(plant: VehicleParams, disturbance, fn: str = "simulate") -> None:
+    """One water per run: a :class:`~auvtrack.disturbances.TetherDrag` (also inside a
+    :class:`~auvtrack.disturbances.SumOfWrenches`) has the vehicle's ``rho``, as a scenario's
+    tether (the default tether in sea water on a fresh-water vehicle had run "completed")."""
+    from ..disturbances.wrenches import TetherDrag
+
+    stack, seen = [disturbance], 0
+    while stack and seen < 10_000:  # parts of parts; a bound against a cycle
+        d, seen = stack.pop(), seen + 1
+        if isinstance(d, TetherDrag) and d.rho != plant.rho:
+            raise ParameterError(f"{fn}: disturbance.rho: the tether's water, {d.rho!r} kg/m^3, is not the vehicle's "
+                                 f"rho = {plant.rho!r} kg/m^3; expected one water per run (TetherDrag(..., "
+                                 f"rho=plant.rho))")
+        parts = getattr(d, "parts", None)
+        if isinstance(parts, (list, tuple)):
+            stack.extend(parts)
+
+
 def check_vbar_weights(compensator, controller) -> None:
     """The weights of ``V_bar`` (33, errata) that the run will record must be finite: a
     damping gain of 5e-324 is positive, yet ``c = 1/(4 eps lambda_min(L))`` overflows, and
@@ -521,11 +571,11 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
     unit = "dt" if continuous else "the control period"
     rec_every = _count("simulation.record_dt", record_dt, period, "control period")
     if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ParameterError(f"simulation.record_dt: expected a multiple of {unit} ({period:g} s), got {record_dt:g} s")
+        raise ParameterError(f"simulation.record_dt: expected a multiple of {unit} ({period:g} s), got {record_dt!r} s")
     n_periods = _count("simulation.duration", duration, period, "control period")
     if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"simulation.duration: expected a multiple of the "
-                             f"{'step dt' if continuous else 'control period'} {period:g} s, got {duration:g} s")
+                             f"{'step dt' if continuous else 'control period'} {period:g} s, got {duration!r} s")  # :g: "40"
     if n_periods % rec_every:
         raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration!r} s (so that the "
                              f"final state is recorded), got {record_dt!r} s")  # :g had read 5e+06 for 5000000.01
@@ -615,12 +665,14 @@ def simulate(
     check_components(plant, controller, trajectory, initial, actuators)
     check_hooks(current, disturbance, compensator, noise, progress, metadata)
     check_vbar_weights(compensator, controller)
+    check_water(plant, disturbance)
     initial = check_initial("simulate", initial)  # validated private copy
     if control_rate is None and noise is not None:
         raise ParameterError("noise: measurement noise needs sampled control (control_rate_hz), not continuous")
     timing = run_timing(duration, dt, control_rate, record_dt)
     duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous = timing
     n_rec = timing.n_samples
+    check_time_span("simulate", trajectory, duration)
     if check_flag("simulate", "check_steps", check_steps):  # "no" and nan had been true, an array had raised
         check_step_sizes_of_run(plant, controller, trajectory, initial, timing, compensator, actuators)
 

@@ -162,6 +162,12 @@ class Trajectory(ABC):
         oscillating at the control rate can fall between); None by default (sampled only)."""
         return None
 
+    def time_span(self) -> tuple[float, float] | None:
+        """``(t0, t1)`` [s] when the reference is defined on that interval only (a thrust
+        schedule, a CSV track: a run must lie within it), None when every ``|t| <= MAX_TIME``
+        is (the default)."""
+        return None
+
     def peak_turn_times(self) -> tuple[float, ...]:
         """Times [s] at which ``|omega_r|`` peaks in a manoeuvre shorter than a run's control
         period, which the step check's samples (``sim.simulate.reference_turn``) could fall

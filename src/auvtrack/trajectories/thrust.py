@@ -194,6 +194,10 @@ class ThrustSchedule(Trajectory):
             x = pack_state(p, project_so3(R), nu, om)  # restart each segment on SO(3)
         return tuple(segments)
 
+    def time_span(self) -> tuple[float, float]:
+        """``(0, duration)``: the schedule is integrated over it only."""
+        return 0.0, self.duration
+
     def sample(self, t: float) -> ReferenceSample:
         t = check_time("t", t, 0.0, self.duration)
         i = max(0, bisect.bisect_right(self._times.tolist(), t) - 1)
