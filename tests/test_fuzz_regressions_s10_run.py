@@ -180,3 +180,21 @@ def test_a_library_tether_in_other_water_is_refused_by_simulate():
             _run(StationKeeping([0, 0, 3.0]), disturbance=dist)
     same = TetherDrag([-0.3, 0, 0], 0.01, 20.0, rho=VEH.rho, max_speed=1.0)
     assert _run(StationKeeping([0, 0, 3.0]), disturbance=same).status == "completed"
+
+
+def test_a_csv_track_shorter_than_the_run_is_refused_before_it():
+    from auvtrack.trajectories import CsvTrajectory
+
+    track = CsvTrajectory([0.0, 0.04, 0.07, 0.1], [[0, 0, 3.0], [0.004, 0, 3.0], [0.007, 0, 3.0], [0.01, 0, 3.0]],
+                          [np.eye(3)] * 4)
+    assert track.time_span() == (0.0, 0.1)
+    with pytest.raises(ParameterError, match=r"^simulate: duration: 0\.2 s, but the reference \(CsvTrajectory\)"):
+        _run(track)  # had stopped part-way: "t: expected a time in [0, 0.1] s, got 0.12"
+
+
+def test_csv_knots_a_hair_too_fast_print_their_digits():
+    from auvtrack.trajectories import CsvTrajectory
+
+    with pytest.raises(ParameterError, match=r"^p_n: rows 0 and 1 are 1\.001e\+06 m/s apart .* MAX_RATE = 1e\+06 m/s"):
+        CsvTrajectory([0.0, 0.001, 1.0, 2.0], [[0, 0, 0], [1001.0, 0, 0], [1001.0, 0, 0], [1001.0, 0, 0]],
+                      [np.eye(3)] * 4)

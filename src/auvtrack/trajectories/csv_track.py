@@ -35,7 +35,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, describe
+from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, apart, describe
 from ..geometry import cross, euler_zyx_to_matrix, is_rotation, project_so3, rotation_angle
 from ..validation import as_float, as_text, check_time, readonly, set_field
 from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, real_values
@@ -56,6 +56,7 @@ class SparseTrackWarning(UserWarning):
     """The interpolated CSV track strays from the polygon through its rows by more than
     ``max_deviation``: the rows are too sparse for a cubic spline (module docstring)."""
 _MAX_STEP_ANGLE = 0.9 * math.pi  # consecutive attitudes must be unambiguous for the spline
+_MAX_RATE_GAIN = 100.0  # a converged attitude spline's knot rates stay within ~3x the steepest step's
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +71,8 @@ class CsvTrajectory(Trajectory):
         Positions, NED [m].
     R_nr : array_like, shape (N, 3, 3)
         Attitudes, reference -> NED (re-projected onto SO(3)). Consecutive attitudes
-        must differ by less than 0.9 pi rad.
+        must differ by less than 0.9 pi rad, and the attitude spline's knot rates be within
+        MAX_RATE and 100 times the steepest step's rate (else scipy's solver had diverged).
     source : str, optional
         Where the data came from (for :meth:`describe`).
     interpolation : {"cubic", "pchip"}, optional
@@ -164,9 +166,10 @@ class CsvTrajectory(Trajectory):
                                 ("R_nr", steps / gaps, "rad/s")):
             if not np.all(rate <= MAX_RATE):
                 i = int(np.argmax(~(rate <= MAX_RATE)))
+                got, most = apart(float(rate[i]), MAX_RATE)  # 1.001e6 had read "1e+06 ... at most 1e+06"
                 raise ParameterError(
-                    f"{key}: rows {i} and {i + 1} are {float(rate[i]):.3g} {unit} apart (t = {float(t[i])!r} to "
-                    f"{float(t[i + 1])!r} s); expected at most MAX_RATE = {MAX_RATE:g} {unit} between knots")
+                    f"{key}: rows {i} and {i + 1} are {got} {unit} apart (t = {float(t[i])!r} to "
+                    f"{float(t[i + 1])!r} s); expected at most MAX_RATE = {most} {unit} between knots")
         set_field(self, "t", readonly(t))
         set_field(self, "p_n", readonly(p))
         set_field(self, "R_nr", readonly(R))
@@ -190,12 +193,25 @@ class CsvTrajectory(Trajectory):
                 set_field(self, "_pos", pos)
                 set_field(self, "_rot", RotationSpline(t, Rotation.from_matrix(R)))
                 dev, t_dev = self._knot_deviation()
+                knot_rates = np.linalg.norm(np.asarray(self._rot(t, 1), dtype=float), axis=1)
         except ValueError as exc:  # scipy's "array must not contain infs or NaNs": knots too uneven
             raise ConfigError(f"t: the {self.interpolation} position and attitude splines through these knots are "
                               f"not finite ({exc}); expected more evenly spaced knot times") from None
         if not math.isfinite(dev):
             raise ConfigError(f"t: the {self.interpolation} interpolation through these knots is not finite; "
                               f"expected more evenly spaced knot times")
+        # scipy's RotationSpline solves for the knot rates by a fixed-point iteration (10 steps) that can
+        # diverge on uneven knots: rates of 1e137 rad/s had made domega_r NaN, inf a bare "zero norm
+        # quaternions" ValueError. Within MAX_RATE every sample of the spline stays finite.
+        steepest = float(np.max(steps / gaps))
+        limit = min(MAX_RATE, _MAX_RATE_GAIN * max(steepest, 1e-3))
+        if not np.all(knot_rates <= limit):
+            i = int(np.argmax(~(knot_rates <= limit)))
+            raise ConfigError(
+                f"R_nr: the attitude spline's angular rate at row {i} (t = {float(t[i])!r} s) is "
+                f"{float(knot_rates[i]):.3g} rad/s, more than {limit:.3g} rad/s (min(MAX_RATE, {_MAX_RATE_GAIN:g} x "
+                f"the steepest step between rows, {steepest:.3g} rad/s)): scipy's RotationSpline did not converge "
+                f"for these knots; expected more evenly spaced knot times or attitudes sampled more densely")
         set_field(self, "knot_deviation", dev)
         set_field(self, "knot_deviation_time", t_dev)
         if self.max_deviation is not None and dev > self.max_deviation:
@@ -340,6 +356,10 @@ class CsvTrajectory(Trajectory):
     def t_end(self) -> float:
         """Last knot time [s]."""
         return float(self.t[-1])
+
+    def time_span(self) -> tuple[float, float]:
+        """``(t_start, t_end)``: the knots' span, outside which the track is not defined."""
+        return self.t_start, self.t_end
 
     def sample(self, t: float) -> ReferenceSample:
         t = check_time("t", t, self.t_start, self.t_end)
