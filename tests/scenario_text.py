@@ -27,3 +27,24 @@ def study_head(name: str, runs: int, seed: int, chunk_size: int, *, controller: 
             f'[base.trajectory]\ntype = "station_keeping"\nposition = [0.0, 0.0, 3.0]\n\n'
             f"[base.controller]\nK = [1.0, 1.5, 2.0]\nL_nu = 30.0\nL_omega = 1.5\nN = 15.0\n{controller}\n\n"
             f'[base.initial]\nframe = "reference"\n\n')
+
+
+def bundled_error(name: str, edits: dict[str, str]) -> str:
+    """The ConfigError message of the bundled scenario ``name`` with each ``old -> new`` of
+    ``edits`` applied (each ``old`` must be in the file), built as ``auvtrack run`` builds it."""
+    from pathlib import Path
+
+    import pytest
+
+    import auvtrack
+    from auvtrack.errors import ConfigError
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    folder = Path(auvtrack.__file__).parent / "scenarios"
+    text = (folder / f"{name}.toml").read_text()
+    for old, new in edits.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    with pytest.raises(ConfigError) as info:
+        build_run(parse_scenario(text, f"{name}.toml", folder=folder))
+    return str(info.value)

@@ -13,17 +13,12 @@ import auvtrack
 from auvtrack.errors import ConfigError, StabilityError
 from auvtrack.sim.scenario import build_run, parse_scenario
 
+from scenario_text import bundled_error  # tests/scenario_text.py
+
 BUNDLED = Path(auvtrack.__file__).parent / "scenarios"
 
 
-def _error(name: str, edits: dict[str, str]) -> str:
-    text = (BUNDLED / f"{name}.toml").read_text()
-    for old, new in edits.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    with pytest.raises(ConfigError) as info:
-        build_run(parse_scenario(text, f"{name}.toml", folder=BUNDLED))
-    return str(info.value)
+_error = bundled_error  # tests/scenario_text.py
 
 
 def test_a_mission_too_long_for_the_thrust_check_names_the_scenarios_keys():

@@ -21,6 +21,8 @@ import auvtrack
 from auvtrack.disturbances import GaussMarkovChannel, MeasurementNoise, SumOfWrenches, TetherDrag
 from auvtrack.errors import ArgumentTypeError, AuvtrackError, ConfigError, ParameterError, apart
 from auvtrack.sim.scenario import build_run, parse_scenario
+
+from scenario_text import bundled_error  # tests/scenario_text.py
 from auvtrack.sim.simulate import MAX_REFERENCE_SAMPLES, REFERENCE_REACH, check_step_sizes, reference_turn
 from auvtrack.trajectories import CurveTrajectory, Helix, StationKeeping, ThrustSchedule
 
@@ -29,14 +31,7 @@ VEH = auvtrack.load_vehicle("bluerov2_heavy")
 CTRL = auvtrack.GeometricController(VEH, auvtrack.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
 
 
-def _scenario_error(name: str, edits: dict[str, str]) -> str:
-    text = (BUNDLED / f"{name}.toml").read_text()
-    for old, new in edits.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    with pytest.raises(ConfigError) as info:
-        build_run(parse_scenario(text, f"{name}.toml", folder=BUNDLED))
-    return str(info.value)
+_scenario_error = bundled_error  # tests/scenario_text.py
 
 
 def _run(trajectory, initial=None, **kw):
