@@ -85,16 +85,17 @@ def test_a_reference_shorter_than_the_run_is_refused_before_it_in_both_engines()
 
 
 # -- Gauss-Markov channels ------------------------------------------------------------------------
-@pytest.mark.parametrize("width", [0.0, 1e-15, 1e-7])
+@pytest.mark.parametrize("width", [0.0, 1e-15, 5e-10])
 def test_a_gauss_markov_range_too_narrow_for_its_noise_is_refused(width):
     with pytest.raises(ParameterError, match=r"^GaussMarkovChannel\.max: .* so sigma = 1\.0 and mu = 1\.0 are never "
-                                             r"used; expected max - min above 1e-06"):
+                                             r"used; expected max - min above 1e-09"):
         GaussMarkovChannel(mean=0.0, sigma=1.0, mu=1.0, min=0.0, max=width)
 
 
 def test_gauss_markov_ranges_that_the_noise_can_move_in_are_accepted():
-    GaussMarkovChannel(mean=0.0, sigma=1.0, mu=1.0, min=0.0, max=1e-5)  # above 1e-6 of the spread 0.707
-    GaussMarkovChannel(mean=0.3, sigma=0.02, mu=0.0, min=0.1, max=0.5)  # a random walk: sigma per sqrt(s)
+    GaussMarkovChannel(mean=0.0, sigma=1.0, mu=1.0, min=0.0, max=1e-7)  # saturated, yet it moves
+    GaussMarkovChannel(mean=0.3, sigma=0.02, mu=0.0, min=0.1, max=0.5)  # a random walk
+    GaussMarkovChannel(mean=0.25, sigma=0.05, mu=1e-15, min=0.1, max=0.4)  # the eleventh run: a bounded walk
     GaussMarkovChannel.constant(0.2)  # sigma = 0: min = max is the constant channel
     with pytest.raises(ParameterError, match=r"1e-12 of the limits"):
         GaussMarkovChannel(mean=1e6, sigma=1e-3, mu=1e-3, min=1e6, max=1e6 + 1e-7)

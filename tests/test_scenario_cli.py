@@ -87,7 +87,7 @@ def test_thrust_schedule_segment_after_the_run_names_the_scenario_keys():
 
     text = bundled_scenario_path("thrust_schedule").read_text().replace("duration = 40.0", "duration = 20.0")
     with pytest.raises(ConfigError, match=r"^trajectory\.segments\[2\]\.t: expected a switch time below "
-                                          r"simulation\.duration = 20 s, got 25\.0"):
+                                          r"simulation\.duration = 20 s by at least 1e-06 s, got 25\.0"):
         build_run(parse_scenario(text, "t.toml"))
 
 

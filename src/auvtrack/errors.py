@@ -101,13 +101,13 @@ def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
         raise ArgumentTypeError(f"apart: digits: expected an integer in [1, 17], got {describe(digits)}")
     for d in range(digits, 18):
         a, b = _digits(value, d), _digits(limit, d)
-        if a != b:
+        if float(a) != float(b):  # as numbers: "1e+03" and "1000" had been told apart (1000.5 against 1000)
             return a, b
     return repr(float(value)), repr(float(limit))
 
 
 def _digits(x: float, d: int) -> str:
     """``x`` to ``d`` significant digits, as ``:g`` writes it when that is the same number
-    (1000, not 1e+03)."""
+    (1000, not 1e+03), and ``:g``'s exact form whatever ``d`` (1025, not 1.02e+03)."""
     s, plain = f"{x:.{d}g}", f"{x:g}"
-    return plain if float(plain) == float(s) else s
+    return plain if float(plain) in (float(s), float(x)) else s

@@ -195,6 +195,13 @@ def as_rotation(name: str, value: Any) -> NDArray[np.float64]:
     return readonly(project_so3(R))
 
 
+def exact_text(b: float) -> str:
+    """A bound as ``:g`` writes it when that is exact, else every digit (a span ending at
+    0.19999999999999998 had read "[0, 0.2] s, got 0.2")."""
+    short = f"{b:g}"
+    return short if float(short) == b else repr(b)
+
+
 def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
     """``t`` as a float, rejecting values outside ``[t_min, t_max]`` (or non-finite)."""
     x = as_float(name, t) if not isinstance(t, float) else t  # "1" and True are no times
@@ -205,7 +212,7 @@ def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
         pass
     _bound_option("check_time", name, "t_min", t_min)
     _bound_option("check_time", name, "t_max", t_max)
-    lo, hi = (f"{b:g}" if isinstance(b, float) else describe(b) for b in (t_min, t_max))  # 10**400 has no :g
+    lo, hi = (exact_text(b) if isinstance(b, float) else describe(b) for b in (t_min, t_max))  # 10**400 has no :g
     raise ConfigError(f"{name}: expected a time in [{lo}, {hi}] s, got {describe(t)}")
 
 

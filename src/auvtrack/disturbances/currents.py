@@ -48,13 +48,13 @@ __all__ = [
 
 _CSV_COLUMNS = ("depth", "north", "east", "down")
 
-MIN_RANGE_OF_SPREAD = 1e-6
-"""A Gauss-Markov channel with ``sigma > 0`` needs ``max - min`` above this fraction of its
-stationary spread ``sigma / sqrt(2 mu)`` ..."""
+MIN_RANGE = 1e-9
+"""A Gauss-Markov channel with ``sigma > 0`` needs ``max - min`` above this [m/s or rad] ..."""
 MIN_RANGE_OF_VALUE = 1e-12
 """... and above this fraction of ``max(|min|, |max|)`` (the limits' own rounding): a
-narrower clip holds the channel at its mean (``max = min + 1e-15`` had "completed" with
-sigma and mu unused)."""
+narrower clip holds the channel at its mean to below any sensor's resolution
+(``max = min + 1e-15`` had "completed" with sigma and mu unused). A range narrow against
+the spread ``sigma / sqrt(2 mu)`` is a legitimate saturated channel (a bounded random walk)."""
 
 
 # ---------------------------------------------------------------------------------
@@ -181,8 +181,7 @@ class GaussMarkovChannel:
         the limiting case of a (clipped) random walk.
     min, max : float
         Finite hard limits of the channel, ``min <= mean <= max``; when ``sigma > 0``,
-        ``max - min`` above ``MIN_RANGE_OF_SPREAD`` (1e-6) of the spread ``sigma / sqrt(2 mu)``
-        (``sigma`` for ``mu = 0``) and ``MIN_RANGE_OF_VALUE`` (1e-12) of ``max(|min|, |max|)``
+        ``max - min`` above ``MIN_RANGE`` (1e-9) and ``MIN_RANGE_OF_VALUE`` (1e-12) of ``max(|min|, |max|)``
         (``min = max`` with ``sigma = 0`` is a constant channel, :meth:`constant`).
 
     Examples
@@ -215,16 +214,15 @@ class GaussMarkovChannel:
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
             )
         width = self.max - self.min  # the clip holds x within it: sigma and mu had been ignored at 0 or 1e-15
-        # the stationary standard deviation; a random walk's (mu = 0) spread after 1 s
-        spread = self.sigma / math.sqrt(2.0 * self.mu) if self.mu > 0.0 else self.sigma
-        if self.sigma > 0.0 and not (width > MIN_RANGE_OF_SPREAD * spread and
+        if self.sigma > 0.0 and not (width > MIN_RANGE and
                                      width > MIN_RANGE_OF_VALUE * max(abs(self.min), abs(self.max))):
             near = (f"equals min, which holds the channel at {self.mean!r} for good" if width == 0.0 else
-                    f"is only {width:.3g} above min = {self.min!r}, which holds the channel at {self.mean!r}")
+                    f"is only {width:.3g} above min = {self.min!r}, which holds the channel within that of "
+                    f"{self.mean!r}")
             raise ParameterError(
                 f"GaussMarkovChannel.max: {self.max!r} {near}, so sigma = {self.sigma!r} and mu = {self.mu!r} are "
-                f"never used; expected max - min above {MIN_RANGE_OF_SPREAD:g} of the spread sigma / sqrt(2 mu) = "
-                f"{spread:.3g} and {MIN_RANGE_OF_VALUE:g} of the limits (or sigma = 0 for a constant channel)"
+                f"never used; expected max - min above {MIN_RANGE:g} and {MIN_RANGE_OF_VALUE:g} of the limits (or "
+                f"sigma = 0 for a constant channel)"
             )
 
     @classmethod

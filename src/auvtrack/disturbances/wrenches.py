@@ -429,6 +429,11 @@ class TetherDrag:
         return _wrench_ratio(self, f, tq)
 
 
+MAX_SUM_DEPTH = 32
+"""Deepest nesting of :class:`SumOfWrenches` (each level is a Python call in every wrench,
+bound and kernel packing)."""
+
+
 @dataclass(frozen=True, eq=False)
 class SumOfWrenches:
     """The sum of several wrench disturbances.
@@ -473,7 +478,12 @@ class SumOfWrenches:
                     f"disturbance.parts[{i}]: expected a wrench disturbance with declared_bound() and "
                     f"bound_ratio(), got {describe(p)}"
                 )
+        depth = 1 + max((p._depth for p in parts if isinstance(p, SumOfWrenches)), default=0)
+        if depth > MAX_SUM_DEPTH:  # 400 levels had been built, then a bare RecursionError in the run
+            raise ConfigError(f"disturbance.parts: sums nested {depth} deep; expected at most {MAX_SUM_DEPTH} "
+                              f"(list the parts in one SumOfWrenches: the sum is the same)")
         object.__setattr__(self, "parts", parts)
+        object.__setattr__(self, "_depth", depth)
 
     def __call__(self, t, p_n, R_nb, nu_b, omega_b):
         check_call_time(self, t)

@@ -132,7 +132,8 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
               compensator, check_steps):
     """The checks and counts of ``simulate`` (the same functions: same errors, same messages)."""
     from ..control.checks import check_flag
-    from ..sim.simulate import check_components, check_initial, check_step_sizes_of_run, check_time_span, run_timing
+    from ..sim.simulate import (check_components, check_initial, check_reference_reach, check_step_sizes_of_run,
+                                check_time_span, run_timing)
 
     check_components(plant, controller, trajectory, initial, actuators, fn="simulate_compiled")
     initial = check_initial("simulate_compiled", initial)  # None or a class: an ArgumentTypeError
@@ -140,6 +141,8 @@ def _validate(plant, controller, trajectory, initial, duration, dt, control_rate
     check_time_span("simulate_compiled", trajectory, tm.duration)
     if check_flag("simulate_compiled", "check_steps", check_steps):
         check_step_sizes_of_run(plant, controller, trajectory, initial, tm, compensator, actuators)
+    else:
+        check_reference_reach(trajectory, tm)
     return initial, tm.duration, tm.dt, tm.period, tm.n_sub, tm.rec_every, tm.n_periods
 
 

@@ -29,7 +29,9 @@ from ..models import VehicleParams, load_vehicle
 from ..models.params import RHO_RANGE
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
+from ..trajectories.base import MAX_RATE
 from ..trajectories.flip import septic_profile
+from ..validation import exact_text
 from .result import SimulationResult
 from .simulate import simulate
 from .state import VehicleState
@@ -196,7 +198,7 @@ class _Oscillations(_Section):
         for axis in ("roll", "pitch"):
             amp, freq = getattr(self, f"{axis}_amplitude_deg"), getattr(self, f"{axis}_frequency_hz")
             if 0.0 < abs(amp) < MIN_FLIP_DEG and f"{axis}_amplitude_deg" in self.model_fields_set:  # 1e-9 deg had run
-                raise ValueError(f"{axis}_amplitude_deg: {amp:g} deg is below an attitude sensor's resolution and "
+                raise ValueError(f"{axis}_amplitude_deg: {amp:.12g} deg is below an attitude sensor's resolution and "
                                  f"changes nothing; expected |{axis}_amplitude_deg| >= {MIN_FLIP_DEG:g} deg (or 0)")
             if amp != 0.0 and freq == 0.0 and f"{axis}_amplitude_deg" in self.model_fields_set:
                 raise ValueError(f"{axis}_frequency_hz: 0 keeps the {axis} at amplitude * sin(0) = 0, so "
@@ -265,7 +267,7 @@ class FlipSpec(_Attitude):
     @model_validator(mode="after")
     def _a_flip(self):
         if abs(self.angle_deg) < MIN_FLIP_DEG:  # 1.8e-4 deg had been accepted
-            raise ValueError(f"angle_deg: {self.angle_deg:g} deg is no flip (the reference keeps station to below "
+            raise ValueError(f"angle_deg: {self.angle_deg:.12g} deg is no flip (the reference keeps station to below "
                              f"an attitude sensor's resolution); expected |angle_deg| >= {MIN_FLIP_DEG:g}, or "
                              f"type = 'station_keeping'")
         return self
@@ -318,9 +320,10 @@ class ThrustScheduleSpec(_Attitude):
     def build(self, ctx):
         duration = float(ctx["duration"])  # the schedule covers the run: [0, simulation.duration]
         for i, seg in enumerate(self.segments):
-            if seg.t >= duration:
+            if not duration - seg.t >= 1.0 / MAX_RATE:  # 1e-9 s before the end had been taken: it never acts
                 raise ConfigError(f"trajectory.segments[{i}].t: expected a switch time below simulation.duration = "
-                                  f"{duration:g} s, got {seg.t!r} (the segment would start after the run ends)")
+                                  f"{duration:g} s by at least {1.0 / MAX_RATE:g} s, got {seg.t!r} (the segment would "
+                                  f"start as the run ends)")
         params = ctx["vehicle"] if self.vehicle is None else _load_vehicle(self.vehicle, ctx["folder"],
                                                                              "trajectory.vehicle")
         # the schedule is integrated (DOP853, rtol 1e-11) at construction: its cost grows with the turns the
@@ -335,8 +338,9 @@ class ThrustScheduleSpec(_Attitude):
             i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].torque)))
             culprit = (f"trajectory.angular_velocity_deg_s: {list(self.angular_velocity_deg_s)} deg/s" if spun >= torqued
                        else f"trajectory.segments[{i}].torque: {list(self.segments[i].torque)} N m")  # the larger part
+            top, _ = apart(turns, MAX_SCHEDULE_TURNS)
             raise ConfigError(
-                f"{culprit} would spin the vehicle up to {turns:.3g} turns in {T:g} s ({spun:.3g} from the initial "
+                f"{culprit} would spin the vehicle up to {top} turns in {T:g} s ({spun:.3g} from the initial "
                 f"spin, {torqued:.3g} from the torques, bound from lambda_min(J) = {lam:.3g} kg m^2); expected at "
                 f"most {MAX_SCHEDULE_TURNS:g} turns (smaller torques, angular_velocity_deg_s or a shorter run)")
         # and the speed: |v| <= |v0| + min(F T / lambda_min(M), terminal speed against drag); 1e10 N had
@@ -351,10 +355,11 @@ class ThrustScheduleSpec(_Attitude):
             i = max(range(len(self.segments)), key=lambda j: float(np.linalg.norm(self.segments[j].force)))
             culprit = (f"trajectory.velocity: {list(self.velocity)} m/s" if v0 >= reach
                        else f"trajectory.segments[{i}].force: {list(self.segments[i].force)} N")  # the larger part
+            top, most = apart(v0 + reach, SPEED_LIMIT)  # 1000.28 had read "up to 1e+03 ... at most 1000"
             raise ConfigError(
-                f"{culprit} would drive the reference up to {v0 + reach:.3g} m/s in {T:g} s ({v0:.3g} initially, "
+                f"{culprit} would drive the reference up to {top} m/s in {T:g} s ({v0:.6g} initially, "
                 f"{reach:.3g} from the forces, bound from lambda_min(M) = {m_min:.3g} kg and the drag); expected "
-                f"at most {SPEED_LIMIT:g} m/s (smaller forces, velocity or a shorter run)")
+                f"at most {most} m/s (smaller forces, velocity or a shorter run)")
         try:
             return ThrustSchedule(params, np.array(self.position), self.rotation(), np.array(self.velocity),
                                   np.radians(self.angular_velocity_deg_s),
@@ -363,6 +368,7 @@ class ThrustScheduleSpec(_Attitude):
             msg = re.sub(r"^(ThrustSchedule\.)?schedule(\[(\d+)\](\.(t|force|torque)(_b)?)?)?",
                          lambda m: "trajectory.segments" + (f"[{m[3]}]" if m[3] else "") + (f".{m[5]}" if m[5] else ""),
                          str(exc))  # the count too: "schedule: 90000 segments" had kept the library's name
+            msg = re.sub(r"^duration:", "simulation.duration:", msg)  # the schedule covers the run
             raise type(exc)(msg) from None
 
 
@@ -378,8 +384,8 @@ class CsvSpec(_Section):
         duration = ctx.get("duration", traj.t_end)
         if traj.t_start > 0.0 or traj.t_end < duration:
             raise ConfigError(
-                f"trajectory.file {str(path)!r}: the track covers {traj.t_start:g}-{traj.t_end:g} s, expected it to "
-                f"cover the run, 0-{duration:g} s (simulation.duration)"
+                f"trajectory.file {str(path)!r}: the track covers {exact_text(traj.t_start)}-{exact_text(traj.t_end)} s, "
+                f"expected it to cover the run, 0-{exact_text(float(duration))} s (simulation.duration)"  # :g: "0-4 s"
             )
         return traj
 
@@ -1682,15 +1688,16 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     ``controller_type`` replaces ``[controller] type`` (for comparisons);
     ``ideal_actuation`` applies the demanded wrench whatever ``[actuators]`` says."""
     sc, controller_type, ideal_actuation = check_run_arguments("build_run", sc, controller_type, ideal_actuation)
+    def keyed(name: str, msg: str) -> str:  # led by a scenario key already (simulation.duration): kept
+        head = msg.split(":", 1)[0]
+        return msg if msg.startswith(name) or ("." in head and head.split(".")[0] in Scenario.model_fields) \
+            else f"{name}: {msg}"
+
     def section(name, fn, spec=None):
         try:
             return fn()
-        except ConfigError as exc:
-            msg = keyed_message(name, spec, scenario_message(name, str(exc)))
-            raise ConfigError(msg if msg.startswith(name) else f"{name}: {msg}") from None
-        except AuvtrackError as exc:
-            msg = keyed_message(name, spec, scenario_message(name, str(exc)))
-            raise ConfigError(msg if msg.startswith(name) else f"{name}: {msg}") from None
+        except AuvtrackError as exc:  # ConfigError and the others
+            raise ConfigError(keyed(name, keyed_message(name, spec, scenario_message(name, str(exc))))) from None
         except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
         except ValueError as exc:

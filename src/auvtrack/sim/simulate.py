@@ -31,12 +31,12 @@ from ..actuators import IdealActuation
 from ..control.baselines.open_loop import drag_rate
 from ..control.checks import check_flag, check_rate_args, params as check_params
 from ..control.errors import _tracking_errors as tracking_errors
-from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, describe
+from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, apart, describe
 from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
-from ..trajectories.base import Trajectory
+from ..trajectories.base import Trajectory, hook_span, hook_times, hook_value
 from ..validation import as_callback, as_float
 from .layout import StateLayout
 from .recorder import Recorder
@@ -209,13 +209,8 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
     speed = u_ref + u_init + 0.5
     sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
     fastest = max(sources, key=sources.get) if sources else None
-    w_ref, t_w, far, t_far = _reference_scan(trajectory, timing.duration, _reference_times(
-        timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period))
-    if not far <= REFERENCE_REACH:
-        raise ParameterError(
-            f"trajectory: the reference reaches a coordinate of {far:.6g} m at t = {t_far:.6g} s; expected at most "
-            f"{REFERENCE_REACH:g} m from the origin (half the run's divergence limit {_DIVERGENCE_LIMIT:g}: a state "
-            f"beyond it ends a run as diverged; move the origin of the reference closer)")
+    w_ref, t_w, far, t_far = _reference_scan(trajectory, timing.duration, _run_reference_times(timing))
+    _check_reach(trajectory, far, t_far)
     try:
         _check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
                           compensator.rate_bound() if compensator is not None else 0.0,
@@ -284,8 +279,10 @@ def _reference_scan(trajectory, duration: float, times: list[float]) -> tuple[fl
     """:func:`reference_turn` at ``times`` (the reference's peak turn times added), and the
     largest ``|p_n|`` entry [m] of the samples with its time: ``(w, t_w, p, t_p)``."""
     known = isinstance(trajectory, Trajectory)
-    times = times + [float(t) for t in (trajectory.peak_turn_times() if known else ()) if 0.0 <= t <= duration]
-    bound = trajectory.turn_rate_bound() if known else None  # a profile at the control rate: samples miss it
+    peaks = hook_times(trajectory, trajectory.peak_turn_times()) if known else []
+    times = times + [t for t in peaks if 0.0 <= t <= duration]
+    # a profile at the control rate: samples miss it
+    bound = hook_value(trajectory, "turn_rate_bound", trajectory.turn_rate_bound()) if known else None
     best, when, far, where = 0.0, 0.0, 0.0, 0.0
     with np.errstate(all="ignore"):
         for t in times:
@@ -309,6 +306,35 @@ def _reference_scan(trajectory, duration: float, times: list[float]) -> tuple[fl
 #: the farthest a reference may go from the origin [m]: half the divergence limit, so that a
 #: vehicle on it is not stopped as "diverged" (a mission at 1e6 m had ended so at t = 0.01 s)
 REFERENCE_REACH = 0.5 * _DIVERGENCE_LIMIT
+
+
+def _run_reference_times(timing: "RunTiming") -> list[float]:
+    """The control instants at which a run's checks sample its reference."""
+    return _reference_times(timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period)
+
+
+def _check_reach(trajectory: Trajectory, far: float, t_far: float) -> None:
+    """ParameterError when the sampled reach ``far`` [m] (at ``t_far``) or the reference's
+    own ``position_bound()`` (a CSV track's between its samples: a spike between two of
+    them had "completed" 8e5 m away) is beyond :data:`REFERENCE_REACH`."""
+    bound = hook_value(trajectory, "position_bound", trajectory.position_bound()) \
+        if isinstance(trajectory, Trajectory) else None
+    where = f"at t = {t_far:.6g} s"
+    if bound is not None and bound > far:
+        far, where = bound, "between the run's samples (its position_bound())"
+    if not far <= REFERENCE_REACH:
+        got, most = apart(far, REFERENCE_REACH)  # 500000.01 had read "500000 ... at most 500000"
+        raise ParameterError(
+            f"trajectory: the reference reaches a coordinate of {got} m {where}; expected at most {most} m from the "
+            f"origin (half the run's divergence limit {_DIVERGENCE_LIMIT:g}: a state beyond it ends a run as "
+            f"diverged; move the origin of the reference closer)")
+
+
+def check_reference_reach(trajectory: Trajectory, timing: "RunTiming") -> None:
+    """The reach check of :func:`check_step_sizes_of_run` alone (a run with
+    ``check_steps=False`` is still refused a reference that would end it as diverged)."""
+    _, _, far, t_far = _reference_scan(trajectory, timing.duration, _run_reference_times(timing))
+    _check_reach(trajectory, far, t_far)
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:
@@ -423,7 +449,7 @@ def check_time_span(fn: str, trajectory: Trajectory, duration: float) -> None:
     """A reference defined only on ``trajectory.time_span()`` (a thrust schedule, a CSV
     track) covers the run's ``[0, duration]``, else a ParameterError before the run (it had
     stopped part-way: "t: expected a time in [0, 0.1] s, got 0.12")."""
-    span = trajectory.time_span()
+    span = hook_span(trajectory, trajectory.time_span())
     if span is not None and not (span[0] <= 0.0 and duration <= span[1]):
         raise ParameterError(f"{fn}: duration: {duration!r} s, but the reference ({type(trajectory).__name__}) is "
                              f"defined on [{span[0]!r}, {span[1]!r}] s only; expected a run within it (a shorter "
@@ -436,9 +462,12 @@ def check_water(plant: VehicleParams, disturbance, fn: str = "simulate") -> None
     tether (the default tether in sea water on a fresh-water vehicle had run "completed")."""
     from ..disturbances.wrenches import TetherDrag
 
-    stack, seen = [disturbance], 0
-    while stack and seen < 10_000:  # parts of parts; a bound against a cycle
-        d, seen = stack.pop(), seen + 1
+    stack, seen = [disturbance], set()
+    while stack:  # parts of parts (10,000 parts had hidden the last), each once
+        d = stack.pop()
+        if id(d) in seen:
+            continue
+        seen.add(id(d))
         if isinstance(d, TetherDrag) and d.rho != plant.rho:
             raise ParameterError(f"{fn}: disturbance.rho: the tether's water, {d.rho!r} kg/m^3, is not the vehicle's "
                                  f"rho = {plant.rho!r} kg/m^3; expected one water per run (TetherDrag(..., "
@@ -675,6 +704,8 @@ def simulate(
     check_time_span("simulate", trajectory, duration)
     if check_flag("simulate", "check_steps", check_steps):  # "no" and nan had been true, an array had raised
         check_step_sizes_of_run(plant, controller, trajectory, initial, timing, compensator, actuators)
+    else:
+        check_reference_reach(trajectory, timing)
 
     plant_accel = plant_accelerations(plant, disturbance, current)
 

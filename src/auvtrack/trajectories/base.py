@@ -162,6 +162,12 @@ class Trajectory(ABC):
         oscillating at the control rate can fall between); None by default (sampled only)."""
         return None
 
+    def position_bound(self) -> float | None:
+        """A bound [m] on ``max |p_n component|`` over the reference's span, when it is known
+        beyond the run checks' samples (a CSV track's spline between its knots); None by
+        default (sampled only)."""
+        return None
+
     def time_span(self) -> tuple[float, float] | None:
         """``(t0, t1)`` [s] when the reference is defined on that interval only (a thrust
         schedule, a CSV track: a run must lie within it), None when every ``|t| <= MAX_TIME``
@@ -173,6 +179,53 @@ class Trajectory(ABC):
         period, which the step check's samples (``sim.simulate.reference_turn``) could fall
         between; none by default (smooth references, sampled)."""
         return ()
+
+
+def _real(x) -> float | None:
+    """``x`` as a float when it is one real number (not a bool, not an array), else None."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        return None
+    return float(x)
+
+
+def hook_value(owner: object, hook: str, value, *, nonnegative: bool = True) -> float | None:
+    """The result of a reference's optional rate hook (``turn_rate_bound()``,
+    ``min_horizontal_speed()``): None, or a non-negative number (inf allowed); anything else
+    from a subclass is a ParameterError naming ``<Class>.<hook>()`` (a string, an array or
+    NaN had raised bare TypeError / ValueError inside a run, or been taken)."""
+    if value is None:
+        return None
+    x = _real(value)
+    if x is None or math.isnan(x) or (nonnegative and x < 0.0):
+        raise ParameterError(f"{type(owner).__name__}.{hook}(): expected None or a non-negative number, got "
+                             f"{describe(value)}")
+    return x
+
+
+def hook_times(owner: object, value, limit: int = 10_000) -> list[float]:
+    """``peak_turn_times()`` checked: finite times [s], at most ``limit`` of them."""
+    try:
+        items = list(value)
+    except TypeError:
+        items = None
+    times = [] if items is None else [_real(t) for t in items[: limit + 1]]
+    if items is None or len(items) > limit or any(t is None or not math.isfinite(t) for t in times):
+        raise ParameterError(f"{type(owner).__name__}.peak_turn_times(): expected a sequence of at most {limit} "
+                             f"finite times [s], got {describe(value)}")
+    return times
+
+
+def hook_span(owner: object, value) -> tuple[float, float] | None:
+    """``time_span()`` checked: None, or two finite times ``t0 < t1`` [s]."""
+    if value is None:
+        return None
+    pair = None
+    if isinstance(value, (tuple, list)) and len(value) == 2:
+        pair = (_real(value[0]), _real(value[1]))
+    if pair is None or None in pair or not all(math.isfinite(t) for t in pair) or not pair[0] < pair[1]:
+        raise ParameterError(f"{type(owner).__name__}.time_span(): expected None or (t0, t1), two finite times "
+                             f"with t0 < t1 [s], got {describe(value)}")
+    return pair
 
 
 def sample_many(traj: Trajectory, times: NDArray[np.float64]) -> ReferenceSample:

@@ -116,6 +116,7 @@ class CsvTrajectory(Trajectory):
     max_deviation: float | None = 0.25
     _pos: Any = field(init=False, repr=False)
     _rot: Any = field(init=False, repr=False)
+    _reach: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         t = real_values("t", self.t, "knot times [s]")
@@ -192,7 +193,7 @@ class CsvTrajectory(Trajectory):
                 pos = CubicSpline(t, p, axis=0) if self.interpolation == "cubic" else PchipInterpolator(t, p, axis=0)
                 set_field(self, "_pos", pos)
                 set_field(self, "_rot", RotationSpline(t, Rotation.from_matrix(R)))
-                dev, t_dev = self._knot_deviation()
+                dev, t_dev, reach = self._knot_deviation()
                 knot_rates = np.linalg.norm(np.asarray(self._rot(t, 1), dtype=float), axis=1)
         except ValueError as exc:  # scipy's "array must not contain infs or NaNs": knots too uneven
             raise ConfigError(f"t: the {self.interpolation} position and attitude splines through these knots are "
@@ -213,6 +214,7 @@ class CsvTrajectory(Trajectory):
                 f"the steepest step between rows, {steepest:.3g} rad/s)): scipy's RotationSpline did not converge "
                 f"for these knots; expected more evenly spaced knot times or attitudes sampled more densely")
         set_field(self, "knot_deviation", dev)
+        set_field(self, "_reach", reach)
         set_field(self, "knot_deviation_time", t_dev)
         if self.max_deviation is not None and dev > self.max_deviation:
             i = int(np.searchsorted(t, t_dev, side="right"))
@@ -224,7 +226,8 @@ class CsvTrajectory(Trajectory):
 
     def _knot_deviation(self) -> tuple[float, float]:
         """Largest distance [m] of the interpolant (16 samples per interval) from the polygon
-        through the knots (segments within two intervals), and the time [s] where it occurs."""
+        through the knots (segments within two intervals), the time [s] where it occurs, and
+        the largest ``|coordinate|`` [m] of the knots and those samples."""
         t, p = self.t, self.p_n
         k = 16
         u = (np.arange(1, k) / k)[None, :]
@@ -241,7 +244,8 @@ class CsvTrajectory(Trajectory):
             dist = np.linalg.norm(d - w[..., None] * ab[j][:, None, :], axis=2)
             best = np.minimum(best, dist)
         idx = int(np.argmax(best))
-        return float(best.reshape(-1)[idx]), float(ts[idx])
+        reach = max(float(np.max(np.abs(p))), float(np.max(np.abs(P))))  # the track's position_bound()
+        return float(best.reshape(-1)[idx]), float(ts[idx]), reach
 
     # -- construction from a file ---------------------------------------------------
     @classmethod
@@ -357,12 +361,17 @@ class CsvTrajectory(Trajectory):
         """Last knot time [s]."""
         return float(self.t[-1])
 
+    def position_bound(self) -> float:
+        """The largest ``|coordinate|`` [m] of the knots and of the spline at 16 points per
+        interval (the samples of :attr:`knot_deviation`)."""
+        return self._reach
+
     def time_span(self) -> tuple[float, float]:
         """``(t_start, t_end)``: the knots' span, outside which the track is not defined."""
         return self.t_start, self.t_end
 
     def sample(self, t: float) -> ReferenceSample:
-        t = check_time("t", t, self.t_start, self.t_end)
+        t = check_time("CsvTrajectory.sample: t", t, self.t_start, self.t_end)
         p = self._pos(t)
         dp = self._pos(t, 1)
         ddp = self._pos(t, 2)

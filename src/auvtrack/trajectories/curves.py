@@ -35,7 +35,8 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix
 from ..validation import as_bool, as_float, as_vector, set_field
-from .base import MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit, check_sample_time
+from .base import (MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit, check_sample_time,
+                   hook_value)
 
 __all__ = [
     "PositionCurve",
@@ -367,7 +368,8 @@ class CurveTrajectory(Trajectory):
             raise ConfigError(
                 f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"
             )
-        slowest = self.curve.min_horizontal_speed() if self.yaw is None else None
+        slowest = (hook_value(self.curve, "min_horizontal_speed", self.curve.min_horizontal_speed())
+                   if self.yaw is None else None)
         if slowest is not None and not slowest >= MIN_SPEED:  # had been refused only when sampled
             raise ConfigError(
                 f"curve: the yaw follows the path tangent, which needs a horizontal speed of at least MIN_SPEED = "

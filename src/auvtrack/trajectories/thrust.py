@@ -155,9 +155,10 @@ class ThrustSchedule(Trajectory):
                 raise ConfigError(
                     f"schedule[{i}].t: expected switch times at least {1.0 / MAX_RATE:g} s apart (a time scale of at "
                     f"most MAX_RATE = {MAX_RATE:g} 1/s), got {times[i]!r} after {times[i - 1]!r}")
-        if times[-1] >= T:
+        if not T - times[-1] >= 1.0 / MAX_RATE:  # 1e-9 s before the end had been taken: a segment that never acts
             raise ConfigError(
-                f"schedule[{len(times) - 1}].t: expected a switch time below duration={T!r}, got {times[-1]!r}"
+                f"schedule[{len(times) - 1}].t: expected a switch time below duration={T!r} by at least "
+                f"{1.0 / MAX_RATE:g} s, got {times[-1]!r}"
             )
         clean = tuple((t, f, tau) for t, (f, tau) in zip(times, wrenches))
         return np.array(times), tuple(wrenches), clean
@@ -199,7 +200,7 @@ class ThrustSchedule(Trajectory):
         return 0.0, self.duration
 
     def sample(self, t: float) -> ReferenceSample:
-        t = check_time("t", t, 0.0, self.duration)
+        t = check_time("ThrustSchedule.sample: t", t, 0.0, self.duration)
         i = max(0, bisect.bisect_right(self._times.tolist(), t) - 1)
         p, R, nu, om = unpack_state(self._segments[i](t))
         R = project_so3(R)

@@ -529,11 +529,21 @@ class WaypointMission(Trajectory):
                             f"heading: 'path' follows the horizontal tangent, undefined on {p.label} (vertical); "
                             f"expected heading = 'fixed' or 'waypoints' for vertical legs")
         elif self.heading == "towards":
-            for ss in np.linspace(0.0, self._s_end, 400):
-                dxy = self.look_at - self._geom(self._piece_at(ss), ss)[0][:2]
-                if math.hypot(*dxy) < 0.5:
-                    raise ConfigError(f"look_at: {self.look_at.tolist()} is {math.hypot(*dxy):.2g} m from the path; "
-                                      f"expected at least 0.5 m (the yaw towards it is undefined on it)")
+            # the horizontal distance to every piece: exact on a line, every 5 cm on a blend (400 samples of
+            # the whole path had missed a point on a 2000 m leg, and printed the sample's distance)
+            near = math.inf
+            for p in self._pieces:
+                if p.kind == "line":
+                    a, d = p.start[:2], p.e1[:2] * p.length
+                    w = float(np.clip(np.dot(self.look_at - a, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
+                    near = min(near, math.hypot(*(self.look_at - a - w * d)))
+                    continue
+                n = int(min(max(16, math.ceil(p.length / 0.05)), 20_000))
+                for u in np.linspace(0.0, 1.0, n + 1):
+                    near = min(near, math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2])))
+            if near < 0.5:
+                raise ConfigError(f"look_at: {self.look_at.tolist()} is {near:.3g} m from the path (horizontally); "
+                                  f"expected at least 0.5 m (the yaw towards it is undefined on it)")
 
     # -- evaluation -----------------------------------------------------------------------
     def _piece_at(self, s: float) -> _Piece:

@@ -1,0 +1,139 @@
+"""Regressions of the eleventh fuzz run (issue 7, session 10, on 633f08a): each test fails
+on that code.
+
+Library: a reference subclass's hooks returning nonsense, sums nested 400 deep, the reach
+check between samples and without the step check, ``check_water``'s 10,000-part cap,
+rounded bounds in ``sample``'s message. Scenario: a thrust switch 1e-9 s before the end,
+``apart`` giving two spellings of one number, a look-at point on a long leg, a slow
+Gauss-Markov channel refused as pinned, a thrust schedule's step budget named
+``trajectory.duration``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import auvtrack
+from auvtrack.disturbances import ConstantWrench, GaussMarkovChannel, SumOfWrenches, TetherDrag
+from auvtrack.disturbances.wrenches import MAX_SUM_DEPTH
+from auvtrack.errors import ConfigError, ParameterError, apart
+from auvtrack.trajectories import CsvTrajectory, CurveTrajectory, Helix, StationKeeping, ThrustSchedule, WaypointMission
+
+from scenario_text import bundled_error  # tests/scenario_text.py
+
+VEH = auvtrack.load_vehicle("bluerov2_heavy")
+CTRL = auvtrack.GeometricController(VEH, auvtrack.GeometricGains(K=[2, 3, 4], L_nu=40, L_omega=4, N=20))
+
+
+def _run(trajectory, **kw):
+    return auvtrack.simulate(VEH, CTRL, trajectory, auvtrack.VehicleState.make(p_n=trajectory.sample(0.0).p_n), 0.2,
+                             dt=0.01, control_rate=50.0, **kw)
+
+
+# -- a subclass's hooks --------------------------------------------------------------------------
+@pytest.mark.parametrize("hook, value", [("time_span", "ab"), ("time_span", (0.0, 1.0, 2.0)), ("time_span", (1.0, 0.0)),
+                                         ("time_span", (0.0, np.array([1.0, 2.0]))), ("peak_turn_times", None),
+                                         ("peak_turn_times", ["ab"]), ("peak_turn_times", [math.nan]),
+                                         ("turn_rate_bound", "x"), ("turn_rate_bound", math.nan),
+                                         ("turn_rate_bound", -1.0), ("turn_rate_bound", np.array([1.0, 2.0])),
+                                         ("position_bound", True)])
+def test_a_reference_subclass_hook_returning_nonsense_is_named(hook, value):
+    """They had raised bare TypeError / IndexError / ValueError inside simulate, or been taken."""
+    sub = type("Mine", (StationKeeping,), {hook: lambda self: value})([0.0, 0.0, 3.0])
+    with pytest.raises(ParameterError, match=rf"^Mine\.{hook}\(\): expected "):
+        _run(sub)
+
+
+def test_a_position_curve_hook_returning_nonsense_is_named():
+    sub = type("MyHelix", (Helix,), {"min_horizontal_speed": lambda self: math.nan})(3.0, 0.1)
+    with pytest.raises(ParameterError, match=r"^MyHelix\.min_horizontal_speed\(\): expected None or a non-negative"):
+        CurveTrajectory(sub)
+
+
+# -- sums ------------------------------------------------------------------------------------------
+def test_sums_nested_beyond_max_sum_depth_are_refused_when_built():
+    w = ConstantWrench([1.0, 0, 0])
+    for _ in range(MAX_SUM_DEPTH):
+        w = SumOfWrenches([w])  # 32 levels: accepted
+    assert _run(StationKeeping([0, 0, 3.0]), disturbance=w).status == "completed"
+    with pytest.raises(ConfigError, match=r"^disturbance\.parts: sums nested 33 deep; expected at most 32"):
+        SumOfWrenches([w])  # 400 had been built, then a bare RecursionError in the run
+
+
+def test_check_water_sees_a_tether_among_ten_thousand_parts():
+    parts = [ConstantWrench([1e-6, 0, 0])] * 10_000 + [TetherDrag([-0.3, 0, 0], 0.01, 20.0, max_speed=1.0)]
+    with pytest.raises(ParameterError, match=r"disturbance\.rho: the tether's water, 1025\.0"):
+        _run(StationKeeping([0, 0, 3.0]), disturbance=SumOfWrenches(parts))
+
+
+# -- the reach ---------------------------------------------------------------------------------------
+def _spike():
+    t = np.array([0.0, 60.0, 121.0, 121.6, 122.2, 180.0, 240.0])
+    p = np.zeros((7, 3))
+    p[3, 0] = 5.9e5  # between two of the 101 instants the check samples
+    return CsvTrajectory(t, p, np.stack([np.eye(3)] * 7), interpolation="pchip", max_deviation=None)
+
+
+@pytest.mark.parametrize("check_steps", [True, False])
+def test_a_csv_track_beyond_the_reach_between_samples_is_refused(check_steps):
+    track = _spike()
+    assert 5.9e5 <= track.position_bound() < 6e5
+    with pytest.raises(ParameterError, match=r"^trajectory: the reference reaches a coordinate of 590000 m between "
+                                             r"the run's samples \(its position_bound\(\)\); expected at most 500000 m"):
+        auvtrack.simulate(VEH, CTRL, track, auvtrack.VehicleState.make(), 240.0, dt=0.01, control_rate=50.0,
+                          check_steps=check_steps)  # it had run; with check_steps=False there was no reach check
+
+
+def test_the_reach_message_prints_the_digits_apart():
+    with pytest.raises(ParameterError, match=r"reaches a coordinate of 500000\.01 m at t = 0 s; expected at most "
+                                             r"500000 m"):
+        _run(StationKeeping([500000.01, 0.0, 3.0]))
+
+
+# -- times and messages ----------------------------------------------------------------------------
+def test_sample_names_its_owner_and_prints_an_exact_bound():
+    sched = ThrustSchedule(VEH, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), [(0.0, [1.0, 0, 0], [0, 0, 0])],
+                           0.3 - 0.1)
+    with pytest.raises(ConfigError, match=r"^ThrustSchedule\.sample: t: expected a time in \[0, "
+                                          r"0\.19999999999999998\] s, got 0\.2$"):  # "[0, 0.2] s, got 0.2"
+        sched.sample(0.2)
+
+
+def test_a_last_switch_a_hair_before_the_end_is_refused():
+    with pytest.raises(ConfigError, match=r"^schedule\[1\]\.t: expected a switch time below duration=1\.0 by at "
+                                          r"least 1e-06 s"):
+        ThrustSchedule(VEH, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3),
+                       [(0.0, [1.0, 0, 0], [0, 0, 0]), (1.0 - 1e-9, [0, 0, 0], [0, 0, 0])], 1.0)
+    msg = bundled_error("thrust_schedule", {"t = 25.0": "t = 39.999999999"})
+    assert msg.startswith("trajectory.segments[2].t: expected a switch time below simulation.duration = 40 s by at "
+                          "least 1e-06 s")
+
+
+def test_a_thrust_schedules_step_budget_names_simulation_duration():
+    msg = bundled_error("thrust_schedule", {"force = [5.0, 0.0, -0.98]": "force = [1000000.0, 0.0, -0.98]"})
+    assert msg.startswith("simulation.duration: 40 s of this schedule needs more than 2000 integration steps")
+
+
+@pytest.mark.parametrize("value, limit, expected", [(1000.5, 1000, ("1000.5", "1000")), (1025, 1000, ("1025", "1000")),
+                                                    (0.0999999999, 0.1, ("0.0999999999", "0.1"))])
+def test_apart_never_gives_two_spellings_of_one_number(value, limit, expected):
+    got = apart(value, limit)
+    assert got == expected and float(got[0]) != float(got[1])  # ("1e+03", "1000") had been returned
+
+
+# -- missions -------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("leg, point, dist", [(2000.0, [2.5, 0.0], "0"), (10.0, [5.0, 0.1], "0.1")])
+def test_a_look_at_point_on_any_leg_is_refused_with_its_distance(leg, point, dist):
+    with pytest.raises(ConfigError, match=rf"^look_at: \[.*\] is {dist} m from the path \(horizontally\)"):
+        WaypointMission([[0, 0, 2], [leg, 0, 2]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3,
+                        heading="towards", look_at=point)  # 400 samples had missed it on 2000 m (5 m apart)
+    WaypointMission([[0, 0, 2], [leg, 0, 2]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3, heading="towards",
+                    look_at=[point[0], 0.6])
+
+
+def test_a_slow_gauss_markov_channel_is_a_bounded_walk_not_a_pinned_one():
+    ch = GaussMarkovChannel(mean=0.25, sigma=0.05, mu=1e-15, min=0.1, max=0.4)  # had been refused as "held"
+    assert ch.max - ch.min == pytest.approx(0.3)
