@@ -137,3 +137,43 @@ def test_a_look_at_point_on_any_leg_is_refused_with_its_distance(leg, point, dis
 def test_a_slow_gauss_markov_channel_is_a_bounded_walk_not_a_pinned_one():
     ch = GaussMarkovChannel(mean=0.25, sigma=0.05, mu=1e-15, min=0.1, max=0.4)  # had been refused as "held"
     assert ch.max - ch.min == pytest.approx(0.3)
+
+
+# -- the twelfth run (on 1a1bba4) ---------------------------------------------------------------------
+@pytest.mark.parametrize("hook", ["time_span", "turn_rate_bound", "position_bound", "peak_turn_times"])
+def test_a_hook_beyond_the_float_range_is_named_or_infinite(hook):
+    """10**400 had raised a bare OverflowError (``float(x)``)."""
+    value = {"time_span": (0.0, 10**400), "peak_turn_times": [10**400]}.get(hook, 10**400)
+    sub = type("Mine", (StationKeeping,), {hook: lambda self: value})([0.0, 0.0, 3.0])
+    with pytest.raises(ConfigError):  # named by its hook, or the reach / step check on an infinite bound
+        _run(sub)
+
+
+def test_an_endless_peak_turn_times_is_refused_without_reading_it_all():
+    import itertools
+
+    sub = type("Mine", (StationKeeping,), {"peak_turn_times": lambda self: itertools.repeat(0.1)})([0.0, 0.0, 3.0])
+    with pytest.raises(ParameterError, match=r"^Mine\.peak_turn_times\(\): expected a sequence of at most 10000"):
+        _run(sub)  # it had filled the memory
+
+
+@pytest.mark.parametrize("T", [0.2, 2.0, 10.0, 1000.0])
+def test_a_switch_exactly_one_over_max_rate_before_the_end_is_accepted_at_any_duration(T):
+    """The rule had been decided by the rounding of ``T - t`` (refused from 2 s on)."""
+    ThrustSchedule(VEH, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3),
+                   [(0.0, [1.0, 0, 0], [0, 0, 0]), (T - 1e-6, [0, 0, 0], [0, 0, 0])], T)
+
+
+def test_apart_takes_fractions():
+    from fractions import Fraction
+
+    from auvtrack.validation import exact_text
+
+    assert apart(Fraction(1, 3), 1.0) == ("0.333", "1") and exact_text(Fraction(1, 2)) == "0.5"
+
+
+def test_a_mission_bounds_its_reach_by_its_waypoints():
+    m = WaypointMission([[0, 0, 2], [10, 0, 2], [10, -7, 3]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3)
+    assert m.position_bound() == 10.0
+    ts = np.linspace(0.0, m.t_end, 400)
+    assert max(float(np.max(np.abs(m.sample(t).p_n))) for t in ts) <= m.position_bound() + 1e-12

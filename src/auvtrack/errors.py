@@ -99,6 +99,11 @@ def apart(value: float, limit: float, digits: int = 3) -> tuple[str, str]:
             raise ArgumentTypeError(f"apart: {name}: expected a real number (float), got {describe(x)}")
     if isinstance(digits, bool) or not isinstance(digits, numbers.Integral) or not 1 <= digits <= 17:
         raise ArgumentTypeError(f"apart: digits: expected an integer in [1, 17], got {describe(digits)}")
+    try:
+        value, limit, digits = float(value), float(limit), int(digits)  # a Fraction has no :g format
+    except OverflowError:
+        raise ArgumentTypeError(f"apart: expected real numbers within the float range, got {describe(value)} and "
+                                f"{describe(limit)}") from None
     for d in range(digits, 18):
         a, b = _digits(value, d), _digits(limit, d)
         if float(a) != float(b):  # as numbers: "1e+03" and "1000" had been told apart (1000.5 against 1000)

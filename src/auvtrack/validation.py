@@ -198,6 +198,7 @@ def as_rotation(name: str, value: Any) -> NDArray[np.float64]:
 def exact_text(b: float) -> str:
     """A bound as ``:g`` writes it when that is exact, else every digit (a span ending at
     0.19999999999999998 had read "[0, 0.2] s, got 0.2")."""
+    b = float(b)
     short = f"{b:g}"
     return short if float(short) == b else repr(b)
 

@@ -29,7 +29,7 @@ from ..models import VehicleParams, load_vehicle
 from ..models.params import RHO_RANGE
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
-from ..trajectories.base import MAX_RATE
+from ..trajectories.base import MAX_RATE, apart_in_time
 from ..trajectories.flip import septic_profile
 from ..validation import exact_text
 from .result import SimulationResult
@@ -320,7 +320,7 @@ class ThrustScheduleSpec(_Attitude):
     def build(self, ctx):
         duration = float(ctx["duration"])  # the schedule covers the run: [0, simulation.duration]
         for i, seg in enumerate(self.segments):
-            if not duration - seg.t >= 1.0 / MAX_RATE:  # 1e-9 s before the end had been taken: it never acts
+            if not apart_in_time(duration, seg.t, 1.0 / MAX_RATE):  # 1e-9 s before the end had been taken
                 raise ConfigError(f"trajectory.segments[{i}].t: expected a switch time below simulation.duration = "
                                   f"{duration:g} s by at least {1.0 / MAX_RATE:g} s, got {seg.t!r} (the segment would "
                                   f"start as the run ends)")

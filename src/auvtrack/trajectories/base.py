@@ -10,6 +10,7 @@ and the twist's time derivative (the pose's second derivative), all exact: the c
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import numbers
 from abc import ABC, abstractmethod
@@ -182,10 +183,20 @@ class Trajectory(ABC):
 
 
 def _real(x) -> float | None:
-    """``x`` as a float when it is one real number (not a bool, not an array), else None."""
+    """``x`` as a float when it is one real number (not a bool, not an array), else None; an
+    integer or fraction beyond the float range is +-inf (10**400 had raised OverflowError)."""
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
         return None
-    return float(x)
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf
+
+
+def apart_in_time(later: float, earlier: float, gap: float) -> bool:
+    """``later - earlier >= gap`` up to the rounding of the two times (4 ulps of the larger):
+    ``2.0 - 1.999999`` is 1e-6 less 1e-16."""
+    return later - earlier >= gap - 4.0 * math.ulp(max(abs(later), abs(earlier)))
 
 
 def hook_value(owner: object, hook: str, value, *, nonnegative: bool = True) -> float | None:
@@ -205,7 +216,7 @@ def hook_value(owner: object, hook: str, value, *, nonnegative: bool = True) -> 
 def hook_times(owner: object, value, limit: int = 10_000) -> list[float]:
     """``peak_turn_times()`` checked: finite times [s], at most ``limit`` of them."""
     try:
-        items = list(value)
+        items = list(itertools.islice(value, limit + 1))  # an endless iterator had filled the memory
     except TypeError:
         items = None
     times = [] if items is None else [_real(t) for t in items[: limit + 1]]

@@ -363,7 +363,9 @@ class CsvTrajectory(Trajectory):
 
     def position_bound(self) -> float:
         """The largest ``|coordinate|`` [m] of the knots and of the spline at 16 points per
-        interval (the samples of :attr:`knot_deviation`)."""
+        interval (the samples of :attr:`knot_deviation`): a sampled maximum, within ~2 % of
+        the spline's own between its samples (well inside the margin of
+        ``sim.simulate.REFERENCE_REACH``, half the divergence limit)."""
         return self._reach
 
     def time_span(self) -> tuple[float, float]:

@@ -21,7 +21,7 @@ from ..geometry import project_so3
 from ..models.params import MAX_THRUST, VehicleParams
 from ..models.plant import body_accelerations, pack_state, plant_rhs, unpack_state
 from ..validation import as_float, as_rotation, as_vector, check_time, readonly, set_field
-from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, check_limit
+from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, apart_in_time, check_limit
 
 __all__ = ["ThrustSchedule"]
 
@@ -151,11 +151,11 @@ class ThrustSchedule(Trajectory):
                     f"schedule[{i}].t: expected strictly increasing switch times, got {times[i]!r} "
                     f"after {times[i - 1]!r}"
                 )
-            if not times[i] - times[i - 1] >= 1.0 / MAX_RATE:  # as a CSV track's knots (1e-9 s had been taken)
+            if not apart_in_time(times[i], times[i - 1], 1.0 / MAX_RATE):  # as CSV knots (1e-9 s had been taken)
                 raise ConfigError(
                     f"schedule[{i}].t: expected switch times at least {1.0 / MAX_RATE:g} s apart (a time scale of at "
                     f"most MAX_RATE = {MAX_RATE:g} 1/s), got {times[i]!r} after {times[i - 1]!r}")
-        if not T - times[-1] >= 1.0 / MAX_RATE:  # 1e-9 s before the end had been taken: a segment that never acts
+        if not apart_in_time(T, times[-1], 1.0 / MAX_RATE):  # 1e-9 s before the end had been taken: it never acts
             raise ConfigError(
                 f"schedule[{len(times) - 1}].t: expected a switch time below duration={T!r} by at least "
                 f"{1.0 / MAX_RATE:g} s, got {times[-1]!r}"

@@ -518,6 +518,11 @@ class WaypointMission(Trajectory):
             set_field(self, "_rotvec", [log_so3(att[i].T @ att[i + 1]) for i in range(n - 1)])
         self._check_heading()
 
+    def position_bound(self) -> float:
+        """The largest ``|coordinate|`` [m] of the waypoints: the path (legs and the blends
+        inside their corners) lies in their convex hull."""
+        return float(np.max(np.abs(self.waypoints)))
+
     def _check_heading(self) -> None:
         """Reject a tangent yaw where the path is vertical and a look-at point on the path."""
         if self.heading == "path":
