@@ -42,7 +42,7 @@ def _run(trajectory, **kw):
                                          ("position_bound", True)])
 def test_a_reference_subclass_hook_returning_nonsense_is_named(hook, value):
     """They had raised bare TypeError / IndexError / ValueError inside simulate, or been taken."""
-    sub = type("Mine", (StationKeeping,), {hook: lambda self: value})([0.0, 0.0, 3.0])
+    sub = type("Mine", (StationKeeping,), {hook: (lambda self, *a: value)})([0.0, 0.0, 3.0])
     with pytest.raises(ParameterError, match=rf"^Mine\.{hook}\(\): expected "):
         _run(sub)
 
@@ -144,7 +144,7 @@ def test_a_slow_gauss_markov_channel_is_a_bounded_walk_not_a_pinned_one():
 def test_a_hook_beyond_the_float_range_is_named_or_infinite(hook):
     """10**400 had raised a bare OverflowError (``float(x)``)."""
     value = {"time_span": (0.0, 10**400), "peak_turn_times": [10**400]}.get(hook, 10**400)
-    sub = type("Mine", (StationKeeping,), {hook: lambda self: value})([0.0, 0.0, 3.0])
+    sub = type("Mine", (StationKeeping,), {hook: (lambda self, *a: value)})([0.0, 0.0, 3.0])
     with pytest.raises(ConfigError):  # named by its hook, or the reach / step check on an infinite bound
         _run(sub)
 
@@ -177,3 +177,71 @@ def test_a_mission_bounds_its_reach_by_its_waypoints():
     assert m.position_bound() == 10.0
     ts = np.linspace(0.0, m.t_end, 400)
     assert max(float(np.max(np.abs(m.sample(t).p_n))) for t in ts) <= m.position_bound() + 1e-12
+
+
+def test_a_csv_tracks_reach_counts_only_the_run():
+    """A 4 s run had been refused for where the file goes at 8 s."""
+    t = np.array([0.0, 2.0, 4.0, 6.0, 8.0, 10.0])
+    p = np.zeros((6, 3))
+    p[4, 0] = 8e5
+    track = CsvTrajectory(t, p, np.stack([np.eye(3)] * 6), interpolation="pchip", max_deviation=None)
+    assert track.position_bound(4.0) < 1e-9 < 8e5 <= track.position_bound()
+    res = auvtrack.simulate(VEH, CTRL, track, auvtrack.VehicleState.make(), 4.0, dt=0.01, control_rate=50.0)
+    assert res.status == "completed"
+
+
+def test_look_at_on_a_long_corner_is_checked_quickly_and_printed_apart():
+    import time
+
+    square = [[0, 0, 2], [400, 0, 2], [400, 400, 2], [0, 400, 2]] * 20 + [[0, 0, 2]]  # 79 wide corners
+    t0 = time.perf_counter()
+    WaypointMission(square, max_speed=0.5, max_acceleration=0.2, tolerance=50.0, heading="towards",
+                    look_at=[200.0, 200.0])  # every 5 cm on every blend had taken minutes
+    assert time.perf_counter() - t0 < 20.0
+    with pytest.raises(ConfigError, match=r"is 0\.4999 m from the path \(horizontally\); expected at least 0\.5 m"):
+        WaypointMission([[0, 0, 2], [10, 0, 2]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3,
+                        heading="towards", look_at=[5.0, 0.4999])
+
+
+@pytest.mark.parametrize("sigma", [5e-324, 1e-300, 1e-12])
+def test_a_gauss_markov_sigma_too_small_to_move_the_channel_is_refused(sigma):
+    with pytest.raises(ParameterError, match=r"^GaussMarkovChannel\.sigma: .* expected 0 \(a constant channel\) or at "
+                                             r"least 1e-09"):
+        GaussMarkovChannel(mean=0.3, sigma=sigma, mu=0.1, min=0.1, max=0.5)
+
+
+def test_a_scenario_angle_channels_range_is_judged_in_degrees():
+    """A 5e-8 deg range had been refused with radian values ("expected above 1e-09")."""
+    msg = bundled_error("gauss_markov_observer", {"sigma = 0.5, mu = 0.1, min = -5.0, max = 5.0":
+                                                  "sigma = 0.5, mu = 0.1, min = 0.0, max = 5e-8"})
+    assert msg.startswith("current.vertical_angle_deg.max: max - min = 5e-08 deg; expected above 5.73e-08 deg")
+
+
+def test_the_tethers_drag_rates_add_up():
+    from pathlib import Path
+
+    BUNDLED = Path(auvtrack.__file__).parent / "scenarios"
+    tethers = "".join(f'\n[[disturbance]]\ntype = "tether"\nattachment = [-0.2, 0.0, 0.0]\ndiameter = 0.01\n'
+                      f'length = 300.0\nmax_speed = 1.0\n' for _ in range(30))
+    text = (BUNDLED / "station_keeping.toml").read_text() + tethers
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    with pytest.raises(ConfigError, match=r"^disturbance\[1\]\.attachment: the tether's drag with the other tethers"):
+        build_run(parse_scenario(text, "t.toml", folder=BUNDLED))  # one alone passes; 30 had passed one by one
+
+
+def test_a_vehicle_file_named_like_a_section_keeps_the_section_prefix(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    BUNDLED = Path(auvtrack.__file__).parent / "scenarios"
+    src = Path(auvtrack.__file__).parent / "models" / "vehicles" / "bluerov2_heavy.toml"
+    bad = src.read_text().replace('mass = { value = 13.5,', 'mass = { value = -5.0,', 1)
+    assert bad != src.read_text()
+    (tmp_path / "current.toml").write_text(bad)
+    text = (BUNDLED / "station_keeping.toml").read_text().replace('name = "bluerov2_heavy"', 'name = "current.toml"', 1)
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    monkeypatch.chdir(tmp_path)  # the file named "current.toml", as in its folder
+    with pytest.raises(ConfigError) as info:
+        build_run(parse_scenario(text, "t.toml", folder="."))
+    assert str(info.value).startswith("vehicle: ") and "current.toml: parameters.mass" in str(info.value)

@@ -49,7 +49,8 @@ __all__ = [
 _CSV_COLUMNS = ("depth", "north", "east", "down")
 
 MIN_RANGE = 1e-9
-"""A Gauss-Markov channel with ``sigma > 0`` needs ``max - min`` above this [m/s or rad] ..."""
+"""A Gauss-Markov channel with ``sigma > 0`` needs ``sigma`` at least this [per sqrt(s)] and
+``max - min`` above it [m/s or rad] ..."""
 MIN_RANGE_OF_VALUE = 1e-12
 """... and above this fraction of ``max(|min|, |max|)`` (the limits' own rounding): a
 narrower clip holds the channel at its mean to below any sensor's resolution
@@ -213,6 +214,9 @@ class GaussMarkovChannel:
                 f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
                 f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
             )
+        if 0.0 < self.sigma < MIN_RANGE:  # 5e-324 had run "completed" with a channel that never moved
+            raise ParameterError(f"GaussMarkovChannel.sigma: {self.sigma!r} moves the channel by less than "
+                                 f"{MIN_RANGE:g} per sqrt(s); expected 0 (a constant channel) or at least {MIN_RANGE:g}")
         width = self.max - self.min  # the clip holds x within it: sigma and mu had been ignored at 0 or 1e-15
         if self.sigma > 0.0 and not (width > MIN_RANGE and
                                      width > MIN_RANGE_OF_VALUE * max(abs(self.min), abs(self.max))):

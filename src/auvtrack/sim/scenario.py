@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..control import GeometricController, GeometricGains, LinearShaping, LogShaping
+from ..disturbances.currents import MIN_RANGE
 from ..disturbances.wrenches import TETHER_DIAMETER, TETHER_DRAG_COEFFICIENT, TETHER_LENGTH
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, apart, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
@@ -289,7 +290,8 @@ class FlipSpec(_Attitude):
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if septic_profile(mid)[0] < MIN_FLIP_FRACTION else (lo, mid)
             raise ConfigError(
-                f"trajectory.duration: a flip of {self.duration:g} s from t_start = {self.t_start:g} s has turned "
+                f"trajectory.duration: a flip of {exact_text(self.duration)} s from t_start = {exact_text(self.t_start)} s "
+                f"has turned "
                 f"{done * abs(self.angle_deg):.4g} deg of its {abs(self.angle_deg):g} deg ({100 * done:.4g} %) when the "
                 f"run ends (simulation.duration = {ctx['duration']:g} s); expected at least "
                 f"{100 * MIN_FLIP_FRACTION:g} % of the angle within the run, i.e. duration <= {within / hi:.5g} s "
@@ -889,10 +891,16 @@ class TetherSpec(_Section):
         k2v = 2.0 * td._k * self.max_speed
         rates = {"length": k2v / float(np.linalg.eigvalsh(veh.M)[0]),
                  "attachment": k2v * reach * reach / float(np.linalg.eigvalsh(veh.J)[0])}
+        total = ctx.setdefault("tether_rates", {"length": 0.0, "attachment": 0.0})  # the run's tethers add up
+        for name in rates:  # (30 tethers of 30 m had passed one by one where one of 900 m was refused)
+            total[name] += rates[name]
+        others = any(total[name] > rates[name] for name in rates)
+        rates = dict(total)
         key = max(rates, key=rates.get)
         if rates[key] * dt > 2.0:  # RK4's real stability limit 2.785, asked 2.0 as in check_step_sizes
             raise StabilityError(
-                f"{key}: the tether's drag at max_speed = {self.max_speed:g} m/s damps the "
+                f"{key}: the tether's drag{' with the other tethers' if others else ''} at max_speed = "
+                f"{self.max_speed:g} m/s damps the "
                 f"{'rotation' if key == 'attachment' else 'motion'} at {rates[key]:.3g} 1/s (2 k v "
                 f"{'|r|^2 / J_min' if key == 'attachment' else '/ M_min'}, k = rho C_d d L / 2 = {td._k:.3g} kg/m), too "
                 f"fast for simulation.dt = {dt:g} s; expected dt * rate <= 2 (a shorter or thinner tether, an "
@@ -1075,6 +1083,13 @@ class GaussMarkovSpec(_Section):
             f = math.radians if label.endswith("_deg") else float
             try:  # checked in the file's units first: the messages give the file's values (not radians)
                 GaussMarkovChannel(mean=c.mean, sigma=c.sigma, mu=c.mu, min=c.min, max=c.max)
+                if f is math.radians and c.sigma > 0.0:  # the library's MIN_RANGE is in rad: said in degrees
+                    least = math.degrees(MIN_RANGE)
+                    for what, value in (("sigma", c.sigma), ("max - min", c.max - c.min)):
+                        if value < least or (what != "sigma" and value == least):
+                            raise ConfigError(f"GaussMarkovChannel.{'sigma' if what == 'sigma' else 'max'}: {what} = "
+                                              f"{value!r} deg; expected {'at least' if what == 'sigma' else 'above'} "
+                                              f"{least:.3g} deg (1e-9 rad: a channel that does not move is sigma = 0)")
                 return GaussMarkovChannel(mean=f(c.mean), sigma=f(c.sigma), mu=c.mu, min=f(c.min), max=f(c.max))
             except ConfigError as exc:  # name the scenario key, not the class
                 raise type(exc)(str(exc).replace("GaussMarkovChannel.", f"current.{label}.")) from None
@@ -1690,8 +1705,9 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     sc, controller_type, ideal_actuation = check_run_arguments("build_run", sc, controller_type, ideal_actuation)
     def keyed(name: str, msg: str) -> str:  # led by a scenario key already (simulation.duration): kept
         head = msg.split(":", 1)[0]
-        return msg if msg.startswith(name) or ("." in head and head.split(".")[0] in Scenario.model_fields) \
-            else f"{name}: {msg}"
+        key = re.fullmatch(r"([a-z_]+)\.[a-z_]\w*(\[\d+\])?(\.[a-z_]\w*(\[\d+\])?)*", head)
+        led = key is not None and key[1] in Scenario.model_fields and not re.search(r"\.(toml|csv|nc|json)$", head)
+        return msg if msg.startswith(name) or led else f"{name}: {msg}"  # "current.toml: ..." is a file
 
     def section(name, fn, spec=None):
         try:

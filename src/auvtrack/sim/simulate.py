@@ -210,7 +210,7 @@ def check_step_sizes_of_run(plant, controller, trajectory, initial, timing: "Run
     sources = compensator.rate_sources() if hasattr(compensator, "rate_sources") else {}
     fastest = max(sources, key=sources.get) if sources else None
     w_ref, t_w, far, t_far = _reference_scan(trajectory, timing.duration, _run_reference_times(timing))
-    _check_reach(trajectory, far, t_far)
+    _check_reach(trajectory, far, t_far, timing.duration)
     try:
         _check_step_sizes(plant, controller, timing.dt, None if timing.continuous else timing.period, speed,
                           compensator.rate_bound() if compensator is not None else 0.0,
@@ -313,11 +313,11 @@ def _run_reference_times(timing: "RunTiming") -> list[float]:
     return _reference_times(timing.duration, min(REFERENCE_SAMPLES, timing.n_periods + 1), timing.period)
 
 
-def _check_reach(trajectory: Trajectory, far: float, t_far: float) -> None:
+def _check_reach(trajectory: Trajectory, far: float, t_far: float, duration: float) -> None:
     """ParameterError when the sampled reach ``far`` [m] (at ``t_far``) or the reference's
     own ``position_bound()`` (a CSV track's between its samples: a spike between two of
     them had "completed" 8e5 m away) is beyond :data:`REFERENCE_REACH`."""
-    bound = hook_value(trajectory, "position_bound", trajectory.position_bound()) \
+    bound = hook_value(trajectory, "position_bound", trajectory.position_bound(duration)) \
         if isinstance(trajectory, Trajectory) else None
     where = f"at t = {t_far:.6g} s"
     if bound is not None and bound > far:
@@ -334,7 +334,7 @@ def check_reference_reach(trajectory: Trajectory, timing: "RunTiming") -> None:
     """The reach check of :func:`check_step_sizes_of_run` alone (a run with
     ``check_steps=False`` is still refused a reference that would end it as diverged)."""
     _, _, far, t_far = _reference_scan(trajectory, timing.duration, _run_reference_times(timing))
-    _check_reach(trajectory, far, t_far)
+    _check_reach(trajectory, far, t_far, timing.duration)
 
 
 def _rate_cause(plant: VehicleParams, controller, speed_scale: float, T: float, limit: float) -> str:

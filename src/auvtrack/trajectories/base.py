@@ -163,10 +163,10 @@ class Trajectory(ABC):
         oscillating at the control rate can fall between); None by default (sampled only)."""
         return None
 
-    def position_bound(self) -> float | None:
-        """A bound [m] on ``max |p_n component|`` over the reference's span, when it is known
-        beyond the run checks' samples (a CSV track's spline between its knots); None by
-        default (sampled only)."""
+    def position_bound(self, t_end: float | None = None) -> float | None:
+        """A bound [m] on ``max |p_n component|`` over ``[0, t_end]`` (its whole span for
+        None), when it is known beyond the run checks' samples (a CSV track's spline between
+        its knots, a mission's waypoints); None by default (sampled only)."""
         return None
 
     def time_span(self) -> tuple[float, float] | None:

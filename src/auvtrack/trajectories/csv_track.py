@@ -116,7 +116,7 @@ class CsvTrajectory(Trajectory):
     max_deviation: float | None = 0.25
     _pos: Any = field(init=False, repr=False)
     _rot: Any = field(init=False, repr=False)
-    _reach: float = field(init=False, repr=False)
+    _reach: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         t = real_values("t", self.t, "knot times [s]")
@@ -214,7 +214,7 @@ class CsvTrajectory(Trajectory):
                 f"the steepest step between rows, {steepest:.3g} rad/s)): scipy's RotationSpline did not converge "
                 f"for these knots; expected more evenly spaced knot times or attitudes sampled more densely")
         set_field(self, "knot_deviation", dev)
-        set_field(self, "_reach", reach)
+        set_field(self, "_reach", readonly(reach))
         set_field(self, "knot_deviation_time", t_dev)
         if self.max_deviation is not None and dev > self.max_deviation:
             i = int(np.searchsorted(t, t_dev, side="right"))
@@ -227,7 +227,7 @@ class CsvTrajectory(Trajectory):
     def _knot_deviation(self) -> tuple[float, float]:
         """Largest distance [m] of the interpolant (16 samples per interval) from the polygon
         through the knots (segments within two intervals), the time [s] where it occurs, and
-        the largest ``|coordinate|`` [m] of the knots and those samples."""
+        the largest ``|coordinate|`` [m] of each interval's knots and samples."""
         t, p = self.t, self.p_n
         k = 16
         u = (np.arange(1, k) / k)[None, :]
@@ -244,7 +244,8 @@ class CsvTrajectory(Trajectory):
             dist = np.linalg.norm(d - w[..., None] * ab[j][:, None, :], axis=2)
             best = np.minimum(best, dist)
         idx = int(np.argmax(best))
-        reach = max(float(np.max(np.abs(p))), float(np.max(np.abs(P))))  # the track's position_bound()
+        knots = np.max(np.abs(p), axis=1)
+        reach = np.maximum(np.maximum(knots[:-1], knots[1:]), np.max(np.abs(P), axis=(1, 2)))  # per interval
         return float(best.reshape(-1)[idx]), float(ts[idx]), reach
 
     # -- construction from a file ---------------------------------------------------
@@ -361,12 +362,14 @@ class CsvTrajectory(Trajectory):
         """Last knot time [s]."""
         return float(self.t[-1])
 
-    def position_bound(self) -> float:
+    def position_bound(self, t_end: float | None = None) -> float:
         """The largest ``|coordinate|`` [m] of the knots and of the spline at 16 points per
-        interval (the samples of :attr:`knot_deviation`): a sampled maximum, within ~2 % of
-        the spline's own between its samples (well inside the margin of
-        ``sim.simulate.REFERENCE_REACH``, half the divergence limit)."""
-        return self._reach
+        interval (the samples of :attr:`knot_deviation`) over the intervals that start before
+        ``t_end`` [s] (all of them for None): a sampled maximum, within ~2 % of the spline's own
+        between its samples (well inside the margin of ``sim.simulate.REFERENCE_REACH``, half
+        the divergence limit). A run of 4 s is not refused for where the file goes at 8 s."""
+        n = self._reach.size if t_end is None else int(np.searchsorted(self.t, float(t_end), side="left"))
+        return float(np.max(self._reach[: max(n, 1)]))
 
     def time_span(self) -> tuple[float, float]:
         """``(t_start, t_end)``: the knots' span, outside which the track is not defined."""

@@ -518,9 +518,9 @@ class WaypointMission(Trajectory):
             set_field(self, "_rotvec", [log_so3(att[i].T @ att[i + 1]) for i in range(n - 1)])
         self._check_heading()
 
-    def position_bound(self) -> float:
-        """The largest ``|coordinate|`` [m] of the waypoints: the path (legs and the blends
-        inside their corners) lies in their convex hull."""
+    def position_bound(self, t_end: float | None = None) -> float:
+        """The largest ``|coordinate|`` [m] of the waypoints (whatever ``t_end``): the path
+        (legs and the blends inside their corners) lies in their convex hull."""
         return float(np.max(np.abs(self.waypoints)))
 
     def _check_heading(self) -> None:
@@ -543,12 +543,20 @@ class WaypointMission(Trajectory):
                     w = float(np.clip(np.dot(self.look_at - a, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
                     near = min(near, math.hypot(*(self.look_at - a - w * d)))
                     continue
+                # coarse first: a blend whose 16 samples are all farther than 0.5 m plus half their spacing
+                # cannot come within 0.5 m (every 5 cm on all blends had taken 110 s on 300 corners)
+                coarse = min(math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2]))
+                             for u in np.linspace(0.0, 1.0, 17))
+                near = min(near, coarse)
+                if coarse - p.length / 32.0 >= 0.5:
+                    continue
                 n = int(min(max(16, math.ceil(p.length / 0.05)), 20_000))
                 for u in np.linspace(0.0, 1.0, n + 1):
                     near = min(near, math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2])))
             if near < 0.5:
-                raise ConfigError(f"look_at: {self.look_at.tolist()} is {near:.3g} m from the path (horizontally); "
-                                  f"expected at least 0.5 m (the yaw towards it is undefined on it)")
+                got, least = apart(near, 0.5)  # 0.4999 had read "0.5 m ... at least 0.5 m"
+                raise ConfigError(f"look_at: {self.look_at.tolist()} is {got} m from the path (horizontally); "
+                                  f"expected at least {least} m (the yaw towards it is undefined on it)")
 
     # -- evaluation -----------------------------------------------------------------------
     def _piece_at(self, s: float) -> _Piece:
