@@ -226,7 +226,7 @@ def test_the_tethers_drag_rates_add_up():
     text = (BUNDLED / "station_keeping.toml").read_text() + tethers
     from auvtrack.sim.scenario import build_run, parse_scenario
 
-    with pytest.raises(ConfigError, match=r"^disturbance\[1\]\.attachment: the tether's drag with the other tethers"):
+    with pytest.raises(ConfigError, match=r"^disturbance\[1\]\.attachment: the tether's drag with 1 other tether at"):
         build_run(parse_scenario(text, "t.toml", folder=BUNDLED))  # one alone passes; 30 had passed one by one
 
 
@@ -245,3 +245,38 @@ def test_a_vehicle_file_named_like_a_section_keeps_the_section_prefix(tmp_path, 
     with pytest.raises(ConfigError) as info:
         build_run(parse_scenario(text, "t.toml", folder="."))
     assert str(info.value).startswith("vehicle: ") and "current.toml: parameters.mass" in str(info.value)
+
+
+# -- the thirteenth run (on a176d31) ----------------------------------------------------------------
+@pytest.mark.parametrize("bad", ["x", 1 + 0j, [1.0], np.array([1.5]), object(), 10**400, "1", True, math.nan])
+def test_position_bound_checks_its_t_end(bad):
+    from auvtrack.trajectories import CsvTrajectory as Csv
+
+    track = Csv([0.0, 1.0, 2.0, 3.0], np.zeros((4, 3)), np.stack([np.eye(3)] * 4))
+    mission = WaypointMission([[0, 0, 2], [10, 0, 2]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3)
+    for ref in (track, mission, StationKeeping([0.0, 0.0, 3.0])):
+        with pytest.raises(ParameterError, match=rf"^{type(ref).__name__}\.position_bound: t_end: expected None"):
+            ref.position_bound(bad)  # bare ValueError / TypeError / OverflowError, or "1" and True taken
+
+
+def test_a_position_bound_hook_without_t_end_still_works():
+    sub = type("Old", (StationKeeping,), {"position_bound": lambda self: 3.0})([0.0, 0.0, 3.0])
+    assert _run(sub).status == "completed"  # the hook's first form had raised a bare TypeError
+
+
+def test_a_missions_bound_counts_only_the_path_travelled_by_the_run():
+    far = WaypointMission([[0, 0, 1], [6e5, 0, 1]], max_speed=0.5, max_acceleration=0.2, tolerance=0.3)
+    assert far.position_bound() == 6e5 and far.position_bound(2.0) < 2.0
+    assert _run(far).status == "completed"  # a 0.2 s run had been refused for the waypoint 6e5 m ahead
+
+
+def test_the_summed_tether_message_gives_its_count_and_both_rates():
+    from pathlib import Path
+
+    bundled = Path(auvtrack.__file__).parent / "scenarios"
+    tethers = "".join('\n[[disturbance]]\ntype = "tether"\nattachment = [-0.2, 0.0, 0.0]\ndiameter = 0.01\n'
+                      'length = 300.0\nmax_speed = 1.0\n' for _ in range(3))
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    with pytest.raises(ConfigError, match=r"with 1 other tether at .* 1/s in all \(\S+ 1/s this one, 2 k v"):
+        build_run(parse_scenario((bundled / "station_keeping.toml").read_text() + tethers, "t.toml", folder=bundled))

@@ -891,17 +891,19 @@ class TetherSpec(_Section):
         k2v = 2.0 * td._k * self.max_speed
         rates = {"length": k2v / float(np.linalg.eigvalsh(veh.M)[0]),
                  "attachment": k2v * reach * reach / float(np.linalg.eigvalsh(veh.J)[0])}
-        total = ctx.setdefault("tether_rates", {"length": 0.0, "attachment": 0.0})  # the run's tethers add up
+        total = ctx.setdefault("tether_rates", {"length": 0.0, "attachment": 0.0, "count": 0})  # they add up
         for name in rates:  # (30 tethers of 30 m had passed one by one where one of 900 m was refused)
             total[name] += rates[name]
-        others = any(total[name] > rates[name] for name in rates)
-        rates = dict(total)
+        total["count"] += 1
+        count, own = total["count"], rates[max(rates, key=rates.get)]
+        rates = {name: total[name] for name in rates}
         key = max(rates, key=rates.get)
         if rates[key] * dt > 2.0:  # RK4's real stability limit 2.785, asked 2.0 as in check_step_sizes
             raise StabilityError(
-                f"{key}: the tether's drag{' with the other tethers' if others else ''} at max_speed = "
+                f"{key}: the tether's drag{f' with {count - 1} other tether' + 's' * (count > 2) if count > 1 else ''} at max_speed = "
                 f"{self.max_speed:g} m/s damps the "
-                f"{'rotation' if key == 'attachment' else 'motion'} at {rates[key]:.3g} 1/s (2 k v "
+                f"{'rotation' if key == 'attachment' else 'motion'} at {rates[key]:.3g} 1/s"
+                f"{f' in all ({own:.3g} 1/s this one,' if count > 1 else ' ('} 2 k v "
                 f"{'|r|^2 / J_min' if key == 'attachment' else '/ M_min'}, k = rho C_d d L / 2 = {td._k:.3g} kg/m), too "
                 f"fast for simulation.dt = {dt:g} s; expected dt * rate <= 2 (a shorter or thinner tether, an "
                 f"attachment nearer C_G, or a smaller dt)")

@@ -36,7 +36,7 @@ from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
-from ..trajectories.base import Trajectory, hook_span, hook_times, hook_value
+from ..trajectories.base import Trajectory, call_position_bound, hook_span, hook_times, hook_value
 from ..validation import as_callback, as_float
 from .layout import StateLayout
 from .recorder import Recorder
@@ -317,7 +317,7 @@ def _check_reach(trajectory: Trajectory, far: float, t_far: float, duration: flo
     """ParameterError when the sampled reach ``far`` [m] (at ``t_far``) or the reference's
     own ``position_bound()`` (a CSV track's between its samples: a spike between two of
     them had "completed" 8e5 m away) is beyond :data:`REFERENCE_REACH`."""
-    bound = hook_value(trajectory, "position_bound", trajectory.position_bound(duration)) \
+    bound = hook_value(trajectory, "position_bound", call_position_bound(trajectory, duration)) \
         if isinstance(trajectory, Trajectory) else None
     where = f"at t = {t_far:.6g} s"
     if bound is not None and bound > far:

@@ -167,6 +167,7 @@ class Trajectory(ABC):
         """A bound [m] on ``max |p_n component|`` over ``[0, t_end]`` (its whole span for
         None), when it is known beyond the run checks' samples (a CSV track's spline between
         its knots, a mission's waypoints); None by default (sampled only)."""
+        check_t_end(self, t_end)
         return None
 
     def time_span(self) -> tuple[float, float] | None:
@@ -197,6 +198,32 @@ def apart_in_time(later: float, earlier: float, gap: float) -> bool:
     """``later - earlier >= gap`` up to the rounding of the two times (4 ulps of the larger):
     ``2.0 - 1.999999`` is 1e-6 less 1e-16."""
     return later - earlier >= gap - 4.0 * math.ulp(max(abs(later), abs(earlier)))
+
+
+def check_t_end(owner: object, t_end) -> float | None:
+    """The ``t_end`` [s] of :meth:`Trajectory.position_bound`: None or a finite real number
+    (a string, a list or 10**400 had raised bare ValueError / TypeError / OverflowError)."""
+    if t_end is None:
+        return None
+    x = _real(t_end)
+    if x is None or not math.isfinite(x):
+        raise ParameterError(f"{type(owner).__name__}.position_bound: t_end: expected None or a finite time [s], got "
+                             f"{describe(t_end)}")
+    return x
+
+
+def call_position_bound(trajectory: "Trajectory", t_end: float):
+    """``trajectory.position_bound(t_end)``, or ``position_bound()`` for a subclass written
+    without the argument (the first form of the hook)."""
+    import inspect
+
+    fn = trajectory.position_bound
+    try:
+        params = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):  # no signature to read: call it as documented
+        return fn(t_end)
+    takes = any(p.kind in (p.VAR_POSITIONAL, p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params)
+    return fn(t_end) if takes else fn()
 
 
 def hook_value(owner: object, hook: str, value, *, nonnegative: bool = True) -> float | None:

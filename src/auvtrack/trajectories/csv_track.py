@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from ..errors import ConfigError, DimensionError, InputFileError, ParameterError, apart, describe
 from ..geometry import cross, euler_zyx_to_matrix, is_rotation, project_so3, rotation_angle
 from ..validation import as_float, as_text, check_time, readonly, set_field
-from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, real_values
+from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, check_t_end, real_values
 
 __all__ = ["CsvTrajectory", "CSV_COLUMNS", "SparseTrackWarning", "INTERPOLATIONS"]
 
@@ -368,7 +368,8 @@ class CsvTrajectory(Trajectory):
         ``t_end`` [s] (all of them for None): a sampled maximum, within ~2 % of the spline's own
         between its samples (well inside the margin of ``sim.simulate.REFERENCE_REACH``, half
         the divergence limit). A run of 4 s is not refused for where the file goes at 8 s."""
-        n = self._reach.size if t_end is None else int(np.searchsorted(self.t, float(t_end), side="left"))
+        t_end = check_t_end(self, t_end)
+        n = self._reach.size if t_end is None else int(np.searchsorted(self.t, t_end, side="left"))
         return float(np.max(self._reach[: max(n, 1)]))
 
     def time_span(self) -> tuple[float, float]:

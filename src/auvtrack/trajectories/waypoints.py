@@ -61,7 +61,8 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, apart, describe
 from ..geometry import cross, exp_so3, hat, is_rotation, log_so3, project_so3, rot_z, rotation_angle
 from ..validation import as_float, as_vector, readonly, set_field
-from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, check_limit, real_values
+from .base import (MAX_COORDINATE, MAX_RATE, MAX_TIME, MIN_SPEED, ReferenceSample, Trajectory, check_limit, check_t_end,
+                   real_values)
 
 __all__ = ["WaypointMission", "FeasibilityReport", "SegmentDemand", "FeasibilityWarning", "HEADINGS", "MAX_TURN_DEG", "MAX_WAYPOINTS", "MIN_LEG",
            "MAX_COORDINATE", "MIN_SPEED", "attitudes_from_headings",
@@ -519,9 +520,16 @@ class WaypointMission(Trajectory):
         self._check_heading()
 
     def position_bound(self, t_end: float | None = None) -> float:
-        """The largest ``|coordinate|`` [m] of the waypoints (whatever ``t_end``): the path
-        (legs and the blends inside their corners) lies in their convex hull."""
-        return float(np.max(np.abs(self.waypoints)))
+        """A bound on ``|coordinate|`` [m] over ``[0, t_end]`` (the whole mission for None):
+        the smaller of the waypoints' largest (the path, legs and the blends inside their
+        corners, lies in their convex hull) and the first waypoint's plus the arc length
+        travelled by ``t_end`` (a 2 s run had been refused for a waypoint 6e5 m ahead)."""
+        t_end = check_t_end(self, t_end)
+        hull = float(np.max(np.abs(self.waypoints)))
+        if t_end is None:
+            return hull
+        travelled = self._progress(max(t_end, 0.0))[0]
+        return min(hull, float(np.max(np.abs(self.waypoints[0]))) + travelled)
 
     def _check_heading(self) -> None:
         """Reject a tangent yaw where the path is vertical and a look-at point on the path."""
