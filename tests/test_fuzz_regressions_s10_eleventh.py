@@ -280,3 +280,36 @@ def test_the_summed_tether_message_gives_its_count_and_both_rates():
 
     with pytest.raises(ConfigError, match=r"with 1 other tether at .* 1/s in all \(\S+ 1/s this one, 2 k v"):
         build_run(parse_scenario((bundled / "station_keeping.toml").read_text() + tethers, "t.toml", folder=bundled))
+
+
+def test_look_at_with_blends_passing_near_is_checked_quickly():
+    import time
+
+    star = [[2.5, 2.5, 2.0], [2.5, -2.5, 2.0], [-2.5, -2.5, 2.0], [-2.5, 2.5, 2.0]] * 20 + [[2.5, 2.5, 2.0]]
+    t0 = time.perf_counter()
+    WaypointMission(star, max_speed=0.5, max_acceleration=0.2, tolerance=1.0, heading="towards", look_at=[0.0, 0.0])
+    assert time.perf_counter() - t0 < 20.0  # every 5 cm near the point had taken 76 s on 300 corners
+
+
+def test_a_csv_reach_counts_the_interval_the_run_ends_in_up_to_its_end():
+    t = np.array([0.0, 2.0, 4.0, 60.0, 62.0])
+    p = np.zeros((5, 3))
+    p[3:, 0] = 8e5
+    track = CsvTrajectory(t, p, np.stack([np.eye(3)] * 5), interpolation="pchip", max_deviation=None)
+    assert track.position_bound(4.5) < 1e3 < 8e5 <= track.position_bound()  # the whole 4-60 s interval had counted
+
+
+def test_a_vehicle_file_named_like_a_key_keeps_the_vehicle_prefix(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from auvtrack.sim.scenario import build_run, parse_scenario
+
+    src = Path(auvtrack.__file__).parent / "models" / "vehicles" / "bluerov2_heavy.toml"
+    text0 = (Path(auvtrack.__file__).parent / "scenarios" / "station_keeping.toml").read_text()
+    monkeypatch.chdir(tmp_path)
+    for name in ("simulation.vehicle", "vehicle.params"):
+        (tmp_path / name).write_text(src.read_text().replace("mass = { value = 13.5,", "mass = { value = -5.0,", 1))
+        text = text0.replace('name = "bluerov2_heavy"', f'name = "{name}"', 1)
+        with pytest.raises(ConfigError) as info:
+            build_run(parse_scenario(text, "t.toml", folder="."))
+        assert str(info.value).startswith(f"vehicle: {name}: parameters.mass"), str(info.value)

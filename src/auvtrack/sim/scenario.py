@@ -1708,6 +1708,8 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     def keyed(name: str, msg: str) -> str:  # led by a scenario key already (simulation.duration): kept
         head = msg.split(":", 1)[0]
         key = re.fullmatch(r"([a-z_]+)\.[a-z_]\w*(\[\d+\])?(\.[a-z_]\w*(\[\d+\])?)*", head)
+        if head and (Path(sc.folder or ".") / head).exists():  # "simulation.vehicle: ..." names a file: prefixed
+            return f"{name}: {msg}"
         led = key is not None and key[1] in Scenario.model_fields and not re.search(r"\.(toml|csv|nc|json)$", head)
         return msg if msg.startswith(name) or led else f"{name}: {msg}"  # "current.toml: ..." is a file
 

@@ -369,8 +369,12 @@ class CsvTrajectory(Trajectory):
         between its samples (well inside the margin of ``sim.simulate.REFERENCE_REACH``, half
         the divergence limit). A run of 4 s is not refused for where the file goes at 8 s."""
         t_end = check_t_end(self, t_end)
-        n = self._reach.size if t_end is None else int(np.searchsorted(self.t, t_end, side="left"))
-        return float(np.max(self._reach[: max(n, 1)]))
+        if t_end is None or t_end >= self.t_end:
+            return float(np.max(self._reach))
+        full = int(np.searchsorted(self.t, t_end, side="right")) - 1  # intervals wholly before t_end
+        part = np.asarray(self._pos(np.linspace(self.t[max(full, 0)], max(t_end, self.t_start), 17)))
+        # the interval t_end falls in, sampled up to t_end only (a 4.5 s run had been refused for 60 s)
+        return max(float(np.max(self._reach[:full])) if full > 0 else 0.0, float(np.max(np.abs(part))))
 
     def time_span(self) -> tuple[float, float]:
         """``(t_start, t_end)``: the knots' span, outside which the track is not defined."""

@@ -551,16 +551,22 @@ class WaypointMission(Trajectory):
                     w = float(np.clip(np.dot(self.look_at - a, d) / max(float(np.dot(d, d)), 1e-300), 0.0, 1.0))
                     near = min(near, math.hypot(*(self.look_at - a - w * d)))
                     continue
-                # coarse first: a blend whose 16 samples are all farther than 0.5 m plus half their spacing
-                # cannot come within 0.5 m (every 5 cm on all blends had taken 110 s on 300 corners)
-                coarse = min(math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2]))
-                             for u in np.linspace(0.0, 1.0, 17))
-                near = min(near, coarse)
-                if coarse - p.length / 32.0 >= 0.5:
-                    continue
-                n = int(min(max(16, math.ceil(p.length / 0.05)), 20_000))
-                for u in np.linspace(0.0, 1.0, n + 1):
-                    near = min(near, math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2])))
+                # the distance is 1-Lipschitz in arc length: on [a, b] it is at least (d_a + d_b - (b - a)) / 2,
+                # so bisect only where that bound is below 0.5 m (every 5 cm on every blend had taken 110 s on
+                # 300 corners, and 76 s where the blends pass near the point)
+                def dist(u, p=p):
+                    return math.hypot(*(self.look_at - self._geom(p, p.s0 + u * p.length)[0][:2]))
+
+                stack = [(0.0, 1.0, dist(0.0), dist(1.0))]
+                while stack and near >= 0.5:
+                    a, b, da, db = stack.pop()
+                    near = min(near, da, db)
+                    span = (b - a) * p.length
+                    if (da + db - span) / 2.0 >= 0.5 or span < 1e-3:
+                        continue
+                    m = 0.5 * (a + b)
+                    dm = dist(m)
+                    stack += [(a, m, da, dm), (m, b, dm, db)]
             if near < 0.5:
                 got, least = apart(near, 0.5)  # 0.4999 had read "0.5 m ... at least 0.5 m"
                 raise ConfigError(f"look_at: {self.look_at.tolist()} is {got} m from the path (horizontally); "
