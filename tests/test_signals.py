@@ -371,3 +371,45 @@ def test_a_signal_as_the_command_returns_is_no_traceback(which, after):
                        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert "Traceback" not in r.stderr, r.stderr
     assert r.returncode in (0, 130 if which == "INT" else 143), (r.returncode, r.stderr)
+
+
+_STORE_SIGNAL = r'''
+import os, signal, sys, threading
+import zarr
+from auvtrack import cli
+orig = zarr.open_group
+def wrapped(*a, **k):  # a SIGINT a few ms into zarr's store creation (its own thread writes the metadata)
+    if not getattr(wrapped, "done", False):
+        wrapped.done = True
+        threading.Timer(float(os.environ["D"]), os.kill, (os.getpid(), signal.SIGINT)).start()
+    return orig(*a, **k)
+zarr.open_group = wrapped
+cli.console_main(sys.argv[1:])
+'''
+
+
+@pytest.mark.parametrize("delay_ms", [0.0, 0.5, 1.5, 2.5, 3.5])
+def test_a_sigint_while_a_sweep_creates_its_store_leaves_no_folder(tmp_path, delay_ms):
+    """The thirteenth fuzz run: the creation folder ``.NAME.zarr.creating.PID`` had been left
+    (zarr's thread wrote into it after it was removed; 6 of 8 trials), with zarr's exit-time
+    traceback in some. The zarr calls now hold the signal: exit 130, one line, nothing left."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    import auvtrack
+    from scenario_text import study_head
+
+    study = tmp_path / "small.toml"
+    study.write_text(study_head("small", 4, 1, 2) + '[base.simulation]\nduration = 0.2\ndt = 0.01\n'
+                     'control_rate_hz = 100.0\n[base.actuators]\ntype = "ideal"\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    env = dict(os.environ, PYTHONPATH=str(Path(auvtrack.__file__).resolve().parents[1]), MPLBACKEND="Agg",
+               D=str(delay_ms / 1000.0))
+    r = subprocess.run([sys.executable, "-c", _STORE_SIGNAL, "sweep", str(study), "-o", str(out), "--scheduler",
+                        "serial", "-q"], env=env, capture_output=True, text=True, timeout=120, cwd=str(out),
+                       preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert "Traceback" not in r.stderr, r.stderr
+    assert r.returncode in (0, 130), (r.returncode, r.stderr)
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]

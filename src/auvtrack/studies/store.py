@@ -172,8 +172,14 @@ class StudyStore:
         tmp = self.path.with_name(f".{self.path.name}.creating.{os.getpid()}")
         self.clean_temporaries()  # also a creating folder a killed sweep left
         shutil.rmtree(tmp, ignore_errors=True)
+        from ..io.atomic import deferred_signals
+
         try:
-            _create_arrays(tmp, groups, {**attrs, "auvtrack_study_format": FORMAT_VERSION})
+            # zarr writes the metadata from its own event-loop thread: a signal in the middle had removed the
+            # folder while that thread still wrote into it (left behind, and zarr's exit-time traceback), so the
+            # signal waits until zarr has returned
+            with deferred_signals():
+                _create_arrays(tmp, groups, {**attrs, "auvtrack_study_format": FORMAT_VERSION})
             for name, data in (initial or {}).items():  # encoded here: Zarr's writer took hours for 1e8 runs
                 meta = _read_array_meta(tmp, "", name)
                 for ck, blob in _encoded_chunks(name, meta, 0, data):
@@ -182,8 +188,6 @@ class StudyStore:
             (tmp / ".layout.json").write_text(json.dumps(_layout_to_json(groups)))
             os.rename(tmp, self.path)
         except BaseException:
-            from ..io.atomic import deferred_signals
-
             with deferred_signals():  # a second signal may not cut the removal short (it left the folder)
                 shutil.rmtree(tmp, ignore_errors=True)
             raise
