@@ -36,8 +36,8 @@ from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
-from ..trajectories.base import Trajectory, call_position_bound, hook_span, hook_times, hook_value
-from ..validation import as_callback, as_float
+from ..trajectories.base import MAX_TIME, Trajectory, call_position_bound, hook_span, hook_times, hook_value
+from ..validation import as_callback, as_float, as_int
 from .layout import StateLayout
 from .recorder import Recorder
 from .result import DeclaredBound, RunInfo, SimulationResult
@@ -257,9 +257,6 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
     ``duration`` is in ``[0, MAX_TIME]``, ``samples`` an integer in ``[1, MAX_REFERENCE_SAMPLES]``
     and ``period`` None or positive with at most ``1e9`` periods in ``duration`` (each had
     been taken unchecked: bare ZeroDivisionError / OverflowError, 1e9 samples for minutes)."""
-    from ..trajectories.base import MAX_TIME
-    from ..validation import as_int
-
     if not isinstance(trajectory, Trajectory) and not callable(getattr(trajectory, "sample", None)):
         raise ArgumentTypeError(f"reference_turn: trajectory: expected a Trajectory (with sample(t)), got "
                                 f"{describe(trajectory)}")
