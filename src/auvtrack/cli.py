@@ -38,6 +38,9 @@ __all__ = ["main", "console_main", "build_parser"]
 def _output_folder(out: Path, option: str) -> Path:
     """``out`` if it is an existing, writable folder, else a ResultFileError (exit 4) that
     says which of the three it is not (checked before any work)."""
+    from .io.files import check_utf8_name
+
+    check_utf8_name(out, option, ResultFileError)  # NUL, beyond PATH_MAX: before exists() raises
     if not out.exists():
         raise ResultFileError(f"{option}: folder {str(out)!r} does not exist")
     if not out.is_dir():

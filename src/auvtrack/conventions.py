@@ -42,5 +42,11 @@ E3 = np.array([0.0, 0.0, 1.0])
 G_STANDARD = 9.80665
 """Standard gravity [m/s^2] (used when a vehicle file gives none)."""
 
+NOT_NUMBERS = (bool, np.bool_, np.timedelta64, np.datetime64)
+"""Types that Python or numpy count as numbers, or that compare with them, but that are no
+value of a physical quantity here: booleans, and numpy's time types (``np.timedelta64``
+subclasses ``np.signedinteger``, so ``numbers.Real``; as a time it had raised numpy's
+UFuncTypeError inside ``sample``). Tested with ``isinstance`` before ``numbers.Real``."""
+
 STATE_SIZE = 18
 """Length of the flat state vector ``[p_n (3), R_nb row-major (9), nu_b (3), omega_b (3)]``."""

@@ -81,8 +81,31 @@ class ArgumentTypeError(ConfigError, TypeError):
 
 
 def describe(value: object, limit: int = 120) -> str:
-    """Short printable form of a value for error messages."""
-    text = repr(value)
+    """Short printable form of a value for error messages; never raises.
+
+    ``repr`` itself fails for an integer of more than 4300 digits (ValueError), a list
+    nested about 1000 deep (RecursionError) and an object whose ``__repr__`` raises: such
+    values are described by their type and size instead, so that the refusal that calls
+    this still comes out (fourteenth fuzz run). Long lists and tuples are shown by their
+    first items and their length."""
+    if type(value) in (list, tuple) and len(value) > 32:  # 10**6 floats: no 20 MB repr
+        head = describe(value[:4], limit)
+        return f"{head[:-1]}, ...{head[-1]} ({len(value)} items)"
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = f"<{type(value).__name__} nested too deep to print>"
+    except ValueError:
+        if isinstance(value, numbers.Integral):  # past sys.get_int_max_str_digits()
+            digits = int(int(value).bit_length() * 0.30103) + 1
+            text = f"<{'-' if value < 0 else ''}integer of about {digits} digits>"
+        elif isinstance(value, (list, tuple)):  # [10**5000, 0, 0]: item by item
+            items = ", ".join(describe(x, limit) for x in value)
+            text = f"[{items}]" if isinstance(value, list) else f"({items})"
+        else:
+            text = f"<{type(value).__name__} object>"
+    except Exception:  # a user __repr__ that raises
+        text = f"<{type(value).__name__} object>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

@@ -16,9 +16,27 @@ from numpy.typing import NDArray
 
 from .errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
+from .geometry.so3 import _has_bool
+from .conventions import NOT_NUMBERS
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
-           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array", "as_callback"]
+           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array", "as_callback", "is_iterable"]
+
+
+def is_iterable(value: Any, *, sized: bool = False) -> bool:
+    """True if ``value`` can be iterated (and, with ``sized``, has a length), strings and
+    bytes excepted. Asks ``iter()`` (and ``len()``) themselves: a 0-d array and the class
+    ``dict`` have ``__iter__`` attributes and refuse both (fourteenth fuzz run). Making an
+    iterator consumes nothing, generators included."""
+    if isinstance(value, (str, bytes)):
+        return False
+    try:
+        iter(value)
+        if sized:
+            len(value)
+    except TypeError:
+        return False
+    return True
 
 
 def real_array(value: Any) -> NDArray[np.float64]:
@@ -28,24 +46,21 @@ def real_array(value: Any) -> NDArray[np.float64]:
     for strings, bytes, booleans, complex numbers, objects and ragged nesting."""
     if isinstance(value, (str, bytes, bool, np.bool_)):
         raise TypeError(f"not a number: {type(value).__name__}")
+    if isinstance(value, np.ma.MaskedArray) and np.ma.getmaskarray(value).any():  # asarray uses hidden values
+        raise TypeError("a masked array with masked entries")
     try:
         a = np.asarray(value)
     except (ValueError, OverflowError) as exc:  # ragged nesting; an int beyond int64 and float
         raise TypeError(str(exc)) from None
     if a.dtype.kind not in "iuf":
         raise TypeError(f"not real numbers (dtype {a.dtype})")
-    if a.dtype.kind in "iu" and isinstance(value, (list, tuple)) and _holds_bool(value):
+    if a.dtype.kind in "iu" and isinstance(value, (list, tuple)) and _has_bool(value):
         raise TypeError("not real numbers (a boolean among them)")  # numpy makes [True, 0, 0] ints
     with np.errstate(over="raise"):
         try:
             return np.array(a, dtype=float)
         except FloatingPointError:
             raise TypeError("an integer beyond the float range") from None
-
-
-def _holds_bool(value) -> bool:
-    """A bool anywhere in nested lists/tuples (only int-typed nestings are scanned)."""
-    return any(isinstance(v, (bool, np.bool_)) or (isinstance(v, (list, tuple)) and _holds_bool(v)) for v in value)
 
 
 def _bad_option(fn: str, name: str, option: str, value: Any, what: str):
@@ -65,7 +80,7 @@ def _count_option(fn: str, name: str, option: str, value: Any, *, optional: bool
     """An integer option (None too when ``optional``); the slow path of ``type(v) is int``."""
     if value is None and optional:
         return None
-    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+    if isinstance(value, (int, np.integer)) and not isinstance(value, NOT_NUMBERS):
         return int(value)
     _bad_option(fn, name, option, value, "an integer or None" if optional else "an integer")
 
@@ -74,7 +89,7 @@ def _bound_option(fn: str, name: str, option: str, value: Any) -> None:
     """A time bound of :func:`check_time` that would not compare: the error path only."""
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
         return
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, float, np.integer, np.floating)):
         _bad_option(fn, name, option, value, "a real number (a time in s)")
 
 
@@ -135,7 +150,8 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
     else:
         what = "a finite number"
     try:
-        if isinstance(value, (bool, np.bool_, str, bytes)):  # "1.0" and True are not numbers here
+        # "1.0" and True are not numbers here; float(np.complex128(1+5j)) drops the 5j with a warning
+        if isinstance(value, (*NOT_NUMBERS, str, bytes, complex, np.complexfloating)):
             raise TypeError
         if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf":  # a 0-d object array
             raise TypeError
@@ -219,7 +235,7 @@ def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
 
 def as_seed(name: str, value: Any) -> int:
     """A non-negative integer seed for ``numpy.random.SeedSequence``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
+    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ConfigError(f"{name}: expected a non-negative integer, got {describe(value)}")
     return int(value)
 
@@ -241,7 +257,7 @@ def as_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | 
         minimum = _count_option("as_int", name, "minimum", minimum, optional=True)
     if maximum is not None and type(maximum) is not int:
         maximum = _count_option("as_int", name, "maximum", maximum, optional=True)
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, np.integer)):
         raise ConfigError(f"{name}: expected {what}, got {describe(value)}")
     if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
         raise ConfigError(f"{name}: expected {what}, got {describe(value)}")

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
-from ..validation import as_text, readonly, real_array, set_field
+from ..validation import as_text, is_iterable, readonly, real_array, set_field
 
 __all__ = ["ThrusterLayout", "WRENCH_AXES"]
 
@@ -150,7 +150,7 @@ class ThrusterLayout:
             if np.any(tau <= 0):
                 i = int(np.flatnonzero(tau <= 0)[0])
                 raise ParameterError(f"{v}: thruster {i} time constant: expected > 0 s, got {tau[i]:g}")
-        if isinstance(self.names, (str, bytes)) or not hasattr(self.names, "__iter__"):
+        if not is_iterable(self.names):
             raise ConfigError(f"{v}: names: expected a sequence of {n} strings, got {describe(self.names)}")
         names = tuple(as_text(f"{v}: names[{i}]", s) for i, s in enumerate(self.names)) or tuple(
             f"T{i + 1}" for i in range(n))

@@ -23,6 +23,7 @@ from ..models.params import VehicleParams
 from ..trajectories.base import MAX_TIME, ReferenceSample
 from ..validation import as_float, real_array, shaped_array
 from .errors import TrackingErrors
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["array", "time", "measurement", "reference", "params", "errors", "compensation",
            "controller_state", "check_protocol_call", "compensator_call", "check_rate_args", "spectral_radius",
@@ -59,7 +60,7 @@ def time(owner: str, t: Any) -> float:
     """A real time [s] with ``|t| <= MAX_TIME`` (1e12 s); NaN and inf are refused."""
     if type(t) is float and -MAX_TIME <= t <= MAX_TIME:  # the loop's case; also false for NaN
         return t
-    if isinstance(t, (bool, np.bool_)) or not isinstance(t, numbers.Real):
+    if isinstance(t, NOT_NUMBERS) or not isinstance(t, numbers.Real):
         raise ArgumentTypeError(f"{owner}: t: expected a time in s (a real number), got {describe(t)}")
     if not -MAX_TIME <= t <= MAX_TIME:
         raise ParameterError(f"{owner}: t: expected a finite time in s with |t| <= {MAX_TIME:g}, got {describe(t)}")

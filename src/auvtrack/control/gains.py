@@ -27,6 +27,7 @@ from ..errors import ArgumentTypeError, ConfigError, DimensionError, GainError, 
 from ..validation import as_float, real_array
 from ..validation import spd_matrix as _spd
 from . import checks
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["AttitudeShaping", "LinearShaping", "LogShaping", "PositionPotential", "QuadraticPotential",
            "SaturatedPotential", "GeometricGains", "spd_matrix", "morse_gradient_max", "check_gains"]
@@ -87,7 +88,8 @@ def _argument(owner: str, s: Any):
     if type(s) is float or type(s) is np.float64:
         return s
     try:
-        return real_array(s) if np.ndim(s) else float(real_array(s))
+        a = real_array(s)  # before np.ndim, which raised ValueError on a list nested deeper than 64
+        return a if a.ndim else float(a)
     except TypeError:
         raise ArgumentTypeError(f"{owner}: s: expected the argument tr(K - KQ) of Phi (real numbers), "
                                 f"got {describe(s)}") from None
@@ -95,7 +97,7 @@ def _argument(owner: str, s: Any):
 
 def _extent(owner: str, name: str, value: Any) -> float:
     """A bound ``>= 0`` that may be infinite (``x_max``, ``s_max``); NaN is refused."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
         raise ArgumentTypeError(f"{owner}: {name}: expected a non-negative number or inf, got {describe(value)}")
     try:
         x = float(value)

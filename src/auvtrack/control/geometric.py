@@ -39,6 +39,7 @@ from .checks import check_protocol_call
 from .errors import TrackingErrors, _tracking_errors
 from .gains import GeometricGains, check_gains, morse_gradient_max
 from ..validation import as_float, real_array, shaped_array
+from ..conventions import NOT_NUMBERS
 from .lyapunov import (_dissipation_rate, _lyapunov_function, _lyapunov_rate, attitude_potential_argument,
                        dissipation_rate,
                        lyapunov_function, lyapunov_rate)
@@ -237,7 +238,7 @@ def linearised_rate(Minv: NDArray, Jinv: NDArray, gains: GeometricGains) -> floa
 
 def _bound(name: str, value: Any) -> float:
     try:
-        if isinstance(value, (bool, np.bool_, str, bytes)):  # float(b"1") is 1.0: bytes are no bound
+        if isinstance(value, (*NOT_NUMBERS, str, bytes)):  # float(b"1") is 1.0: bytes are no bound
             raise TypeError
         x = float(value)
     except OverflowError:  # float(10**400): beyond the float range, but a bound all the same (inf)

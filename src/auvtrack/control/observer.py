@@ -89,6 +89,7 @@ class MomentumObserver:
         """``xi'`` for the applied control ``(phi_c, tau_c)`` (the total, compensation included)."""
         fn = "MomentumObserver.derivative"
         force_c, torque_c = array(fn, "force_c", force_c, (3,)), array(fn, "torque_c", torque_c, (3,))
+        _, R_nb, nu_b, omega_b = measurement(fn, (_P0, R_nb, nu_b, omega_b), "")  # checked before nominal_wrench
         F_hat, tau_hat = self.estimates(xi, R_nb, nu_b, omega_b)
         f_nom, t_nom = nominal_wrench(R_nb, nu_b, omega_b, self.params)
         # f_nom includes (M nu) x Omega; R (M nu x Omega) cancels against d/dt(R) M nu, so it is removed here

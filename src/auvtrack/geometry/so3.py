@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError, DimensionError, ParameterError, describe
+from ..conventions import NOT_NUMBERS
 
 __all__ = [
     "cross",
@@ -70,6 +71,8 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
         return np.array(x)
     if isinstance(x, (str, bytes, bool, np.bool_)) or x is None or _has_bool(x):
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
+    if isinstance(x, np.ma.MaskedArray) and np.ma.getmaskarray(x).any():  # asarray uses the hidden values
+        raise ConfigError(f"{name}: expected {what} (real numbers), got a masked array with masked entries")
     try:
         a = np.asarray(x)
     except ValueError:  # ragged nesting
@@ -80,9 +83,18 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
 
 
 def _has_bool(x: object) -> bool:
-    """True if a (nested) list or tuple holds a bool: ``np.asarray([True, 0, 0])`` is int."""
-    if isinstance(x, (list, tuple)):
-        return any(isinstance(v, (bool, np.bool_)) or _has_bool(v) for v in x)
+    """True if a (nested) list or tuple holds a bool: ``np.asarray([True, 0, 0])`` is int.
+
+    Walked with a stack, not by recursion: a list nested 1200 deep had raised RecursionError
+    here (numpy then refuses it: more than 64 dimensions). Every value is touched once."""
+    stack, seen = [x], set()
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (bool, np.bool_)):
+            return True
+        if isinstance(v, (list, tuple)) and id(v) not in seen:  # a list holding itself: once
+            seen.add(id(v))
+            stack.extend(v)
     return False
 
 
@@ -344,7 +356,7 @@ def is_rotation(R: ArrayLike, atol: float = 1e-9) -> bool:
 def _check_atol(atol: object) -> None:
     """Refuse a tolerance of :func:`is_rotation` that is not a finite non-negative number."""
     what = "a finite non-negative number"
-    if isinstance(atol, (bool, np.bool_)) or not isinstance(atol, (int, float, np.integer, np.floating)):
+    if isinstance(atol, NOT_NUMBERS) or not isinstance(atol, (int, float, np.integer, np.floating)):
         raise ConfigError(f"is_rotation: atol: expected {what}, got {describe(atol)}")
     try:
         ok = 0.0 <= float(atol) < math.inf  # NaN fails both comparisons
@@ -361,7 +373,7 @@ def random_rotations(n: int, rng: np.random.Generator) -> NDArray[np.float64]:
     """
     from scipy.spatial.transform import Rotation
 
-    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 10**7:
+    if isinstance(n, NOT_NUMBERS) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 10**7:
         raise ConfigError(f"n: expected an integer in [0, 1e7], got {describe(n)}")
     if not isinstance(rng, np.random.Generator):
         raise ConfigError(f"rng: expected a numpy.random.Generator (numpy.random.default_rng(seed)), "

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
 from ..validation import as_float, as_int, real_array
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["MAX_FIXED_STEPS", "ROTATION_TOL", "check_field", "check_real", "check_steps", "check_rotation",
            "check_state_vector"]
@@ -39,7 +40,7 @@ def check_real(fn: str, name: str, value: Any, *, positive: bool = False, nonzer
     ParameterError."""
     if type(value) is float and math.isfinite(value) and (value > 0.0 or not positive) and (value or not nonzero):
         return value  # the per-step path
-    if isinstance(value, (bool, np.bool_)) or not (
+    if isinstance(value, NOT_NUMBERS) or not (
             isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0
                                                 and value.dtype.kind in "iuf")):
         what = "a positive finite number" if positive else "a non-zero finite number" if nonzero else "a finite number"
@@ -49,7 +50,7 @@ def check_real(fn: str, name: str, value: Any, *, positive: bool = False, nonzer
 
 def check_steps(fn: str, n_steps: Any, *, name: str = "n_steps", maximum: int = MAX_FIXED_STEPS) -> int:
     """A count in ``[0, maximum]`` (an int, not 2.0 or True)."""
-    if isinstance(n_steps, (bool, np.bool_)) or not isinstance(n_steps, numbers.Integral):
+    if isinstance(n_steps, NOT_NUMBERS) or not isinstance(n_steps, numbers.Integral):
         raise ArgumentTypeError(f"{fn}: {name}: expected an integer >= 0 and <= {maximum}, got {describe(n_steps)}")
     return as_int(f"{fn}: {name}", n_steps, minimum=0, maximum=maximum)
 

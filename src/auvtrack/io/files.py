@@ -117,20 +117,33 @@ def figure_formats(suffix: str | None = None) -> dict[str, str]:
 
 #: bytes of one file or folder name at most (NAME_MAX of Linux, macOS and Windows file systems)
 MAX_NAME_BYTES = 255
+#: bytes of a whole path at most (Linux's PATH_MAX of 4096, less the terminating NUL)
+MAX_PATH_BYTES = 4095
 
 
 def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> None:
-    """``error`` unless ``path`` can be spelled in UTF-8: netCDF-C opens files by a UTF-8
-    name, so a name with undecodable bytes (``\\xff.nc``) failed only after the run."""
+    """``error`` unless ``path`` can be spelled in UTF-8, has no NUL character and is within
+    the system's name limits (:data:`MAX_NAME_BYTES` per part, :data:`MAX_PATH_BYTES` in all).
+
+    netCDF-C opens files by a UTF-8 name, so a name with undecodable bytes (``\\xff.nc``)
+    failed only after the run; a NUL (TOML's ``"\\u0000"``) had raised a bare ValueError
+    from ``os.stat`` and an over-long path a bare ``[Errno 36]`` OSError."""
+    text = str(path)
     try:
-        str(path).encode("utf-8")
+        text.encode("utf-8")
     except UnicodeEncodeError:
         raise error(f"{_label(path, what)}: expected a file name in UTF-8 (netCDF and the figure writers "
                     f"need one), got undecodable bytes") from None
+    if "\x00" in text:
+        raise error(f"{_label(path, what)}: expected a file name without NUL characters, got one at "
+                    f"character {text.index(chr(0))}")
     longest = max((len(os.fsencode(part)) for part in Path(path).parts), default=0)
     if longest > MAX_NAME_BYTES:  # the OS said "[Errno 36] File name too long" and printed all of it
         raise error(f"{_label(path, what)}: expected names of at most {MAX_NAME_BYTES} bytes per folder or "
                     f"file, got one of {longest} bytes")
+    if len(os.fsencode(text)) > MAX_PATH_BYTES:
+        raise error(f"{_label(path, what)}: expected a path of at most {MAX_PATH_BYTES} bytes, got one of "
+                    f"{len(os.fsencode(text))} bytes")
 
 
 def as_path(what: str, value: object, *, error: type = ResultFileError, kind: str = "file") -> Path:
@@ -149,6 +162,8 @@ def as_path(what: str, value: object, *, error: type = ResultFileError, kind: st
         raise error(f"{what}: expected a {kind} path (a str or os.PathLike), got {describe(value)}")
     if raw == "":
         raise error(f"{what}: expected a {kind} path, got an empty string")
+    if kind == "file" and raw.endswith(("/", os.sep)):  # Path drops the /: "r.nc/" had written the file r.nc
+        raise error(f"{what} {describe(raw)}: ends in '/', which names a folder; expected a file name")
     p = Path(raw)
     check_utf8_name(p, what, error)
     return p

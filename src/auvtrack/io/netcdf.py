@@ -19,8 +19,10 @@ import numpy as np
 
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
-from .files import check_input_file
+from ..validation import is_iterable
+from .files import as_path, check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["result_to_dataset", "save_result", "read_result", "thin_indices"]
 
@@ -56,11 +58,11 @@ def result_to_dataset(result):
 
 
 def _path(path) -> Path:
-    """``path`` as a Path: a non-empty str or os.PathLike (not None, bytes or a number)."""
+    """``path`` as a Path: a non-empty str or os.PathLike (not None, bytes or a number), a
+    file name (not ending in ``/``: ``r.nc/`` had been the file ``r.nc``), in UTF-8."""
     if isinstance(path, (str, os.PathLike)) and not isinstance(path, bytes) and str(path) != "":
-        p = Path(path)
-        if str(p) != "" and not isinstance(os.fspath(path), bytes):
-            return p
+        if not isinstance(os.fspath(path), bytes):
+            return as_path("results file", path)
     raise ResultFileError(f"results file: expected a file name (a non-empty str or path), got {describe(path)}")
 
 
@@ -91,7 +93,7 @@ def thin_indices(n: int, max_points: int | None) -> tuple[int, bool]:
     from ..validation import as_int
 
     n = as_int("n", n, minimum=0)
-    if max_points is not None and (isinstance(max_points, (bool, np.bool_)) or not isinstance(
+    if max_points is not None and (isinstance(max_points, NOT_NUMBERS) or not isinstance(
             max_points, (int, np.integer)) or max_points < 1):
         raise ConfigError(f"max_points: expected a positive integer or None, got {describe(max_points)}")
     if max_points is None or n <= max_points:
@@ -164,8 +166,7 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
 
     path = _path(path)
     label = f"results file {str(path)!r}"
-    # the iteration protocol is looked up on the type: a class (``dict``) has ``__iter__`` but is not iterable
-    if variables is not None and (isinstance(variables, (str, bytes)) or not hasattr(type(variables), "__iter__")):
+    if variables is not None and not is_iterable(variables):  # a str, the class dict, a 0-d array
         raise ResultFileError(f"{label}: variables: expected a list of result variable names, got {describe(variables)}")
     thin_indices(0, max_points)  # checks max_points before the file is opened
     try:

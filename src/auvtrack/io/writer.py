@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, ResultFileError, describe
 from ..schema import DIM_SIZES, RESULT_VARIABLES, RUN_VARIABLES
-from ..validation import as_callback
+from ..validation import as_callback, is_iterable
 
 __all__ = ["ResultWriter", "write_pieces", "global_attributes", "variable_attributes", "FORMAT",
            "MIN_CHUNK_SAMPLES", "MAX_CHUNK_SAMPLES"]
@@ -355,23 +355,34 @@ def write_pieces(pieces: Iterable, path: str | Path, *, compress: bool | int = F
     as_callback("write_pieces: metadata", metadata, "metadata(piece)")
     from ..sim.result import SimulationResult
 
-    # on the type, as iter() looks it up: the class dict has an __iter__ attribute but is not iterable
-    if isinstance(pieces, (SimulationResult, str, bytes, Mapping)) or not hasattr(type(pieces), "__iter__"):
+    if isinstance(pieces, (SimulationResult, Mapping)) or not is_iterable(pieces):  # the class dict, a 0-d array
         raise ArgumentTypeError(f"write_pieces: pieces: expected an iterable of SimulationResult pieces (one "
                                 f"result: [result]), got {describe(pieces)}")
     it = iter(pieces)
+    end = object()  # not None: a None among the pieces had ended the file early, as 'completed'
+    count = 0
+
+    def following():
+        nonlocal count
+        piece = next(it, end)
+        if piece is not end and not isinstance(piece, SimulationResult):
+            raise ArgumentTypeError(f"write_pieces: pieces[{count}]: expected a SimulationResult piece, got "
+                                    f"{describe(piece)}")
+        count += piece is not end
+        return piece
+
     with ResultWriter(path, compress=compress, expected_samples=expected_samples) as w:
-        head = [next(it, None)]
-        if head[0] is None:
+        head = [following()]
+        if head[0] is end:
             raise ResultFileError(f"{_label(w.path)}: nothing to write (no piece)")
         if expected_samples is None:
-            head.append(next(it, None))
-            if head[-1] is None:  # one piece: its length is the run's
+            head.append(following())
+            if head[-1] is end:  # one piece: its length is the run's
                 head.pop()
                 w._expected = len(head[0].t)
         while True:
-            piece = head.pop(0) if head else next(it, None)
-            if piece is None:
+            piece = head.pop(0) if head else following()
+            if piece is end:
                 break
             w.append(piece)
             if observe is not None:

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from ..errors import ArgumentTypeError, NotCompiledError, describe
 from ..sim.simulate import _MAX_SAMPLES, _MAX_STEPS, check_components
+from ..validation import is_iterable
 from .compiled import (kernel_supports, run_compiled_batch, run_scenario_compiled,  # noqa: F401
                        run_scenario_compiled_chunks, simulate_compiled, simulate_compiled_chunks)
 from .packing import RECORD_COLUMNS, RECORD_SIZE, SUMMARY_FIELDS, SUMMARY_SIZE, new_carry, pack_params, pack_state
@@ -190,8 +191,7 @@ def pack_initials(initials) -> NDArray[np.float64]:
             X0 = real_array(initials)  # a copy: the caller's array is left alone; not strings
         except TypeError:
             raise ConfigError(f"kernels: initials: expected real numbers, got {describe(initials)}") from None
-    # looked up on the type, as len() and iter() do: the class dict has both attributes but is no sequence
-    elif isinstance(initials, (str, bytes)) or not all(hasattr(type(initials), a) for a in ("__len__", "__iter__")):
+    elif not is_iterable(initials, sized=True):  # the class dict, a 0-d array, a str
         raise ArgumentTypeError(f"kernels: initials: expected an (N, 18) array or a sequence of VehicleState, "
                                 f"got {describe(initials)}")
     else:

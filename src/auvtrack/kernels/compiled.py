@@ -217,7 +217,8 @@ def simulate_compiled_chunks(plant, controller, trajectory, initial, duration: f
     ([40, 40, 21], ['running', 'running', 'completed'])
     """
     if isinstance(chunk_records, bool) or not isinstance(chunk_records, (int, np.integer)) or chunk_records < 1:
-        raise ParameterError(f"chunk_records: expected a positive integer (samples per piece), got {chunk_records!r}")
+        raise ParameterError(f"chunk_records: expected a positive integer (samples per piece), got "
+                             f"{describe(chunk_records)}")
     _check_progress("simulate_compiled_chunks", progress)
     run = _prepare(plant, controller, trajectory, initial, duration, dt, control_rate, actuators, current, disturbance,
                    compensator, noise, record_dt, check_steps, metadata, position_tolerance, attitude_tolerance_deg,

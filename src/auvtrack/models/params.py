@@ -35,8 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import G_STANDARD
-from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, apart, describe
-from ..validation import as_bool, as_float, as_text, as_vector, readonly, spd_matrix
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, InputFileError, ParameterError, apart, describe
+from ..validation import as_bool, as_float, as_text, as_vector, is_iterable, readonly, spd_matrix
 from .frozen_mapping import FrozenMapping
 
 __all__ = ["Provenance", "Thruster", "VehicleParams", "load_vehicle", "bundled_vehicles"]
@@ -178,7 +178,7 @@ def check_rigid_inertia(name: str, J: NDArray[np.float64]) -> None:
 
 def _thrusters(value: Any) -> tuple[Thruster, ...]:
     """A tuple of :class:`Thruster` with distinct names."""
-    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+    if isinstance(value, Mapping) or not is_iterable(value):
         raise ConfigError(f"VehicleParams.thrusters: expected a sequence of Thruster, got {describe(value)}")
     ths = tuple(value)
     for i, th in enumerate(ths):
@@ -650,7 +650,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
     A file that is missing, not a regular file, larger than 1 MiB or not UTF-8 raises
     :class:`~auvtrack.errors.InputFileError`; derived quantities (weight, buoyancy, the
     inverse inertias) must be finite (:class:`~auvtrack.errors.ParameterError`)."""
-    from ..io.files import MAX_VEHICLE_BYTES, parse_toml, read_text
+    from ..io.files import MAX_VEHICLE_BYTES, check_utf8_name, parse_toml, read_text
 
     if isinstance(name_or_path, bool) or not isinstance(name_or_path, (str, Path)) or str(name_or_path) == "":
         raise ConfigError(
@@ -658,6 +658,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
             f"got {describe(name_or_path)}"
         )
     path = Path(name_or_path)
+    check_utf8_name(path, "vehicle file", InputFileError)  # NUL, too long: before path.exists() raises
     bundled_key = isinstance(name_or_path, str) and name_or_path in bundled_vehicles()  # a key wins over ./key
     if not bundled_key and (isinstance(name_or_path, Path) or path.suffix == ".toml" or path.exists()
                             or path.name != str(name_or_path)):

@@ -15,8 +15,9 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from ..geometry import rotation_angle
 from ..models.frozen_mapping import FrozenMapping
-from ..validation import as_bool, as_float, as_int, as_text, real_array, set_field
+from ..validation import as_bool, as_float, as_int, as_text, is_iterable, real_array, set_field
 from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["SimulationResult", "TrackingSummary", "ThrusterUse", "RunInfo", "DeclaredBound", "ARRAY_FIELDS",
            "SummaryAccumulator", "run_metadata", "PIECE_KEYS", "WALL_TIME_KEYS", "STATUSES", "check_metadata",
@@ -290,7 +291,7 @@ _SUMMARY_MEASURES = ("final_position_error", "rms_position_error", "peak_positio
 def _summary_number(name: str, value: Any, *, nonnegative: bool = False) -> float:
     """A field of TrackingSummary as a float: a real number (not a bool, a string or None),
     NaN or +inf allowed (no samples, a diverged run), with ``nonnegative`` not below 0."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ArgumentTypeError(f"TrackingSummary.{name}: expected a real number, got {describe(value)}")
     try:
         x = float(value)
@@ -536,7 +537,7 @@ class SimulationResult:
         out: dict[str, NDArray] = {}
         th = dict(thrusters or {})
         raw_names = th.get("names", ())
-        if isinstance(raw_names, (str, bytes)) or not hasattr(raw_names, "__iter__"):
+        if not is_iterable(raw_names):
             raise ConfigError(f"SimulationResult.thrusters['names']: expected a sequence of thruster names, "
                               f"got {describe(raw_names)}")
         names = tuple(str(x) for x in raw_names)
@@ -604,7 +605,7 @@ class SimulationResult:
         if isinstance(key, slice):
             for part in ("start", "stop", "step"):
                 v = getattr(key, part)
-                if v is not None and (isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer))):
+                if v is not None and (isinstance(v, NOT_NUMBERS) or not isinstance(v, (int, np.integer))):
                     raise ArgumentTypeError(f"SimulationResult[...]: slice {part}: expected an integer or None, "
                                             f"got {describe(v)}")
             if key.step is not None and key.step <= 0:  # times must stay increasing
@@ -650,7 +651,7 @@ class SimulationResult:
         at its end), the metadata too (:func:`run_metadata`: the wall times summed over the
         pieces, the per-piece keys dropped) and the info is rebuilt from it. Raises
         ConfigError (a ValueError) otherwise."""
-        if isinstance(pieces, (SimulationResult, str, bytes)) or not hasattr(pieces, "__iter__"):
+        if isinstance(pieces, SimulationResult) or not is_iterable(pieces):
             raise ConfigError(f"SimulationResult.concatenate: pieces: expected an iterable of SimulationResult, "
                               f"got {describe(pieces)}")
         pieces = list(pieces)

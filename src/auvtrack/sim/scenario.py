@@ -1327,7 +1327,7 @@ def _resolve(name: str, folder: str, key: str) -> Path:
     check_utf8_name(p, key, InputFileError)  # before exists(): a 100 KB name raised "[Errno 36]" there
     if not p.is_absolute():
         cand = Path(folder) / p
-        if not cand.exists():
+        if not _exists(cand):  # beyond PATH_MAX: the bundled file, or check_input_file's refusal
             bundled = _bundled_file(name, key)
             if bundled is not None:
                 return bundled
@@ -1501,7 +1501,7 @@ def load_scenario(path: str | Path) -> Scenario:
     A missing file, a folder or a special file, an unreadable file, one larger than
     :data:`~auvtrack.io.files.MAX_SCENARIO_BYTES` or not UTF-8 raises
     :class:`~auvtrack.errors.InputFileError`."""
-    from ..io.files import MAX_SCENARIO_BYTES, read_text
+    from ..io.files import MAX_SCENARIO_BYTES, check_utf8_name, read_text
 
     if not isinstance(path, (str, PathLike)):
         raise ConfigError(f"scenario: expected a file path or a bundled scenario name, got {describe(path)}")
@@ -1509,6 +1509,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"scenario: expected a file path or a bundled scenario name, got '' "
                           f"(bundled: {bundled_scenarios()})")
     p = Path(path)
+    check_utf8_name(p, "scenario", InputFileError)  # NUL, too long: before p.exists() raises
     if not p.exists() and not p.suffix and _is_bare(str(path)):
         bundled = bundled_scenario_path(str(path), must_exist=False)
         if bundled.is_file():
@@ -1583,6 +1584,15 @@ SCENARIO_KEYS: dict[str, dict[str, str]] = {
         "SaturatingAllocator.weights": "actuators.force_weight / actuators.torque_weight",
     },
 }
+
+
+def _exists(path: Path) -> bool:
+    """``path`` exists; False for a name the system cannot look up (a folder and a name
+    joined beyond PATH_MAX: the lookup's bare OSError had replaced the real error)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
 
 
 def keyed_message(section: str, spec: object, message: str) -> str:
@@ -1708,7 +1718,8 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     def keyed(name: str, msg: str) -> str:  # led by a scenario key already (simulation.duration): kept
         head = msg.split(":", 1)[0]
         key = re.fullmatch(r"([a-z_]+)\.[a-z_]\w*(\[\d+\])?(\.[a-z_]\w*(\[\d+\])?)*", head)
-        if head and (Path(sc.folder or ".") / head).exists():  # "simulation.vehicle: ..." names a file: prefixed
+        if head and _exists(Path(sc.folder or ".") / head) and (Path(sc.folder or ".") / head).is_file():
+            # "simulation.vehicle: ..." names a file: prefixed (a folder of that name does not)
             return f"{name}: {msg}"
         led = key is not None and key[1] in Scenario.model_fields and not re.search(r"\.(toml|csv|nc|json)$", head)
         return msg if msg.startswith(name) or led else f"{name}: {msg}"  # "current.toml: ..." is a file

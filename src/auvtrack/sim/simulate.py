@@ -36,8 +36,8 @@ from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
-from ..trajectories.base import MAX_TIME, Trajectory, call_position_bound, hook_span, hook_times, hook_value
-from ..validation import as_callback, as_float, as_int
+from ..trajectories.base import MAX_TIME, Trajectory, call_hook, call_position_bound, hook_span, hook_times, hook_value
+from ..validation import as_callback, as_float, as_int, is_iterable
 from .layout import StateLayout
 from .recorder import Recorder
 from .result import DeclaredBound, RunInfo, SimulationResult
@@ -276,10 +276,10 @@ def _reference_scan(trajectory, duration: float, times: list[float]) -> tuple[fl
     """:func:`reference_turn` at ``times`` (the reference's peak turn times added), and the
     largest ``|p_n|`` entry [m] of the samples with its time: ``(w, t_w, p, t_p)``."""
     known = isinstance(trajectory, Trajectory)
-    peaks = hook_times(trajectory, trajectory.peak_turn_times()) if known else []
+    peaks = hook_times(trajectory, call_hook(trajectory, "peak_turn_times")) if known else []
     times = times + [t for t in peaks if 0.0 <= t <= duration]
     # a profile at the control rate: samples miss it
-    bound = hook_value(trajectory, "turn_rate_bound", trajectory.turn_rate_bound()) if known else None
+    bound = hook_value(trajectory, "turn_rate_bound", call_hook(trajectory, "turn_rate_bound")) if known else None
     best, when, far, where = 0.0, 0.0, 0.0, 0.0
     with np.errstate(all="ignore"):
         for t in times:
@@ -446,7 +446,7 @@ def check_time_span(fn: str, trajectory: Trajectory, duration: float) -> None:
     """A reference defined only on ``trajectory.time_span()`` (a thrust schedule, a CSV
     track) covers the run's ``[0, duration]``, else a ParameterError before the run (it had
     stopped part-way: "t: expected a time in [0, 0.1] s, got 0.12")."""
-    span = hook_span(trajectory, trajectory.time_span())
+    span = hook_span(trajectory, call_hook(trajectory, "time_span"))
     if span is not None and not (span[0] <= 0.0 and duration <= span[1]):
         raise ParameterError(f"{fn}: duration: {duration!r} s, but the reference ({type(trajectory).__name__}) is "
                              f"defined on [{span[0]!r}, {span[1]!r}] s only; expected a run within it (a shorter "
@@ -505,9 +505,9 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
         raise ArgumentTypeError(f"{fn}: plant: expected a VehicleParams (auvtrack.load_vehicle), got "
                                 f"{describe(plant)}")
     check_controller(fn, controller)
-    if not isinstance(trajectory, Trajectory):
-        raise ArgumentTypeError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory, got "
-                                f"{describe(trajectory)}")
+    if not isinstance(trajectory, Trajectory) or not callable(getattr(trajectory, "sample", None)):
+        raise ArgumentTypeError(f"{fn}: trajectory: expected an auvtrack.trajectories.Trajectory (with a method "
+                                f"sample(t)), got {describe(trajectory)}")
     if initial is not None and not isinstance(initial, VehicleState):
         raise ParameterError(f"initial: expected a VehicleState, got {type(initial).__name__}")
     if actuators is not None:
@@ -515,6 +515,9 @@ def check_components(plant, controller, trajectory, initial=None, actuators=None
             if not hasattr(actuators, attr):
                 raise ArgumentTypeError(f"{fn}: actuators: expected an auvtrack.interfaces.Actuators (missing "
                                         f".{attr}), got {describe(actuators)}")
+            if attr not in ("n_states", "names") and not callable(getattr(actuators, attr)):
+                raise ArgumentTypeError(f"{fn}: actuators: expected an auvtrack.interfaces.Actuators (a method "
+                                        f".{attr}), got .{attr} = {describe(getattr(actuators, attr))}")
 
 
 def check_controller(fn: str, controller) -> None:
@@ -525,6 +528,9 @@ def check_controller(fn: str, controller) -> None:
         if not hasattr(controller, attr):
             raise ArgumentTypeError(f"{fn}: controller: expected an auvtrack.interfaces.Controller (missing "
                                     f".{attr}), got {describe(controller)}")
+        if attr in ("demand", "initial_state", "derivative") and not callable(getattr(controller, attr)):
+            raise ArgumentTypeError(f"{fn}: controller: expected an auvtrack.interfaces.Controller (a method "
+                                    f".{attr}), got .{attr} = {describe(getattr(controller, attr))}")
     if not isinstance(controller.params, VehicleParams):
         raise ArgumentTypeError(f"{fn}: controller: expected a controller with a VehicleParams model (.params), "
                                 f"got {describe(controller.params)}")
@@ -535,7 +541,7 @@ def check_initial(fn: str, initial) -> VehicleState:
     ``(p_n, R_nb, nu_b, omega_b)`` (checked by :meth:`VehicleState.make`); anything else
     (None, a class, a string, a mapping) is an :class:`~auvtrack.errors.ArgumentTypeError`
     naming ``fn``'s ``initial``."""
-    if (isinstance(initial, (str, bytes, type)) or not hasattr(initial, "__len__")
+    if (isinstance(initial, type) or not is_iterable(initial, sized=True)  # a 0-d array has __len__ and no len
             or not hasattr(initial, "__getitem__") or isinstance(initial, Mapping) or len(initial) != 4):
         raise ArgumentTypeError(f"{fn}: initial: expected a VehicleState or (p_n, R_nb, nu_b, omega_b), "
                                 f"got {describe(initial)}")

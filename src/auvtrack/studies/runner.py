@@ -25,6 +25,7 @@ from .sampling import (RunSample, build_scenario, grid_cells, grid_level_indices
                        parameter_variable, sample_run, saddle_scenario, saddle_states)
 from .store import StudyStore, Var
 from .study import INITIAL_PARAMETERS, Study
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["run_study", "run_chunk", "run_saddles", "StudyRun", "SUMMARY_VARIABLES", "STATUS_CODES", "PATH_CODES",
            "kernel_support", "study_layout", "chunk_ranges"]
@@ -404,8 +405,8 @@ def run_chunk(study: Study, start: int, stop: int, engine: str = "auto", threads
     if threads is not None:
         as_int("threads", threads, minimum=1)
     for what, value in (("start", start), ("stop", stop)):
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            raise ConfigError(f"run_chunk: {what}: expected a run index (an integer), got {value!r}")
+        if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, np.integer)):
+            raise ConfigError(f"run_chunk: {what}: expected a run index (an integer), got {describe(value)}")
     if not 0 <= start <= stop <= study.n_runs:
         raise ConfigError(f"run_chunk: expected 0 <= start <= stop <= runs = {study.n_runs}, got start = {start}, "
                           f"stop = {stop}")

@@ -405,12 +405,13 @@ def bundled_study_path(name: str) -> Path:
 
 def load_study(path: str | PathLike) -> Study:
     """Read and validate a study file, or a bundled study by name (``almost_global``)."""
-    from ..io.files import read_text
+    from ..io.files import check_utf8_name, read_text
 
     if not isinstance(path, (str, PathLike)) or str(path) == "":
         raise ConfigError(f"study: expected a file path or a bundled study name, got {describe(path)} "
                           f"(bundled: {bundled_studies()})")
     p = Path(path)
+    check_utf8_name(p, "study", InputFileError)  # NUL, too long: before p.exists() raises
     if not p.exists() and not p.suffix and "/" not in str(path):
         cand = bundled_study_path(str(path))
         if not cand.is_file():

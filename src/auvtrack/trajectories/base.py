@@ -10,6 +10,7 @@ and the twist's time derivative (the pose's second derivative), all exact: the c
 from __future__ import annotations
 
 import functools
+import inspect
 import itertools
 import math
 import numbers
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry.so3 import _has_bool
 from ..validation import as_series, real_array
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["ReferenceSample", "Trajectory", "sample_many", "check_sample_time", "real_values", "check_limit",
            "MAX_TIME", "MAX_RATE", "MAX_COORDINATE", "MIN_SPEED"]
@@ -79,7 +81,7 @@ def check_sample_time(traj: object, t: object) -> object:
     if type(t) is float:  # the loop's case, checked first; the chained comparison also rejects NaN
         if -MAX_TIME <= t <= MAX_TIME:
             return t
-    elif isinstance(t, numbers.Real) and not isinstance(t, (bool, np.bool_)):
+    elif isinstance(t, numbers.Real) and not isinstance(t, NOT_NUMBERS):
         if -MAX_TIME <= t <= MAX_TIME:
             return t
     elif isinstance(t, np.ndarray) and t.ndim == 0 and t.dtype.kind in "iuf":  # np.array(1.0): a number
@@ -139,8 +141,9 @@ class Trajectory(ABC):
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
         fn = cls.__dict__.get("sample")
-        if fn is None or getattr(fn, "__isabstractmethod__", False) or getattr(fn, "_checks_time", False):
-            return
+        if (fn is None or not callable(fn) or getattr(fn, "__isabstractmethod__", False)
+                or getattr(fn, "_checks_time", False)):
+            return  # not callable (sample = 5.0): refused by name where the reference is used
 
         @functools.wraps(fn)
         def sample(self, t, *args, **kwargs):
@@ -186,7 +189,7 @@ class Trajectory(ABC):
 def _real(x) -> float | None:
     """``x`` as a float when it is one real number (not a bool, not an array), else None; an
     integer or fraction beyond the float range is +-inf (10**400 had raised OverflowError)."""
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+    if isinstance(x, NOT_NUMBERS) or not isinstance(x, numbers.Real):
         return None
     try:
         return float(x)
@@ -212,18 +215,48 @@ def check_t_end(owner: object, t_end) -> float | None:
     return x
 
 
+def _binds(fn, args: tuple) -> bool:
+    """``fn`` can be called with ``args`` (True when it has no signature to read)."""
+    try:
+        inspect.signature(fn).bind(*args)
+    except TypeError:
+        return False
+    except ValueError:  # a builtin without a signature: called as documented
+        return True
+    return True
+
+
+def _hook_method(owner: object, hook: str, form: str):
+    """``owner.<hook>``, checked to be callable: a value or a property set in its place had
+    raised a bare "'float' object is not callable" inside a run (fourteenth fuzz run)."""
+    fn = getattr(owner, hook)
+    if not callable(fn):
+        raise ParameterError(f"{type(owner).__name__}.{hook}: expected a method {form}, got {describe(fn)}")
+    return fn
+
+
+def call_hook(owner: object, hook: str, *args):
+    """``owner.<hook>(*args)``, a reference's optional hook (``time_span``,
+    ``peak_turn_times``, ``turn_rate_bound``, ``min_horizontal_speed``), or a ParameterError
+    naming ``<Class>.<hook>`` when the subclass made it something else than such a method:
+    a value, a property, a function of other arguments (``staticmethod(abs)``)."""
+    form = f"{hook}({', '.join('t_end' for _ in args)})"
+    fn = _hook_method(owner, hook, form)
+    if not _binds(fn, args):
+        raise ParameterError(f"{type(owner).__name__}.{hook}: expected a method {form}, got {describe(fn)}, "
+                             f"which takes other arguments")
+    return fn(*args)
+
+
 def call_position_bound(trajectory: "Trajectory", t_end: float):
     """``trajectory.position_bound(t_end)``, or ``position_bound()`` for a subclass written
     without the argument (the first form of the hook)."""
-    import inspect
-
-    fn = trajectory.position_bound
-    try:
-        params = inspect.signature(fn).parameters.values()
-    except (TypeError, ValueError):  # no signature to read: call it as documented
-        return fn(t_end)
-    takes = any(p.kind in (p.VAR_POSITIONAL, p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params)
-    return fn(t_end) if takes else fn()
+    fn = _hook_method(trajectory, "position_bound", "position_bound(t_end=None)")
+    for args in ((t_end,), ()):
+        if _binds(fn, args):
+            return fn(*args)
+    raise ParameterError(f"{type(trajectory).__name__}.position_bound: expected a method position_bound(t_end=None), "
+                         f"got {describe(fn)}, which takes other arguments")
 
 
 def hook_value(owner: object, hook: str, value, *, nonnegative: bool = True) -> float | None:

@@ -36,7 +36,7 @@ from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross, euler_zyx_to_matrix
 from ..validation import as_bool, as_float, as_vector, set_field
 from .base import (MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit, check_sample_time,
-                   hook_value)
+                   call_hook, hook_value)
 
 __all__ = [
     "PositionCurve",
@@ -368,7 +368,7 @@ class CurveTrajectory(Trajectory):
             raise ConfigError(
                 f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"
             )
-        slowest = (hook_value(self.curve, "min_horizontal_speed", self.curve.min_horizontal_speed())
+        slowest = (hook_value(self.curve, "min_horizontal_speed", call_hook(self.curve, "min_horizontal_speed"))
                    if self.yaw is None else None)
         if slowest is not None and not slowest >= MIN_SPEED:  # had been refused only when sampled
             raise ConfigError(

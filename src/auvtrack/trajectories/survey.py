@@ -17,10 +17,11 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ConfigError
+from ..errors import ConfigError, describe
 from ..validation import as_float, as_vector
 from .base import MAX_COORDINATE, check_limit
 from .waypoints import MAX_WAYPOINTS, MIN_LEG, WaypointMission
+from ..conventions import NOT_NUMBERS
 
 __all__ = ["lawnmower_waypoints", "survey"]
 
@@ -65,8 +66,8 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
     depth = as_float("depth", depth)
     psi = as_float("orientation", orientation)
     check_limit("orientation", psi, MAX_COORDINATE, "rad")  # an angle, as a Sinusoid's offset
-    if isinstance(side, (bool, np.bool_)) or not isinstance(side, (int, np.integer)) or side not in (1, -1):
-        raise ConfigError(f"side: expected 1 (starboard) or -1 (port), got {side!r}")
+    if isinstance(side, NOT_NUMBERS) or not isinstance(side, (int, np.integer)) or side not in (1, -1):
+        raise ConfigError(f"side: expected 1 (starboard) or -1 (port), got {describe(side)}")
     along = np.array([math.cos(psi), math.sin(psi)])
     across = side * np.array([-math.sin(psi), math.cos(psi)])  # along rotated by +90 deg (NED: to starboard)
     for name, value in (("length", length), ("width", width), ("origin", float(np.abs(o).max())),

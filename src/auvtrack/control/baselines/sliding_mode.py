@@ -60,7 +60,8 @@ _SWITCHING = {"sat": lambda y: np.clip(y, -1.0, 1.0), "tanh": np.tanh}
 
 def _positive3(name: str, value) -> NDArray:
     try:  # one number for all three axes; "1", True and 1+0j are not numbers (real_array)
-        value = np.broadcast_to(real_array(value), (3,)) if np.ndim(value) == 0 else value
+        a = real_array(value)  # before any np.ndim: a list nested deeper than 64 raised ValueError there
+        value = np.broadcast_to(a, (3,)) if a.ndim == 0 else value
     except TypeError:
         pass  # as_vector names the field
     arr = as_vector(name, value)
