@@ -298,10 +298,10 @@ PROBES = [
      r"SummaryAccumulator.add: piece"),
     # -- io ---------------------------------------------------------------------------
     ("read_result(None)", lambda: read_result(None), ResultFileError,
-     r"results file: expected a file name \(a non-empty str or path\), got None"),
-    ("read_result(b'bytes')", lambda: read_result(b"bytes"), ResultFileError, r"results file: expected a file name"),
-    ("read_result('')", lambda: read_result(""), ResultFileError, r"results file: expected a file name"),
-    ("read_result(1)", lambda: read_result(1), ResultFileError, r"results file: expected a file name"),
+     r"results file: expected a file path \(a str or os.PathLike\), got None"),
+    ("read_result(b'bytes')", lambda: read_result(b"bytes"), ResultFileError, r"results file: expected a file path"),
+    ("read_result('')", lambda: read_result(""), ResultFileError, r"results file: expected a file path"),
+    ("read_result(1)", lambda: read_result(1), ResultFileError, r"results file: expected a file path"),
     ("read_result variables='p_n'", lambda: read_result("x.nc", variables="p_n"), ResultFileError,
      r"variables: expected a list of result variable names, got 'p_n'"),
     ("read_result variables=[1]", lambda: read_result(__file__, variables=[1]), ResultFileError,
@@ -313,7 +313,7 @@ PROBES = [
     ("read_result max_points='5'", lambda: read_result("x.nc", max_points="5"), ConfigError, r"max_points"),
     ("save_result(None, path)", lambda: save_result(None, "/tmp/auvtrack-probe-never-written.nc"), ResultFileError,
      r"result: expected a SimulationResult, got None"),
-    ("save_result(res, None)", lambda: save_result(RES, None), ResultFileError, r"results file: expected a file name"),
+    ("save_result(res, None)", lambda: save_result(RES, None), ResultFileError, r"results file: expected a file path"),
 ]
 
 

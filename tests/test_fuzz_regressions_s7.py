@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import auvtrack as A
-from auvtrack.cli import EXIT_CONFIG, main
+from auvtrack.cli import EXIT_CONFIG, EXIT_IO, main
 from auvtrack.errors import AuvtrackError, ConfigError, DimensionError, ParameterError, ResultFileError
 from auvtrack.sim.scenario import build_run, parse_scenario
 
@@ -405,14 +405,22 @@ def test_the_provisional_handler_copes_with_a_half_imported_atomic_module(monkey
     (lambda t: t + '[actuators]\nallocation = "pseudo_inverse"\ntorque_weight = 2.0\n', "actuators.torque_weight"),
     (lambda t: t.replace('[trajectory]\ntype = "station_keeping"\nposition = [0.0, 0.0, 2.0]',
                          '[trajectory]\ntype = "csv"\nfile = ""'), "trajectory.file: expected a file name, got ''"),
-    (lambda t: t.replace('[scenario]', '[vehicle]\nname = "' + "x" * 100_000 + '"\n[scenario]'),
-     "vehicle.name 'xxx"),
 ])
 def test_second_scenario_run_findings(tmp_path, capsys, edit, message):
     (tmp_path / "s.toml").write_text(edit(BASE))
     assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_CONFIG
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and "(got {" not in err, err
+    assert not list(tmp_path.glob("*.nc"))
+
+
+def test_a_100_kb_vehicle_name_is_a_file_error(tmp_path, capsys):
+    """A name no system can look up: exit 4 since session 11 (a file error found while the
+    run is built keeps its code; it had been 2, and trajectory.file's had been 4)."""
+    (tmp_path / "s.toml").write_text(BASE.replace('[scenario]', '[vehicle]\nname = "' + "x" * 100_000 + '"\n[scenario]'))
+    assert main(["run", str(tmp_path / "s.toml"), "-q", "--no-figure", "-o", str(tmp_path)]) == EXIT_IO
+    err = capsys.readouterr().err
+    assert "vehicle.name 'xxx" in err and "at most 255 bytes" in err and "Traceback" not in err, err
     assert not list(tmp_path.glob("*.nc"))
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import NamedTuple, Sequence
 
 from . import __version__
-from .errors import AuvtrackError, ConfigError, InputFileError, NotCompiledError, ResultFileError
+from .errors import AuvtrackError, ConfigError, InputFileError, NotCompiledError, ResultFileError, describe
 
 EXIT_OK, EXIT_INTERNAL, EXIT_CONFIG, EXIT_DIVERGED, EXIT_IO = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -42,11 +42,11 @@ def _output_folder(out: Path, option: str) -> Path:
 
     check_utf8_name(out, option, ResultFileError)  # NUL, beyond PATH_MAX: before exists() raises
     if not out.exists():
-        raise ResultFileError(f"{option}: folder {str(out)!r} does not exist")
+        raise ResultFileError(f"{option}: folder {describe(str(out))} does not exist")
     if not out.is_dir():
-        raise ResultFileError(f"{option}: {str(out)!r} is not a folder")
+        raise ResultFileError(f"{option}: {describe(str(out))} is not a folder")
     if not os.access(out, os.W_OK):
-        raise ResultFileError(f"{option}: folder {str(out)!r} is not writable")
+        raise ResultFileError(f"{option}: folder {describe(str(out))} is not writable")
     return out
 
 
@@ -63,7 +63,7 @@ def _input_arg(text: str) -> str:
     if text == "":
         raise argparse.ArgumentTypeError("expected a file, got ''")
     if text.endswith(("/", os.sep)):
-        raise argparse.ArgumentTypeError(f"{text!r}: a trailing slash names a folder; expected a file")
+        raise argparse.ArgumentTypeError(f"{describe(text)}: a trailing slash names a folder; expected a file")
     return text
 
 
@@ -71,7 +71,7 @@ def _output_file_arg(text: str) -> Path:
     """An output *file* option (``--results``, ``--figure``, plot's ``-o``): not empty, no
     trailing slash (``r.nc/`` names a folder, yet ``Path`` drops the slash)."""
     if text.endswith(("/", os.sep)) and text.strip("/" + os.sep):
-        raise argparse.ArgumentTypeError(f"{text!r}: a trailing slash names a folder; expected a file name")
+        raise argparse.ArgumentTypeError(f"{describe(text)}: a trailing slash names a folder; expected a file name")
     return _path_arg(text)
 
 
@@ -146,7 +146,7 @@ def _cmd_run(args) -> int:
     from .sim.scenario import DEFAULT_SCENARIO, load_scenario
 
     if args.no_figure and args.figure is not None:  # one of them would be ignored
-        raise ConfigError(f"--figure {str(args.figure)!r} and --no-figure: expected one of the two")
+        raise ConfigError(f"--figure {describe(str(args.figure))} and --no-figure: expected one of the two")
     sc = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO)
     out = _output_folder(args.output_dir, "--output-dir")
     name = sc.scenario.name
@@ -327,7 +327,7 @@ def _cmd_plot(args) -> int:
     check_input_file(args.result, "results file")
     fig_path = args.output or args.result.with_suffix(".png")
     if _same_path(fig_path, args.result):
-        raise ConfigError(f"figure {str(fig_path)!r}: is the results file being read; give another path with -o")
+        raise ConfigError(f"figure {describe(str(fig_path))}: is the results file being read; give another path with -o")
     _check_outputs(None, fig_path)
     for path in _draw_file(args.result, fig_path, None):
         print(f"figure     {path}")
@@ -362,7 +362,7 @@ class _quiet_numerics:
 def _same_path(a: Path, b: Path) -> bool:
     try:
         return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
-    except OSError:
+    except (OSError, RuntimeError):  # Python 3.11's resolve() raises RuntimeError on a symlink loop
         return False
 
 
@@ -438,7 +438,7 @@ def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[P
         check_output_path(figure, "figure", figure_formats(figure.suffix))
         check_output_path(_disturbance_path(figure), "disturbance figure", figure_formats(figure.suffix))
         if results is not None and (_same_path(figure, results) or _same_path(_disturbance_path(figure), results)):
-            raise ConfigError(f"figure {str(figure)!r}: is the same file as the results file {str(results)!r}; "
+            raise ConfigError(f"figure {describe(str(figure))}: is the same file as the results file {describe(str(results))}; "
                               f"give a different --figure or [output].figure")
     for what, path in others:  # further outputs of a command (compare's table)
         check_output_path(path, what)
@@ -447,11 +447,11 @@ def _check_outputs(results: Path | None, figure: Path | None, inputs: Sequence[P
     for what, out in outputs:
         for src in inputs:
             if out is not None and _same_path(out, src):
-                raise ConfigError(f"{what} {str(out)!r}: is a file this run reads ({str(src)!r}); writing it would "
+                raise ConfigError(f"{what} {describe(str(out))}: is a file this run reads ({describe(str(src))}); writing it would "
                                   "destroy it: give another name")
     suffix = results.suffix.lower().lstrip(".") if results is not None else "nc"
     if suffix not in RESULTS_FORMATS:  # netCDF-4 under a .txt name ("--results r.txt") had been written silently
-        raise ConfigError(f"results file {str(results)!r}: expected a file name ending in one of "
+        raise ConfigError(f"results file {describe(str(results))}: expected a file name ending in one of "
                           f"{', '.join('.' + k for k in RESULTS_FORMATS)} (the file is netCDF-4), got "
                           + (f"'.{suffix}'" if suffix else "no suffix"))
 
@@ -689,8 +689,6 @@ def _main(argv: Sequence[str] | None) -> int:
             _err(_as_options(str(exc)))
             return EXIT_CONFIG
         if isinstance(exc, OSError):
-            from .errors import describe
-
             _err(f"file error: {describe(str(exc), 300)}")  # an OS message can hold a 100 KB name
             return EXIT_IO
         if isinstance(exc, (KeyboardInterrupt, Terminated)):  # raised without a signal (tests, callers)
@@ -838,7 +836,7 @@ def _cmd_plot_views(args) -> int:
     fig_path = args.output or args.result.with_name(f"{args.result.stem}{tag}.png")
     for p in inputs:
         if _same_path(fig_path, p):
-            raise ConfigError(f"figure {str(fig_path)!r}: is a results file being read; give another path with -o")
+            raise ConfigError(f"figure {describe(str(fig_path))}: is a results file being read; give another path with -o")
     check_output_path(fig_path, "figure", figure_formats())
     from .plotting import save_figure
     from .plotting.figures import MAX_POINTS
@@ -885,9 +883,9 @@ def _cmd_animate(args) -> int:
     check_input_file(args.result, "results file")
     out = args.output or args.result.with_suffix(default_animation_suffix())
     if _same_path(out, args.result):
-        raise ConfigError(f"animation {str(out)!r}: is the results file being read; give another path with -o")
+        raise ConfigError(f"animation {describe(str(out))}: is the results file being read; give another path with -o")
     if out.suffix.lower() == ".mp4" and "mp4" not in animation_formats():
-        raise ConfigError(f"animation {str(out)!r}: MP4 needs ffmpeg, which was not found on the PATH; "
+        raise ConfigError(f"animation {describe(str(out))}: MP4 needs ffmpeg, which was not found on the PATH; "
                           f"install ffmpeg or give a .gif path with -o")
     check_output_path(out, "animation", {"gif": "GIF", "mp4": "MP4"})
     from .plotting.views import VIEW_VARIABLES

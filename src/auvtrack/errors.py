@@ -80,6 +80,15 @@ class ArgumentTypeError(ConfigError, TypeError):
     as Python callers expect."""
 
 
+def int_digits(value: int) -> int:
+    """The number of decimal digits of the integer ``value``: exact up to Python's limit on
+    int-to-str conversion (4300 digits), within one beyond it (``len(str(10**5000))`` raises)."""
+    n = abs(int(value))
+    if n.bit_length() <= 14_000:  # 14000 bits < 4300 digits
+        return len(str(n))
+    return int(n.bit_length() * 0.30102999566398120) + 1
+
+
 def describe(value: object, limit: int = 120) -> str:
     """Short printable form of a value for error messages; never raises.
 
@@ -97,8 +106,7 @@ def describe(value: object, limit: int = 120) -> str:
         text = f"<{type(value).__name__} nested too deep to print>"
     except ValueError:
         if isinstance(value, numbers.Integral):  # past sys.get_int_max_str_digits()
-            digits = int(int(value).bit_length() * 0.30103) + 1
-            text = f"<{'-' if value < 0 else ''}integer of about {digits} digits>"
+            text = f"<{'-' if value < 0 else ''}integer of about {int_digits(value)} digits>"
         elif isinstance(value, (list, tuple)):  # [10**5000, 0, 0]: item by item
             items = ", ".join(describe(x, limit) for x in value)
             text = f"[{items}]" if isinstance(value, list) else f"({items})"

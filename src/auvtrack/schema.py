@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["Variable", "RESULT_VARIABLES", "RUN_VARIABLES", "DIM_SIZES", "sample_shape"]
+__all__ = ["Variable", "RESULT_VARIABLES", "RUN_VARIABLES", "DIM_SIZES", "MAX_SAMPLES", "sample_shape"]
 
 
 class Variable(NamedTuple):
@@ -29,6 +29,10 @@ V3, M33, TH = ("axis",), ("row", "col"), ("thruster",)
 
 #: fixed sizes of the named dimensions (``thruster`` is the vehicle's thruster count)
 DIM_SIZES = {"axis": 3, "row": 3, "col": 3}
+
+#: most time samples one run records, and so one results file holds (``simulate`` refuses a
+#: run that would record more; a reader refuses a file that declares more)
+MAX_SAMPLES = 5_000_000
 
 RESULT_VARIABLES: dict[str, Variable] = {
     "p_n": Variable("m", "NED", "vehicle position (paper: b)", V3),

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from .errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
-from .geometry.so3 import _has_bool
+from .geometry.so3 import _has_bool, _is_text
 from .conventions import NOT_NUMBERS
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
@@ -44,7 +44,7 @@ def real_array(value: Any) -> NDArray[np.float64]:
     ``"1"``, ``True`` and ``1+0j`` into floats (silently dropping an imaginary part).
     Raises TypeError (which the callers turn into their ConfigError naming the field)
     for strings, bytes, booleans, complex numbers, objects and ragged nesting."""
-    if isinstance(value, (str, bytes, bool, np.bool_)):
+    if isinstance(value, (bool, np.bool_)) or _is_text(value):
         raise TypeError(f"not a number: {type(value).__name__}")
     if isinstance(value, np.ma.MaskedArray) and np.ma.getmaskarray(value).any():  # asarray uses hidden values
         raise TypeError("a masked array with masked entries")
@@ -66,7 +66,7 @@ def real_array(value: Any) -> NDArray[np.float64]:
 def _bad_option(fn: str, name: str, option: str, value: Any, what: str):
     """The ArgumentTypeError of a helper called with a malformed option (a programming
     error of the caller, not a bad value of ``name``)."""
-    raise ArgumentTypeError(f"validation.{fn}({name!r}): {option}: expected {what}, got {describe(value)}")
+    raise ArgumentTypeError(f"validation.{fn}({describe(name)}): {option}: expected {what}, got {describe(value)}")
 
 
 def _flag(fn: str, name: str, option: str, value: Any) -> bool:
@@ -151,7 +151,7 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
         what = "a finite number"
     try:
         # "1.0" and True are not numbers here; float(np.complex128(1+5j)) drops the 5j with a warning
-        if isinstance(value, (*NOT_NUMBERS, str, bytes, complex, np.complexfloating)):
+        if isinstance(value, (*NOT_NUMBERS, complex, np.complexfloating)) or _is_text(value):
             raise TypeError
         if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf":  # a 0-d object array
             raise TypeError
@@ -233,10 +233,16 @@ def check_time(name: str, t: float, t_min: float, t_max: float) -> float:
     raise ConfigError(f"{name}: expected a time in [{lo}, {hi}] s, got {describe(t)}")
 
 
+#: seeds lie below 2**128, the size of ``numpy.random.SeedSequence().entropy`` (a seed of 5001
+#: digits had been taken, and the repr of the object holding it then raised ValueError)
+SEED_LIMIT = 2**128
+
+
 def as_seed(name: str, value: Any) -> int:
-    """A non-negative integer seed for ``numpy.random.SeedSequence``."""
-    if isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ConfigError(f"{name}: expected a non-negative integer, got {describe(value)}")
+    """A non-negative integer seed below :data:`SEED_LIMIT` for ``numpy.random.SeedSequence``."""
+    if (isinstance(value, NOT_NUMBERS) or not isinstance(value, (int, np.integer)) or value < 0
+            or value >= SEED_LIMIT):
+        raise ConfigError(f"{name}: expected a non-negative integer below 2**128, got {describe(value)}")
     return int(value)
 
 
@@ -294,7 +300,7 @@ def as_series(name: str, value: Any, *, min_length: int = 1, increasing: bool = 
         raise ParameterError(f"{name}: expected {what}, got non-finite values")
     if increasing and a.size > 1 and not np.all(np.diff(a) > 0):
         k = int(np.argmax(~(np.diff(a) > 0)))
-        raise ParameterError(f"{name}: expected {what}, got {float(a[k])!r} then {float(a[k + 1])!r} at index {k + 1}")
+        raise ParameterError(f"{name}: expected {what}, got {describe(float(a[k]))} then {describe(float(a[k + 1]))} at index {k + 1}")
     return readonly(a)
 
 

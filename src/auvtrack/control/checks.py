@@ -62,7 +62,8 @@ def time(owner: str, t: Any) -> float:
         return t
     if isinstance(t, NOT_NUMBERS) or not isinstance(t, numbers.Real):
         raise ArgumentTypeError(f"{owner}: t: expected a time in s (a real number), got {describe(t)}")
-    if not -MAX_TIME <= t <= MAX_TIME:
+    # compared as a float: np.float16 casts MAX_TIME to its own inf, so float16 inf had passed
+    if not -MAX_TIME <= (float(t) if isinstance(t, np.floating) else t) <= MAX_TIME:
         raise ParameterError(f"{owner}: t: expected a finite time in s with |t| <= {MAX_TIME:g}, got {describe(t)}")
     return float(t)
 

@@ -280,8 +280,8 @@ class SaturatedPotential:
         scale = force / math.sqrt(lam)
         lo, hi = SCALE_RANGE
         if not lo <= scale <= hi:
-            raise GainError(f"SaturatedPotential.for_force_bound.force: {force!r} N with lambda_max(N) = {lam:.3g} N/m "
-                            f"gives the scale force/sqrt(lambda_max) = {scale!r}; expected a force for which it is "
+            raise GainError(f"SaturatedPotential.for_force_bound.force: {describe(force)} N with lambda_max(N) = {lam:.3g} N/m "
+                            f"gives the scale force/sqrt(lambda_max) = {describe(scale)}; expected a force for which it is "
                             f"in [{lo:g}, {hi:g}] sqrt(N m) (SCALE_RANGE)")
         return cls(scale)
 

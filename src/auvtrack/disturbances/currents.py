@@ -212,10 +212,10 @@ class GaussMarkovChannel:
             key = "min" if self.min > self.max or (self.min > self.mean and self.mean <= self.max) else "mean"
             raise ParameterError(
                 f"GaussMarkovChannel.{key}: expected min <= mean <= max, got "
-                f"min={self.min!r}, mean={self.mean!r}, max={self.max!r}"
+                f"min={describe(self.min)}, mean={describe(self.mean)}, max={describe(self.max)}"
             )
         if 0.0 < self.sigma < MIN_RANGE:  # 5e-324 had run "completed" with a channel that never moved
-            raise ParameterError(f"GaussMarkovChannel.sigma: {self.sigma!r} moves the channel by less than "
+            raise ParameterError(f"GaussMarkovChannel.sigma: {describe(self.sigma)} moves the channel by less than "
                                  f"{MIN_RANGE:g} per sqrt(s); expected 0 (a constant channel) or at least {MIN_RANGE:g}")
         width = self.max - self.min  # the clip holds x within it: sigma and mu had been ignored at 0 or 1e-15
         if self.sigma > 0.0 and not (width > MIN_RANGE and
@@ -224,7 +224,7 @@ class GaussMarkovChannel:
                     f"is only {width:.3g} above min = {self.min!r}, which holds the channel within that of "
                     f"{self.mean!r}")
             raise ParameterError(
-                f"GaussMarkovChannel.max: {self.max!r} {near}, so sigma = {self.sigma!r} and mu = {self.mu!r} are "
+                f"GaussMarkovChannel.max: {describe(self.max)} {near}, so sigma = {describe(self.sigma)} and mu = {describe(self.mu)} are "
                 f"never used; expected max - min above {MIN_RANGE:g} and {MIN_RANGE_OF_VALUE:g} of the limits (or "
                 f"sigma = 0 for a constant channel)"
             )
@@ -415,7 +415,7 @@ class GaussMarkovCurrent:
                 raise ConfigError(f"current.{name}: expected a GaussMarkovChannel, got {describe(ch)}")
         if self.speed.min < 0.0:
             raise ParameterError(
-                f"current.speed.min: expected a non-negative speed [m/s], got {self.speed.min!r}"
+                f"current.speed.min: expected a non-negative speed [m/s], got {describe(self.speed.min)}"
             )
         set_(self, "duration", as_float("current.duration", self.duration, positive=True))
         set_(self, "step", as_float("current.step", self.step, positive=True))
@@ -455,7 +455,7 @@ class GaussMarkovCurrent:
         if not (-1e-12 <= t <= self._t_end):  # type: ignore[attr-defined]
             raise ConfigError(
                 f"current.duration: the Gauss-Markov path covers t in [0, {_g(float(self.times[-1]))}] s "
-                f"(duration {_g(self.duration)} s); got t = {t!r} s. Increase current.duration."
+                f"(duration {_g(self.duration)} s); got t = {describe(t)} s. Increase current.duration."
             )
         k = min(max(int(t / self.step), 0), self._n - 1)  # type: ignore[attr-defined]
         return k, t - k * self.step
@@ -671,14 +671,14 @@ class DepthProfileCurrent:
             except csv.Error as exc:  # e.g. a cell longer than the csv module's field limit
                 raise ConfigError(f"{origin}: line {lineno}: not a CSV row ({exc})") from None
             if len(cells) != len(header):
-                raise ConfigError(f"{origin}: line {lineno}: expected {len(header)} values, got {len(cells)}: {text!r}")
+                raise ConfigError(f"{origin}: line {lineno}: expected {len(header)} values, got {len(cells)}: {describe(text)}")
             try:
                 vals = [csv_number(cells[i]) for i in idx]
             except ValueError:
-                raise ConfigError(f"{origin}: line {lineno}: expected numbers, got {text!r}") from None
+                raise ConfigError(f"{origin}: line {lineno}: expected numbers, got {describe(text)}") from None
             if not all(math.isfinite(v) and abs(v) < 1e150 for v in vals):  # (their squares must stay finite)
                 raise ParameterError(f"{origin}: line {lineno}: expected finite numbers of physical size, got "
-                                     f"{text!r}")
+                                     f"{describe(text)}")
             rows.append(vals)
         if len(rows) < 2:
             raise ConfigError(f"{origin}: expected at least 2 data rows (depths), got {len(rows)}")

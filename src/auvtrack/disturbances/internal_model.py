@@ -164,7 +164,7 @@ class ConingChannel:
 
         t1 = as_float(f"{self.name}.peak_ratio: t1", t1)
         if not 0.0 <= t1 <= MAX_TIME:  # as every time a disturbance is evaluated at
-            raise ParameterError(f"{self.name}.peak_ratio: t1: expected a time in [0, {MAX_TIME:g}] s, got {t1!r}")
+            raise ParameterError(f"{self.name}.peak_ratio: t1: expected a time in [0, {MAX_TIME:g}] s, got {describe(t1)}")
         e0 = None if transient is None else as_vector(f"{self.name}.peak_ratio: transient", transient)
         omega = math.hypot(*map(float, self.zeta))
         # x(t) = d U(theta) + E(theta) B with d = e^{-eps t}, theta = |zeta| t (see _parts): after
@@ -356,7 +356,7 @@ class InternalModelDisturbance:
         f_max = RATE_RANGE[1] / (2.0 * math.pi)  # 2 pi f within the rates' range
         if not abs(self.b_frequency) <= f_max:  # 1e308 Hz: sin(inf t) is NaN
             raise ParameterError(f"disturbance.b_frequency: expected |b_frequency| <= {f_max:.4g} Hz (2 pi f within "
-                                 f"{RATE_RANGE[1]:g} 1/s, the rates' range), got {self.b_frequency!r}")
+                                 f"{RATE_RANGE[1]:g} 1/s, the rates' range), got {describe(self.b_frequency)}")
         # at t = 0: b = 0 and Xi = Xi0, so |P^1/2 phi(0)| = |scale (I + hat(Xi0)) eta_bar(0) + e0| (16), (21); a
         # model whose own signal is that large (a huge Xi0) is the model's: the scenario's check of (15) names it
         for ch, key in ((self.model.force, "transient_force"), (self.model.torque, "transient_torque")):
@@ -369,7 +369,7 @@ class InternalModelDisturbance:
                 value = repr(self.scale) if name == "scale" else describe(getattr(self, key).tolist())
                 raise ParameterError(
                     f"disturbance.{name}: {value} makes the {ch.name} signal start at sqrt(phi' P phi) = "
-                    f"{total:.4g} (scale = {self.scale!r} times the model's {model:.4g}, plus {key}); expected "
+                    f"{total:.4g} (scale = {describe(self.scale)} times the model's {model:.4g}, plus {key}); expected "
                     f"at most {MAX_START_RATIO:g} times the bound (15)")
 
     @classmethod
@@ -378,7 +378,7 @@ class InternalModelDisturbance:
         ``sqrt(phi' P phi)`` is ``1 + margin``: outside the declared bound (15) by ``margin``."""
         margin = as_float("disturbance.margin", margin, nonnegative=True)
         if margin > MAX_MARGIN:
-            raise ParameterError(f"disturbance.margin: expected at most 1e6 (1 + margin times the bound), got {margin!r}")
+            raise ParameterError(f"disturbance.margin: expected at most 1e6 (1 + margin times the bound), got {describe(margin)}")
         base = cls(model, **kw)
         r0 = base._peak_ratio_at(0.0)
         if r0 <= 0:

@@ -62,7 +62,7 @@ def _in_range(name: str, value: float, bounds: tuple[float, float], unit: str) -
     """``value`` when in ``[bounds[0], bounds[1]]``; ParameterError naming ``name`` otherwise."""
     lo, hi = bounds
     if not lo <= value <= hi:
-        raise ParameterError(f"{name}: expected {lo:g} to {hi:g} {unit}, got {value!r}")
+        raise ParameterError(f"{name}: expected {lo:g} to {hi:g} {unit}, got {describe(value)}")
     return value
 
 
@@ -391,7 +391,7 @@ class TetherDrag:
         if not (math.isfinite(f_max) and f_max > 0.0):
             raise ParameterError(
                 f"disturbance.max_speed: expected a speed whose declared force bound 0.5 rho C_d d L "
-                f"max_speed^2 is a positive finite number, got max_speed={self.max_speed!r} with "
+                f"max_speed^2 is a positive finite number, got max_speed={describe(self.max_speed)} with "
                 f"0.5 rho C_d d L = {k:.4g} kg/m"
             )
         if not math.isfinite(_norm3(self.attachment_b) * f_max):

@@ -69,7 +69,7 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
         return x
     if type(x) is float:
         return np.array(x)
-    if isinstance(x, (str, bytes, bool, np.bool_)) or x is None or _has_bool(x):
+    if isinstance(x, (bool, np.bool_)) or _is_text(x) or x is None or _has_bool(x):
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
     if isinstance(x, np.ma.MaskedArray) and np.ma.getmaskarray(x).any():  # asarray uses the hidden values
         raise ConfigError(f"{name}: expected {what} (real numbers), got a masked array with masked entries")
@@ -80,6 +80,12 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
     if a.dtype.kind not in "iuf":
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
     return np.asarray(a, dtype=float)
+
+
+def _is_text(x: object) -> bool:
+    """A str, bytes, bytearray or memoryview of bytes: text, never numbers (numpy reads
+    ``bytearray(b"abc")`` as 97, 98, 99; fifteenth fuzz run)."""
+    return isinstance(x, (str, bytes, bytearray)) or (isinstance(x, memoryview) and x.format in ("B", "b", "c"))
 
 
 def _has_bool(x: object) -> bool:
@@ -123,6 +129,9 @@ def _as_mat(R: ArrayLike, name: str = "matrix", *, finite: bool = False) -> NDAr
     return _finite(R, name, "shape (..., 3, 3)") if finite else R
 
 
+_F64 = np.dtype(np.float64)
+
+
 def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """Cross product of 3-vectors, ``a x b``; broadcasts over leading axes.
 
@@ -130,14 +139,18 @@ def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]
     plant and controller evaluated four times per integration step. Anything but float
     arrays (lists, strings) takes the checked path (ConfigError for non-real input).
     """
-    try:
-        return _cross(a, b)
-    except (AttributeError, TypeError, ValueError):  # not float 3-vectors: check, convert and retry
-        a, b = _as_vec(a, "cross: a"), _as_vec(b, "cross: b")
+    # only float ndarrays themselves: an np.matrix (a subclass) through np.stack had given a wrong
+    # result and corrupted the heap (fifteenth fuzz run)
+    if type(a) is np.ndarray and type(b) is np.ndarray and a.dtype == _F64 and b.dtype == _F64:
         try:
             return _cross(a, b)
-        except ValueError:
-            raise DimensionError(f"cross: a and b: shapes {a.shape} and {b.shape} do not broadcast") from None
+        except ValueError:  # not 3-vectors: the checked path names them
+            pass
+    a, b = _as_vec(a, "cross: a"), _as_vec(b, "cross: b")  # check, convert and retry
+    try:
+        return _cross(a, b)
+    except ValueError:
+        raise DimensionError(f"cross: a and b: shapes {a.shape} and {b.shape} do not broadcast") from None
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:

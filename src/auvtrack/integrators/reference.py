@@ -58,20 +58,20 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
     check_field(fn, field)
     t0, t1 = check_real(fn, "t0", t0), check_real(fn, "t1", t1)
     if not (t1 > t0 and np.isfinite(t1 - t0)):
-        raise ParameterError(f"{fn}: t1: expected a time after t0 = {t0!r} s (a finite span), got {describe(t1)}")
+        raise ParameterError(f"{fn}: t1: expected a time after t0 = {describe(t0)} s (a finite span), got {describe(t1)}")
     from ..trajectories.base import MAX_TIME
 
     if not (abs(t0) <= MAX_TIME and abs(t1) <= MAX_TIME):  # t1 = 1e308 had run until the evaluation cap
         raise ParameterError(f"{fn}: t0, t1: expected times with |t| <= {MAX_TIME:g} s (as every reference), got "
-                             f"{t0!r}, {t1!r}")
+                             f"{describe(t0)}, {describe(t1)}")
     R0 = check_rotation(fn, "R0", R0)
     z0 = check_state_vector(fn, "z0", z0)
     rtol = check_real(fn, "rtol", rtol, positive=True)
     if not RTOL_MIN <= rtol < 1.0:
-        raise ParameterError(f"{fn}: rtol: expected a relative tolerance in [{RTOL_MIN:.3g}, 1), got {rtol!r}")
+        raise ParameterError(f"{fn}: rtol: expected a relative tolerance in [{RTOL_MIN:.3g}, 1), got {describe(rtol)}")
     atol = check_real(fn, "atol", atol, positive=True)
     if atol < ATOL_MIN:
-        raise ParameterError(f"{fn}: atol: expected an absolute tolerance >= {ATOL_MIN:g}, got {atol!r}")
+        raise ParameterError(f"{fn}: atol: expected an absolute tolerance >= {ATOL_MIN:g}, got {describe(atol)}")
     if not isinstance(method, str):
         raise ArgumentTypeError(f"{fn}: method: expected one of {', '.join(METHODS)}, got {describe(method)}")
     if method not in METHODS:
@@ -79,8 +79,8 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
     if t_eval is not None:
         t_eval = as_series(f"{fn}: t_eval", t_eval, increasing=True)
         if t_eval[0] < t0 or t_eval[-1] > t1:
-            raise ParameterError(f"{fn}: t_eval: expected times within [t0, t1] = [{t0!r}, {t1!r}] s, got "
-                                 f"{float(t_eval[0])!r} to {float(t_eval[-1])!r}")
+            raise ParameterError(f"{fn}: t_eval: expected times within [t0, t1] = [{describe(t0)}, {describe(t1)}] s, got "
+                                 f"{describe(float(t_eval[0]))} to {describe(float(t_eval[-1]))}")
     max_evaluations = check_steps(fn, max_evaluations, name="max_evaluations", maximum=10**9)
 
     from scipy.integrate import solve_ivp  # lazily: scipy.integrate costs ~0.5 s to import

@@ -213,12 +213,14 @@ class AtomicFile:
         sweep_stale_temp_files(self.path)
         self._mode = _new_file_mode(self.path)
         self.tmp: Path | None = None
-        with deferred_signals() as pending:  # a signal here must not leave the new file behind
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=folder)
-            os.close(fd)
-            self.tmp = Path(tmp)
-            if pending.signum is not None:
-                self.discard()
+        try:
+            with deferred_signals():  # a signal here must not leave the new file behind
+                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=folder)
+                os.close(fd)
+                self.tmp = Path(tmp)
+        except BaseException:  # the held signal, raised as the block ends: no caller holds the file yet
+            self.discard()  # (a check of the signal inside the block had missed one that came after it)
+            raise
 
     def commit(self, finish: Callable[[], None] | None = None) -> Path:
         """Call ``finish()`` (e.g. close the file being written), then rename the temporary

@@ -14,6 +14,7 @@ figure) the suffix names a format matplotlib can write. See ``docs/failures.md``
 from __future__ import annotations
 
 import os
+import re
 import stat
 import sys
 import tempfile
@@ -212,7 +213,7 @@ def csv_number(cell: str) -> float:
     """A CSV cell as a float, in CSV's number syntax: Python's ``1_000`` is refused
     (ValueError, as for any other text that is not a number)."""
     if "_" in cell:
-        raise ValueError(f"not a number: {cell!r}")
+        raise ValueError(f"not a number: {describe(cell)}")
     return float(cell)
 
 
@@ -222,9 +223,34 @@ def parse_toml(text: str, origin: str) -> dict:
     too deeply for the parser."""
     import tomllib
 
+    _check_dotted_keys(text, origin)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{origin}: not valid TOML: {exc}") from None
     except RecursionError:
         raise ConfigError(f"{origin}: not valid TOML: arrays or tables nested too deeply") from None
+    except ValueError:  # not TOMLDecodeError (caught above): an integer past Python's int-to-str limit
+        raise ConfigError(f"{origin}: an integer literal of more than 4300 digits; expected numbers within the "
+                          f"float range") from None
+
+
+#: most parts of one dotted key (``a.b.c = 1`` has 3): tomllib's time grows with the square of
+#: the count (40,000 parts took 85 s); auvtrack's files nest a few levels
+MAX_KEY_PARTS = 64
+
+#: a key (before ``=``) or a table header (up to a ``]`` or ``,``: an array's row is none), at
+#: the start of a line
+_KEY_LINE = re.compile(r"^[ \t]*(\[\[?[ \t]*[A-Za-z0-9_\-\"'][^\],\n]*|[A-Za-z0-9_\-\"'][^=\n]*=)", re.M)
+
+
+def _check_dotted_keys(text: str, origin: str) -> None:
+    """ConfigError naming the line of a key or table header of more than
+    :data:`MAX_KEY_PARTS` dotted parts (counted by its dots, quoted ones included)."""
+    if text.count(".") <= MAX_KEY_PARTS:
+        return
+    for m in _KEY_LINE.finditer(text):
+        if m[1].count(".") >= MAX_KEY_PARTS:
+            line = text.count("\n", 0, m.start()) + 1
+            raise ConfigError(f"{origin}: line {line}: a key of {m[1].count('.') + 1} dotted parts (counted by its "
+                              f"dots); expected at most {MAX_KEY_PARTS}")

@@ -18,7 +18,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
-from ..schema import RESULT_VARIABLES, RUN_VARIABLES, sample_shape
+from ..schema import MAX_SAMPLES, RESULT_VARIABLES, RUN_VARIABLES, sample_shape
 from ..validation import is_iterable
 from .files import as_path, check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
@@ -60,10 +60,7 @@ def result_to_dataset(result):
 def _path(path) -> Path:
     """``path`` as a Path: a non-empty str or os.PathLike (not None, bytes or a number), a
     file name (not ending in ``/``: ``r.nc/`` had been the file ``r.nc``), in UTF-8."""
-    if isinstance(path, (str, os.PathLike)) and not isinstance(path, bytes) and str(path) != "":
-        if not isinstance(os.fspath(path), bytes):
-            return as_path("results file", path)
-    raise ResultFileError(f"results file: expected a file name (a non-empty str or path), got {describe(path)}")
+    return as_path("results file", path)  # also a PathLike giving bytes or an int
 
 
 def save_result(result, path: str | Path, *, compress: bool | int = False) -> Path:
@@ -81,7 +78,7 @@ def save_result(result, path: str | Path, *, compress: bool | int = False) -> Pa
     # the writer checks the folder and compress first (it creates no file until the first append)
     w = ResultWriter(path, compress=compress, expected_samples=len(result.t) if ok else None)
     if not ok:
-        raise ResultFileError(f"results file {str(path)!r}: result: expected a SimulationResult, got {describe(result)}")
+        raise ResultFileError(f"results file {describe(str(path))}: result: expected a SimulationResult, got {describe(result)}")
     w.append(result)
     return w.close()
 
@@ -189,7 +186,7 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         attrs = {k: ds.getncattr(k) for k in ds.ncattrs()}
         fmt = attrs.get("auvtrack_format")
         if not (isinstance(fmt, str) and fmt == FORMAT):  # [1, 2] had leaked numpy's "truth value ... ambiguous"
-            raise ResultFileError(f"{label}: expected auvtrack_format = {FORMAT!r}, got {describe(fmt)}")
+            raise ResultFileError(f"{label}: expected auvtrack_format = {describe(FORMAT)}, got {describe(fmt)}")
         required = [name for name, var in RESULT_VARIABLES.items() if "thruster" not in var.dims]
         missing = [name for name in ("time", *required) if name not in ds.variables]
         if missing:
@@ -220,6 +217,8 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
             raise ResultFileError(f"{label}: variable(s) {bad}: expected {n} time samples to match 'time'")
         if n < 1:
             raise ResultFileError(f"{label}: has no samples; not a complete auvtrack result")
+        if n > MAX_SAMPLES:  # 0.7 MB declaring 20 million samples had been read for minutes, to 10 GB
+            raise ResultFileError(f"{label}: declares {n} time samples, more than the {MAX_SAMPLES} any run records")
         _check_shapes(ds, label, n)
         step, last = thin_indices(n, max_points)
         if np.dtype(ds["time"].dtype).kind != "f":
@@ -242,7 +241,7 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
                 if name in ds.variables:
                     var = ds[name]  # integers, strings and other shapes had been read, and the readers disagreed
                     if var.dimensions != ("thruster",) or np.dtype(var.dtype).kind != "f":
-                        raise ResultFileError(f"{label}: variable {name!r}: expected floating-point newtons over "
+                        raise ResultFileError(f"{label}: variable {describe(name)}: expected floating-point newtons over "
                                               f"('thruster',), got {var.dtype} over {var.dimensions}")
                     thrusters[name] = np.asarray(var[:])
     except ResultFileError:

@@ -157,7 +157,7 @@ class ResultWriter:
         self.path = as_path("results file", path)
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
-            raise ResultFileError(f"{_label(self.path)}: folder {str(folder)!r} does not exist")
+            raise ResultFileError(f"{_label(self.path)}: folder {describe(str(folder))} does not exist")
         if self.path.is_dir():
             raise ResultFileError(f"{_label(self.path)}: is a directory, expected a file name")
         self._level = _compression_level(compress)
@@ -182,14 +182,15 @@ class ResultWriter:
         first piece (its thrusters fix the ``thruster`` dimension)."""
         import netCDF4
 
-        from .atomic import AtomicFile
+        from .atomic import AtomicFile, deferred_signals
 
         names = tuple(str(x) for x in first.thrusters["names"])
         if self._expected is not None:
             self._chunk = min(max(self._expected, 1), MAX_CHUNK_SAMPLES)
         else:
             self._chunk = min(max(len(first.t), MIN_CHUNK_SAMPLES), MAX_CHUNK_SAMPLES)
-        self._file = AtomicFile(self.path)
+        with deferred_signals():  # a signal as AtomicFile returns: raised once self._file holds it (abort)
+            self._file = AtomicFile(self.path)
         ds = self._ds = netCDF4.Dataset(str(self._file.tmp), "w", format="NETCDF4")
         self._finalizer = weakref.finalize(self, _remove_unfinished, self._file, ds)  # holds no reference to self
         ds.set_auto_maskandscale(False)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import NotCompiledError
+from ..errors import NotCompiledError, describe
 from .packing import GAINS_SIZE, PARAMS_SIZE, pack_gains, pack_params
 
 __all__ = ["BLOCK", "STATE_SLOTS", "KIND_GEOMETRIC", "KIND_PRINTED", "KIND_EULER_PID", "KIND_QUATERNION",
@@ -131,7 +131,7 @@ def pack_controller(controller) -> NDArray[np.float64]:
         b[2:11], b[11:20] = _m(c.lambda_pos), _m(c.lambda_att)
         b[20:23], b[23:26], b[26:29], b[29:32] = c.k_pos, c.k_att, c.phi_pos, c.phi_att
         if c.switching not in ("sat", "tanh"):
-            raise NotCompiledError(f"kernels: sliding-mode switching {c.switching!r} is not compiled; expected "
+            raise NotCompiledError(f"kernels: sliding-mode switching {describe(c.switching)} is not compiled; expected "
                                    "'sat' or 'tanh'")
         b[32] = 0.0 if c.switching == "sat" else 1.0
     return np.concatenate([NEUTRAL_GAINS, b])

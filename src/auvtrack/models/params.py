@@ -110,12 +110,12 @@ class Thruster:
             set_(self, name, as_float(f"Thruster.{name}", getattr(self, name), positive=True))
             if not getattr(self, name) <= MAX_THRUST:  # 1e308 N had been accepted
                 raise ParameterError(f"Thruster.{name}: expected at most {MAX_THRUST:g} N (a ship's largest "
-                                     f"thruster), got {getattr(self, name)!r}")
+                                     f"thruster), got {describe(getattr(self, name))}")
         if self.time_constant_s is not None:
             set_(self, "time_constant_s", as_float("Thruster.time_constant_s", self.time_constant_s, positive=True))
             if not self.time_constant_s <= MAX_TIME_CONSTANT:  # 1e6 s: thrusters that never answered, 0 % saturated
                 raise ParameterError(f"Thruster.time_constant_s: expected at most {MAX_TIME_CONSTANT:g} s (a "
-                                     f"propeller spins up within seconds), got {self.time_constant_s!r}")
+                                     f"propeller spins up within seconds), got {describe(self.time_constant_s)}")
         as_text("Thruster.source", self.source, nonempty=False)
         if not isinstance(self.status, str) or self.status not in _STATUSES + ("",):
             raise ParameterError(f"Thruster.status: expected one of {_STATUSES} or '', got {describe(self.status)}")
@@ -269,7 +269,7 @@ class VehicleParams:
         if not gyration <= MAX_GYRATION_RADIUS:  # a mass of 5e-324 kg with a normal inertia had been accepted
             got, most = apart(gyration, MAX_GYRATION_RADIUS)
             raise ParameterError(
-                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of "
+                f"VehicleParams.mass / inertia_cg: {describe(self.mass)} kg with a largest principal moment of "
                 f"{float(np.linalg.eigvalsh(self.inertia_cg)[-1]):.6g} kg m^2 is a radius of gyration "
                 f"sqrt(J/m) = {got} m; expected at most {most} m (a body of that size)")
         set_(self, "key", as_text("VehicleParams.key", self.key))
@@ -300,19 +300,19 @@ class VehicleParams:
         for key, (lo, hi), unit in (("rho", RHO_RANGE, "kg/m^3"), ("g", G_RANGE, "m/s^2")):
             if not lo <= getattr(self, key) <= hi:  # rho = 1e30, g = 5e-324 had been accepted
                 raise ParameterError(f"VehicleParams.{key}: expected {lo:g} to {hi:g} {unit}, got "
-                                     f"{getattr(self, key)!r}")
+                                     f"{describe(getattr(self, key))}")
         ratio = self.rho * self.volume / self.mass  # B/W
         if not BUOYANCY_RATIO[0] <= ratio <= BUOYANCY_RATIO[1]:
             got, lo, hi = _apart_range(ratio, BUOYANCY_RATIO)
             raise ParameterError(
-                f"VehicleParams.volume / mass: {self.volume!r} m^3 displaced by {self.mass!r} kg is a buoyancy "
+                f"VehicleParams.volume / mass: {describe(self.volume)} m^3 displaced by {describe(self.mass)} kg is a buoyancy "
                 f"B/W = rho volume / mass = {got}; expected {lo} to {hi} (a submersible: about 1, neutrally buoyant)")
         J_max = float(np.linalg.eigvalsh(self.inertia_cg)[-1])
         gyration = math.sqrt(J_max / self.mass)
         if not gyration >= MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0):
             got, least = apart(gyration, MIN_GYRATION_FRACTION * self.volume ** (1.0 / 3.0))
             raise ParameterError(
-                f"VehicleParams.mass / inertia_cg: {self.mass!r} kg with a largest principal moment of {J_max:.6g} "
+                f"VehicleParams.mass / inertia_cg: {describe(self.mass)} kg with a largest principal moment of {J_max:.6g} "
                 f"kg m^2 is a radius of gyration of {got} m in a body of volume {self.volume:.4g} m^3 "
                 f"(size {self.volume ** (1.0 / 3.0):.3g} m); expected at least {MIN_GYRATION_FRACTION:g} of the "
                 f"size, {least} m (a body, not a point mass)")
@@ -439,7 +439,7 @@ def _norm_unit(u: str) -> str:
 
 def _check_unit(where: str, prov: Provenance, expected: str) -> None:
     if _norm_unit(prov.unit) != _norm_unit(expected):
-        raise ConfigError(f"{where}.unit: expected {expected!r}, got {prov.unit!r}")
+        raise ConfigError(f"{where}.unit: expected {describe(expected)}, got {describe(prov.unit)}")
 
 
 # the file keys of the Thruster fields (for translating the constructor's messages)
@@ -509,7 +509,7 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
             )
         if e.source not in sources:
             raise ConfigError(f"{where}.source: expected one of the [sources] keys {sorted(sources)}, "
-                              f"got {e.source!r}")
+                              f"got {describe(e.source)}")
         try:
             value = np.asarray(e.value, dtype=float)
         except ValueError:
@@ -569,7 +569,7 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
                           f"{'both' if 'volume' in values else 'neither'}")
     for key, value, (lo, hi), unit in (("rho", rho, RHO_RANGE, "kg/m^3"), ("g", g, G_RANGE, "m/s^2")):
         if not lo <= value <= hi:  # before the volume is derived from them (rho = 1e308 had blamed net_buoyancy)
-            raise ParameterError(f"{origin}: parameters.{key}: expected {lo:g} to {hi:g} {unit}, got {value!r}")
+            raise ParameterError(f"{origin}: parameters.{key}: expected {lo:g} to {hi:g} {unit}, got {describe(value)}")
     volume = values["volume"] if "volume" in values else (mass * g + values["net_buoyancy"]) / (rho * g)
     if "net_buoyancy" in values:  # its own value and range, not the volume derived from it (-99.42 m^3 had been named)
         W, net = mass * g, float(values["net_buoyancy"])
@@ -600,7 +600,7 @@ def vehicle_from_dict(data: Mapping[str, Any], origin: str = "<dict>") -> Vehicl
     for i, th in enumerate(thrusters):
         if th.name in seen:
             raise ParameterError(f"{origin}: thrusters[{i}].name: expected a name not used by another thruster, got "
-                                 f"{th.name!r} (also thrusters[{seen[th.name]}].name)")
+                                 f"{describe(th.name)} (also thrusters[{seen[th.name]}].name)")
         seen[th.name] = i
     # the file keys of each VehicleParams field, for its messages
     field_keys = {name: " / ".join(keys.get(name, [name])) for name in
@@ -667,7 +667,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleParams:
         key = str(name_or_path)
         if key not in bundled_vehicles():
             raise ConfigError(
-                f"vehicle: expected a bundled vehicle {bundled_vehicles()} or a path to a .toml file, got {key!r}"
+                f"vehicle: expected a bundled vehicle {bundled_vehicles()} or a path to a .toml file, got {describe(key)}"
             )
         text = (resources.files("auvtrack.models") / "vehicles" / f"{key}.toml").read_text()
         origin = f"{key}.toml"

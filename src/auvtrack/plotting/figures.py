@@ -291,7 +291,7 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
             extra = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
             atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, **extra))
         except Exception as exc:
-            raise ResultFileError(f"figure {str(path)!r}: could not be written: {exc}") from exc
+            raise ResultFileError(f"figure {describe(str(path))}: could not be written: {exc}") from exc
     finally:
         if "matplotlib.pyplot" in sys.modules:  # a pyplot figure: release it (a bare Figure needs nothing)
             sys.modules["matplotlib.pyplot"].close(fig)

@@ -356,10 +356,10 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
     fmt = path.suffix.lower().lstrip(".")
     formats = animation_formats()
     if fmt not in ("gif", "mp4"):
-        raise ConfigError(f"animation {str(path)!r}: expected a file name ending in .gif or .mp4, got "
+        raise ConfigError(f"animation {describe(str(path))}: expected a file name ending in .gif or .mp4, got "
                           + (f"'.{fmt}'" if fmt else "no suffix"))
     if fmt not in formats:
-        raise ConfigError(f"animation {str(path)!r}: MP4 needs ffmpeg, which was not found on the PATH; "
+        raise ConfigError(f"animation {describe(str(path))}: MP4 needs ffmpeg, which was not found on the PATH; "
                           f"install ffmpeg or write a .gif")
     if positive_int("fps", fps) > MAX_FPS:  # 10**400 overflowed the frame stride's float product
         raise ConfigError(f"fps: expected an integer <= {MAX_FPS} (a GIF frame lasts int(1000 / fps) ms), got "
@@ -369,7 +369,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
         raise ConfigError("animate: the result has no samples")
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
-        raise ResultFileError(f"animation {str(path)!r}: folder {str(folder)!r} does not exist")
+        raise ResultFileError(f"animation {describe(str(path))}: folder {describe(str(folder))} does not exist")
 
     plt = _pyplot()
     t = np.asarray(result.t)
@@ -453,7 +453,7 @@ def animate(result, path: str | os.PathLike, fps: int = 20, *, every: int | None
     except (ConfigError, ResultFileError):
         raise
     except Exception as exc:
-        raise ResultFileError(f"animation {str(path)!r}: could not be written: {exc}") from exc
+        raise ResultFileError(f"animation {describe(str(path))}: could not be written: {exc}") from exc
     finally:
         if rendered is not None:
             Path(rendered).unlink(missing_ok=True)

@@ -241,7 +241,7 @@ def _section_keys(only: object) -> list[str]:
         raise ArgumentTypeError(f"write_report: only: expected {what}, got {describe(only)}")
     bad = [k for k in only if not isinstance(k, str) or k not in SECTIONS]
     if bad:
-        raise ConfigError(f"write_report: only: unknown section {bad[0]!r}; expected some of {list(SECTIONS)}")
+        raise ConfigError(f"write_report: only: unknown section {describe(bad[0])}; expected some of {list(SECTIONS)}")
     if not only:
         raise ConfigError(f"write_report: only: expected at least one section key, some of {list(SECTIONS)}, got "
                           f"{describe(only)}")
@@ -258,7 +258,7 @@ def _make_dir(parent: Path, prefix: str, suffix: str) -> Path:
             return path
         except FileExistsError:
             continue
-    raise FileExistsError(f"no free temporary name {prefix}XXXXXXXX{suffix} in {str(parent)!r}")
+    raise FileExistsError(f"no free temporary name {prefix}XXXXXXXX{suffix} in {describe(str(parent))}")
 
 
 def _swap(tmp: Path, target: Path) -> None:

@@ -177,7 +177,7 @@ def compare_controllers(sc, controllers: Sequence[str], progress: Callable[[str,
         raise ConfigError(f"controllers: expected a comma-separated list of {list(CONTROLLER_TYPES)}, got nothing")
     bad = [c for c in names if c not in CONTROLLER_TYPES]
     if bad:
-        raise ConfigError(f"controllers: unknown controller {bad[0]!r}; expected some of {list(CONTROLLER_TYPES)}")
+        raise ConfigError(f"controllers: unknown controller {describe(bad[0])}; expected some of {list(CONTROLLER_TYPES)}")
     if len(set(names)) != len(names):
         raise ConfigError(f"controllers: each controller once, got {names}")
     results: dict[str, SimulationResult] = {}

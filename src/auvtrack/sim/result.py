@@ -12,7 +12,7 @@ from typing import Any, Iterable, Iterator, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
+from ..errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe, int_digits
 from ..geometry import rotation_angle
 from ..models.frozen_mapping import FrozenMapping
 from ..validation import as_bool, as_float, as_int, as_text, is_iterable, real_array, set_field
@@ -98,7 +98,7 @@ def check_metadata(owner: str, metadata: Any) -> dict[str, Any]:
                 raise ConfigError(f"{where}: expected a number, got {describe(value)}")
             value = float(value)
             if value < 0.0:
-                raise ParameterError(f"{where}: expected a non-negative number (or NaN: not known), got {value!r}")
+                raise ParameterError(f"{where}: expected a non-negative number (or NaN: not known), got {describe(value)}")
         elif key in RUN_INFO_KEYS:
             if not isinstance(value, str):
                 raise ConfigError(f"{where}: expected text, got {describe(value)}")
@@ -170,7 +170,7 @@ class RunInfo:
                     raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number, got {describe(v)}")
                 if isinstance(v, int) and abs(v) >= 2 ** 1024:  # float(10**400): a bare OverflowError
                     raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number in the float range, got an integer "
-                                            f"of {len(str(abs(v)))} digits")
+                                            f"of {int_digits(v)} digits")
                 object.__setattr__(self, f.name, float(v))
             elif not isinstance(v, str):
                 raise ArgumentTypeError(f"RunInfo.{f.name}: expected text, got {describe(v)}")
@@ -272,7 +272,7 @@ class ThrusterUse:
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise ArgumentTypeError(f"ThrusterUse.{name}: expected a number, got {describe(v)}")
             if not (0.0 <= v <= hi or v != v):
-                raise ParameterError(f"ThrusterUse.{name}: expected a number in [0, {hi:g}] (or NaN), got {v!r}")
+                raise ParameterError(f"ThrusterUse.{name}: expected a number in [0, {hi:g}] (or NaN), got {describe(v)}")
             object.__setattr__(self, name, float(v))
 
     @property
@@ -364,7 +364,7 @@ class TrackingSummary:
             set_field(self, "bound_held", as_bool("TrackingSummary.bound_held", self.bound_held))
         if (self.bound_held is None) != (self.peak_bound_ratio is None):
             raise ConfigError(f"TrackingSummary.bound_held: expected None exactly when peak_bound_ratio is None, got "
-                              f"bound_held={self.bound_held!r}, peak_bound_ratio={self.peak_bound_ratio!r}")
+                              f"bound_held={describe(self.bound_held)}, peak_bound_ratio={describe(self.peak_bound_ratio)}")
         as_text("TrackingSummary.compensator", self.compensator)
         if self.thrusters is not None and not isinstance(self.thrusters, ThrusterUse):
             raise ArgumentTypeError(f"TrackingSummary.thrusters: expected a ThrusterUse or None (ideal actuation), "
@@ -517,7 +517,7 @@ class SimulationResult:
             bad = np.flatnonzero(~np.isfinite(t))
             k = int(bad[0]) if bad.size else int(np.flatnonzero(~(t[1:] > t[:-1]))[0]) + 1
             raise ParameterError(f"SimulationResult.t: expected finite sample times in strictly increasing order [s], "
-                                 f"got t[{k}] = {float(t[k])!r}" + (f" after t[{k - 1}] = {float(t[k - 1])!r}" if k else ""))
+                                 f"got t[{k}] = {describe(float(t[k]))}" + (f" after t[{k - 1}] = {describe(float(t[k - 1]))}" if k else ""))
         if not isinstance(arrays, Mapping):
             raise ConfigError(f"SimulationResult.arrays: expected a mapping of variable names to arrays, "
                               f"got {describe(arrays)}")
@@ -561,7 +561,7 @@ class SimulationResult:
         for name in RUN_VARIABLES:
             arr = ro(f"thrusters[{name!r}]", th.get(name, np.zeros(len(names))))
             if arr.shape != (len(names),):
-                raise DimensionError(f"SimulationResult.thrusters[{name!r}]: expected shape ({len(names)},) (one per "
+                raise DimensionError(f"SimulationResult.thrusters[{describe(name)}]: expected shape ({len(names)},) (one per "
                                      f"thruster), got shape {arr.shape}")
             th_out[name] = arr
         set_ = object.__setattr__
@@ -580,7 +580,7 @@ class SimulationResult:
         try:
             return arrays[name]
         except KeyError:
-            raise AttributeError(f"SimulationResult has no variable {name!r}; see auvtrack.schema.RESULT_VARIABLES"
+            raise AttributeError(f"SimulationResult has no variable {describe(name)}; see auvtrack.schema.RESULT_VARIABLES"
                                  ) from None
 
     def __setattr__(self, name, value):
@@ -792,7 +792,7 @@ class SimulationResult:
         try:
             return cls(**parts, copy=False)
         except Exception as exc:  # wrong shapes or values: the file is not what save() wrote
-            raise ResultFileError(f"results file {str(path)!r}: inconsistent contents: {exc}") from None
+            raise ResultFileError(f"results file {describe(str(path))}: inconsistent contents: {exc}") from None
 
 
 def _run_info(info: RunInfo, meta: Mapping[str, Any]) -> RunInfo:

@@ -27,7 +27,7 @@ from ..disturbances.wrenches import TETHER_DIAMETER, TETHER_DRAG_COEFFICIENT, TE
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, InputFileError, StabilityError, apart, describe
 from ..geometry import euler_zyx_to_matrix, quat_wxyz_to_matrix
 from ..models import VehicleParams, load_vehicle
-from ..models.params import RHO_RANGE
+from ..models.params import RHO_RANGE, bundled_vehicles
 from ..trajectories import (AttitudeFlip, ConstantTwist, CsvTrajectory, FeasibilityWarning, StationKeeping,
                             ThrustSchedule, Trajectory, figure_eight, helix_with_attitude)
 from ..trajectories.base import MAX_RATE, apart_in_time
@@ -114,7 +114,7 @@ class ScenarioMeta(_Section):
     @classmethod
     def _not_a_dot_name(cls, name: str) -> str:
         if name in (".", ".."):
-            raise ValueError(f"expected a file-name stem (outputs are NAME.nc, NAME.png), got {name!r}")
+            raise ValueError(f"expected a file-name stem (outputs are NAME.nc, NAME.png), got {describe(name)}")
         return name
 
 
@@ -281,7 +281,7 @@ class FlipSpec(_Attitude):
     def build(self, ctx):
         if self.t_start >= ctx["duration"]:
             raise ConfigError(f"trajectory.t_start: expected a start time below simulation.duration = "
-                              f"{ctx['duration']:g} s, got {self.t_start!r} (the flip would start after the run ends)")
+                              f"{ctx['duration']:g} s, got {describe(self.t_start)} (the flip would start after the run ends)")
         within = ctx["duration"] - self.t_start
         done = septic_profile(within / self.duration)[0]
         if done < MIN_FLIP_FRACTION:  # 2e7 s in a 40 s run had turned 0.0 deg: a station keeping in disguise
@@ -324,7 +324,7 @@ class ThrustScheduleSpec(_Attitude):
         for i, seg in enumerate(self.segments):
             if not apart_in_time(duration, seg.t, 1.0 / MAX_RATE):  # 1e-9 s before the end had been taken
                 raise ConfigError(f"trajectory.segments[{i}].t: expected a switch time below simulation.duration = "
-                                  f"{duration:g} s by at least {1.0 / MAX_RATE:g} s, got {seg.t!r} (the segment would "
+                                  f"{duration:g} s by at least {1.0 / MAX_RATE:g} s, got {describe(seg.t)} (the segment would "
                                   f"start as the run ends)")
         params = ctx["vehicle"] if self.vehicle is None else _load_vehicle(self.vehicle, ctx["folder"],
                                                                              "trajectory.vehicle")
@@ -386,7 +386,7 @@ class CsvSpec(_Section):
         duration = ctx.get("duration", traj.t_end)
         if traj.t_start > 0.0 or traj.t_end < duration:
             raise ConfigError(
-                f"trajectory.file {str(path)!r}: the track covers {exact_text(traj.t_start)}-{exact_text(traj.t_end)} s, "
+                f"trajectory.file {describe(str(path))}: the track covers {exact_text(traj.t_start)}-{exact_text(traj.t_end)} s, "
                 f"expected it to cover the run, 0-{exact_text(float(duration))} s (simulation.duration)"  # :g: "0-4 s"
             )
         return traj
@@ -501,7 +501,7 @@ class WaypointsSpec(_MissionSpec):
                               f"quaternions_wxyz, not both {given[0]} and {given[1]}")
         heading = self.heading or ("waypoints" if given else "path")
         if given and heading != "waypoints":
-            raise ConfigError(f"trajectory.{given[0]}: only used with heading = 'waypoints' (got {heading!r})")
+            raise ConfigError(f"trajectory.{given[0]}: only used with heading = 'waypoints' (got {describe(heading)})")
         if heading == "waypoints" and not given:
             raise ConfigError("trajectory.heading: 'waypoints' needs headings_deg, attitudes_rpy_deg or "
                               "quaternions_wxyz (one per waypoint)")
@@ -597,7 +597,7 @@ class PotentialSection(_Section):
             except ConfigError as exc:  # the derived scale is refused: say which key of the file made it
                 if not str(exc).startswith("SaturatedPotential.scale"):
                     raise
-                raise type(exc)(f"controller.potential.force_bound: {self.force_bound!r} N gives no usable "
+                raise type(exc)(f"controller.potential.force_bound: {describe(self.force_bound)} N gives no usable "
                                 f"saturation scale ({exc})") from None
         return SaturatedPotential(self.scale)
 
@@ -647,7 +647,7 @@ class SimulationSection(_Section):
     @classmethod
     def _a_rate(cls, rate):
         if rate != "continuous" and not rate > 0.0:
-            raise ValueError(f'expected a positive number [Hz] or "continuous", got {rate!r}')
+            raise ValueError(f'expected a positive number [Hz] or "continuous", got {describe(rate)}')
         return rate
 
     @model_validator(mode="after")
@@ -655,7 +655,7 @@ class SimulationSection(_Section):
         """The control period ``1/control_rate_hz`` lies in ``[dt, duration]`` (a rate of
         5e-324 Hz had been reported as "simulation.dt: inf s", 0 Hz as a traceback)."""
         if self.dt > self.duration * (1.0 + 1e-9):  # first: else the rate's range below is empty ("[2, 1] Hz")
-            raise ValueError(f"dt: {self.dt!r} s is longer than the run (simulation.duration = {self.duration!r} s); "
+            raise ValueError(f"dt: {describe(self.dt)} s is longer than the run (simulation.duration = {describe(self.duration)} s); "
                              f"expected a step of at most the duration")
         if self.control_rate_hz != "continuous":
             period = 1.0 / self.control_rate_hz
@@ -676,7 +676,7 @@ class OutputSection(_Section):
     def _a_file_name(cls, name: str | None) -> str | None:
         # names inside --output-dir: "../x.nc" or "/tmp/x.nc" wrote outside it (use --results / --figure for that)
         if name and (not _is_bare(name) or name in (".", "..")):
-            raise ValueError(f"expected a file name without a folder (it is written into --output-dir), got {name!r}")
+            raise ValueError(f"expected a file name without a folder (it is written into --output-dir), got {describe(name)}")
         return name
 
     @field_validator("results")
@@ -799,7 +799,7 @@ class StepsSpec(_Limits):
         for i, st in enumerate(self.steps):
             if st.t >= ctx["duration"]:
                 raise ConfigError(f"steps[{i}].t: expected a step time below simulation.duration = "
-                                  f"{ctx['duration']:g} s, got {st.t!r} (the step would come after the run ends)")
+                                  f"{ctx['duration']:g} s, got {describe(st.t)} (the step would come after the run ends)")
 
         return StepWrench([(st.t, st.force, st.torque) for st in self.steps], max_force=self.max_force,
                           max_torque=self.max_torque)
@@ -883,7 +883,7 @@ class TetherSpec(_Section):
         if self.rho is not None and self.rho != veh.rho:  # 100 beside a 1000 kg/m^3 vehicle had run without a word
             got, want = apart(self.rho, veh.rho)  # 1000.0000001 had read "1000 ... rho = 1000"
             raise ConfigError(f"rho: {got} kg/m^3 is not the vehicle's water ({veh.key}: rho = {want} "
-                              f"kg/m^3; one water per run, as the buoyancy's); expected rho = {veh.rho!r} or no rho")
+                              f"kg/m^3; one water per run, as the buoyancy's); expected rho = {describe(veh.rho)} or no rho")
         rho = veh.rho
         td = TetherDrag(self.attachment, self.diameter, self.length, self.drag_coefficient, rho,
                         max_speed=self.max_speed)
@@ -1090,7 +1090,7 @@ class GaussMarkovSpec(_Section):
                     for what, value in (("sigma", c.sigma), ("max - min", c.max - c.min)):
                         if value < least or (what != "sigma" and value == least):
                             raise ConfigError(f"GaussMarkovChannel.{'sigma' if what == 'sigma' else 'max'}: {what} = "
-                                              f"{value!r} deg; expected {'at least' if what == 'sigma' else 'above'} "
+                                              f"{describe(value)} deg; expected {'at least' if what == 'sigma' else 'above'} "
                                               f"{least:.3g} deg (1e-9 rad: a channel that does not move is sigma = 0)")
                 return GaussMarkovChannel(mean=f(c.mean), sigma=f(c.sigma), mu=c.mu, min=f(c.min), max=f(c.max))
             except ConfigError as exc:  # name the scenario key, not the class
@@ -1211,7 +1211,7 @@ class ActuatorsSection(_Section):
                                   f"actuation")
             return None
         if not vehicle.thrusters:
-            raise ConfigError(f"actuators.type: 'thrusters', but vehicle {vehicle.key!r} has no [[thrusters]] layout")
+            raise ConfigError(f"actuators.type: 'thrusters', but vehicle {describe(vehicle.key)} has no [[thrusters]] layout")
         weights = sorted({"force_weight", "torque_weight"} & self.model_fields_set)
         if self.allocation == "pseudo_inverse" and weights:  # set and then dropped (the library refuses it)
             raise ConfigError(f"actuators.{weights[0]}: set, but allocation = 'pseudo_inverse' has no weights (they "
@@ -1319,12 +1319,12 @@ def _resolve(name: str, folder: str, key: str) -> Path:
     """``name`` relative to the scenario's folder; a *bare* file name that is not there may
     name a bundled file of the right kind (see :func:`_bundled_file`). The file must be
     a readable regular file, else :class:`InputFileError` naming ``key``."""
-    from ..io.files import check_input_file, check_utf8_name
+    from ..io.files import as_path, check_input_file
 
     if not name.strip():  # Path("") is the scenario's folder: "'.': is a directory" had named neither
-        raise ConfigError(f"{key}: expected a file name, got {name!r}")
-    p = Path(name)
-    check_utf8_name(p, key, InputFileError)  # before exists(): a 100 KB name raised "[Errno 36]" there
+        raise ConfigError(f"{key}: expected a file name, got {describe(name)}")
+    # before exists(): a 100 KB name raised "[Errno 36]" there; "track.csv/" (a folder) had read track.csv
+    p = as_path(key, name, error=InputFileError)
     if not p.is_absolute():
         cand = Path(folder) / p
         if not _exists(cand):  # beyond PATH_MAX: the bundled file, or check_input_file's refusal
@@ -1335,19 +1335,25 @@ def _resolve(name: str, folder: str, key: str) -> Path:
     return check_input_file(p, key)
 
 
+def _vehicle_file(name: str, folder: str) -> bool:
+    """A scenario's vehicle ``name`` names a file, not a bundled vehicle: it ends in
+    ``.toml``, has a folder part, or is no bundled key and a file of that name lies beside
+    the scenario (looked up there, not in the working folder: a bare ``myveh`` had loaded
+    whatever ``./myveh`` held)."""
+    return (name.endswith(".toml") or not _is_bare(name)
+            or (name not in bundled_vehicles() and _exists(Path(folder) / name)))
+
+
 def _load_vehicle(name: str, folder: str, key: str = "vehicle.name") -> VehicleParams:
     from ..io.files import check_utf8_name
 
     check_utf8_name(Path(name), key, InputFileError)  # a bare 100 KB name had raised "[Errno 36]" unnamed
-    if name.endswith(".toml") or not _is_bare(name):
+    if _vehicle_file(name, folder):
         return load_vehicle(_resolve(name, folder, key))
-    try:
-        return load_vehicle(name)
-    except ConfigError as exc:  # "vehicle: expected a bundled vehicle ...": the key is vehicle.name
-        msg = str(exc)
-        if msg.startswith("vehicle: expected a bundled vehicle"):
-            raise ConfigError(f"{key}:{msg[len('vehicle:'):]}") from None
-        raise
+    if name not in bundled_vehicles():  # load_vehicle(name) would look for ./name
+        raise ConfigError(f"{key}: expected a bundled vehicle {bundled_vehicles()} or a path to a .toml file, "
+                          f"got {describe(name)}")
+    return load_vehicle(name)
 
 
 def _check_files(sc: "Scenario") -> None:
@@ -1357,13 +1363,12 @@ def _check_files(sc: "Scenario") -> None:
     from ..io.files import MAX_CSV_BYTES, MAX_VEHICLE_BYTES, read_text
 
     files = []
-    if sc.vehicle.name.endswith(".toml") or not _is_bare(sc.vehicle.name):
+    if _vehicle_file(sc.vehicle.name, sc.folder):
         files.append((sc.vehicle.name, "vehicle.name", MAX_VEHICLE_BYTES))
     tr = sc.trajectory
     if isinstance(tr, CsvSpec):
         files.append((tr.file, "trajectory.file", MAX_CSV_BYTES))
-    if isinstance(tr, ThrustScheduleSpec) and tr.vehicle is not None and (
-            tr.vehicle.endswith(".toml") or not _is_bare(tr.vehicle)):
+    if isinstance(tr, ThrustScheduleSpec) and tr.vehicle is not None and _vehicle_file(tr.vehicle, sc.folder):
         files.append((tr.vehicle, "trajectory.vehicle", MAX_VEHICLE_BYTES))
     if isinstance(sc.current, DepthProfileSpec) and sc.current.file is not None:
         files.append((sc.current.file, "current.file", MAX_CSV_BYTES))
@@ -1501,21 +1506,21 @@ def load_scenario(path: str | Path) -> Scenario:
     A missing file, a folder or a special file, an unreadable file, one larger than
     :data:`~auvtrack.io.files.MAX_SCENARIO_BYTES` or not UTF-8 raises
     :class:`~auvtrack.errors.InputFileError`."""
-    from ..io.files import MAX_SCENARIO_BYTES, check_utf8_name, read_text
+    from ..io.files import MAX_SCENARIO_BYTES, as_path, read_text
 
     if not isinstance(path, (str, PathLike)):
         raise ConfigError(f"scenario: expected a file path or a bundled scenario name, got {describe(path)}")
     if str(path) == "":
         raise ConfigError(f"scenario: expected a file path or a bundled scenario name, got '' "
                           f"(bundled: {bundled_scenarios()})")
-    p = Path(path)
-    check_utf8_name(p, "scenario", InputFileError)  # NUL, too long: before p.exists() raises
-    if not p.exists() and not p.suffix and _is_bare(str(path)):
-        bundled = bundled_scenario_path(str(path), must_exist=False)
+    # a str, or a PathLike giving one (not bytes or an int); NUL, too long: before p.exists() raises
+    p = as_path("scenario", path, error=InputFileError)
+    if not p.exists() and not p.suffix and _is_bare(str(p)):
+        bundled = bundled_scenario_path(str(p), must_exist=False)
         if bundled.is_file():
             p = bundled
         else:
-            raise InputFileError(f"scenario {str(path)!r}: no such file and no bundled scenario of that name "
+            raise InputFileError(f"scenario {describe(str(p))}: no such file and no bundled scenario of that name "
                                  f"(bundled: {bundled_scenarios()})")
     text = read_text(p, "scenario", MAX_SCENARIO_BYTES)
     return parse_scenario(text, str(p), p.parent)
@@ -1541,7 +1546,7 @@ def bundled_scenario_path(name: str, must_exist: bool = True) -> Path:
     fname = name if "." in name else f"{name}.toml"
     p = Path(str(resources.files("auvtrack") / "scenarios" / fname))
     if must_exist and not p.is_file():
-        raise ConfigError(f"scenario: no bundled scenario {name!r}; expected one of {bundled_scenarios()}")
+        raise ConfigError(f"scenario: no bundled scenario {describe(name)}; expected one of {bundled_scenarios()}")
     return p
 
 
@@ -1727,8 +1732,9 @@ def build_run(sc: Scenario, *, controller_type: str | None = None, ideal_actuati
     def section(name, fn, spec=None):
         try:
             return fn()
-        except AuvtrackError as exc:  # ConfigError and the others
-            raise ConfigError(keyed(name, keyed_message(name, spec, scenario_message(name, str(exc))))) from None
+        except AuvtrackError as exc:  # ConfigError and the others; a file's error stays one (exit code 4)
+            error = InputFileError if isinstance(exc, InputFileError) else ConfigError
+            raise error(keyed(name, keyed_message(name, spec, scenario_message(name, str(exc))))) from None
         except (OverflowError, ZeroDivisionError, FloatingPointError, np.linalg.LinAlgError) as exc:
             raise ConfigError(f"{name}: a value is out of the representable range ({exc})") from None
         except ValueError as exc:
@@ -1939,7 +1945,7 @@ def build_controller(c: ControllerSection, model: VehicleParams, type: str | Non
     from ..control.baselines import CONTROLLERS
 
     if kind not in CONTROLLERS:
-        raise ConfigError(f"controller.type: expected one of {list(CONTROLLER_TYPES)}, got {kind!r}")
+        raise ConfigError(f"controller.type: expected one of {list(CONTROLLER_TYPES)}, got {describe(kind)}")
     cls = CONTROLLERS[kind]
     overrides = dict(getattr(c, kind, None) or {})
     return cls.default_gains(model, **overrides) if overrides else cls.default_gains(model)
@@ -1972,8 +1978,8 @@ def _build_compensator(rj: RejectionSection, internal_model, model: VehicleParam
             "paper": {"type", "estimates", "c"} | ({"k_F", "k_T"} if rj.estimates == "observer" else set())}[rj.type]
     unused = sorted(rj.model_fields_set - used)
     if unused:
-        raise ConfigError(f"rejection.{unused[0]}: not used with type = {rj.type!r}"
-                          + (f" and estimates = {rj.estimates!r}" if rj.type == "paper" else "")
+        raise ConfigError(f"rejection.{unused[0]}: not used with type = {describe(rj.type)}"
+                          + (f" and estimates = {describe(rj.estimates)}" if rj.type == "paper" else "")
                           + f"; keys used: {sorted(used)}")
     if rj.type == "none":
         return None

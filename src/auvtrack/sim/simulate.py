@@ -31,11 +31,12 @@ from ..actuators import IdealActuation
 from ..control.baselines.open_loop import drag_rate
 from ..control.checks import check_flag, check_rate_args, params as check_params
 from ..control.errors import _tracking_errors as tracking_errors
-from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, apart, describe
+from ..errors import ArgumentTypeError, GainError, ParameterError, StabilityError, apart, describe, int_digits
 from ..geometry import rotation_angle
 from ..integrators.lie_rk4 import RK4_STABILITY_LIMIT, rkmk4_step_unchecked as rkmk4_step
 from ..models.params import VehicleParams
 from ..models.plant import body_accelerations
+from ..schema import MAX_SAMPLES
 from ..trajectories.base import MAX_TIME, Trajectory, call_hook, call_position_bound, hook_span, hook_times, hook_value
 from ..validation import as_callback, as_float, as_int, is_iterable
 from .layout import StateLayout
@@ -47,7 +48,7 @@ __all__ = ["simulate", "check_initial", "check_step_sizes", "closed_loop_rate_bo
            "check_hooks"]
 
 _DIVERGENCE_LIMIT = 1e6  # |state| entries beyond this end the run as "diverged"
-_MAX_SAMPLES = 5_000_000
+_MAX_SAMPLES = MAX_SAMPLES  # schema: also the readers' limit
 
 
 def closed_loop_rate_bound(plant: VehicleParams, controller, speed_scale: float = 1.0) -> float:
@@ -105,7 +106,7 @@ def check_step_sizes(plant: VehicleParams, controller, dt: float,
     ``T`` needs roughly ``T * lambda_max < 1`` (beyond that the sampled loop can go unstable).
     """
     if not isinstance(period_key, str) or period_key not in ("control_period", _RATE_KEY):  # an array: bare ValueError
-        raise ParameterError(f"check_step_sizes: period_key: expected 'control_period' or {_RATE_KEY!r}, got "
+        raise ParameterError(f"check_step_sizes: period_key: expected 'control_period' or {describe(_RATE_KEY)}, got "
                              f"{describe(period_key)}")
     _check_step_sizes(plant, controller, dt, control_period, speed_scale, compensator_rate, actuator_rate,
                       compensator_source, period_key=period_key)
@@ -195,7 +196,7 @@ def _rate(name: str, value) -> float:
         return math.inf
     if type(value) is int and abs(value) >= 2 ** 1024:  # as float() rounds it: an OverflowError
         raise ParameterError(f"check_step_sizes: {name}: expected a non-negative number (float inf allowed), got an "
-                             f"integer beyond the float range ({len(str(abs(value)))} digits)")
+                             f"integer beyond the float range ({int_digits(value)} digits)")
     return as_float(name, value, nonnegative=True)
 
 
@@ -262,13 +263,13 @@ def reference_turn(trajectory: Trajectory, duration: float, samples: int = REFER
                                 f"{describe(trajectory)}")
     duration = as_float("reference_turn: duration", duration, nonnegative=True)
     if duration > MAX_TIME:
-        raise ParameterError(f"reference_turn: duration: expected at most MAX_TIME = {MAX_TIME:g} s, got {duration!r}")
+        raise ParameterError(f"reference_turn: duration: expected at most MAX_TIME = {MAX_TIME:g} s, got {describe(duration)}")
     samples = as_int("reference_turn: samples", samples, minimum=1, maximum=MAX_REFERENCE_SAMPLES)
     if period is not None:
         period = as_float("reference_turn: period", period, positive=True)
         if not duration / period <= _MAX_STEPS:
-            raise ParameterError(f"reference_turn: period: {period!r} s gives {duration / period:.3g} periods in "
-                                 f"duration = {duration!r} s; expected at most {_MAX_STEPS:g}")
+            raise ParameterError(f"reference_turn: period: {describe(period)} s gives {duration / period:.3g} periods in "
+                                 f"duration = {describe(duration)} s; expected at most {_MAX_STEPS:g}")
     return _reference_scan(trajectory, duration, _reference_times(duration, samples, period))[:2]
 
 
@@ -448,8 +449,8 @@ def check_time_span(fn: str, trajectory: Trajectory, duration: float) -> None:
     stopped part-way: "t: expected a time in [0, 0.1] s, got 0.12")."""
     span = hook_span(trajectory, call_hook(trajectory, "time_span"))
     if span is not None and not (span[0] <= 0.0 and duration <= span[1]):
-        raise ParameterError(f"{fn}: duration: {duration!r} s, but the reference ({type(trajectory).__name__}) is "
-                             f"defined on [{span[0]!r}, {span[1]!r}] s only; expected a run within it (a shorter "
+        raise ParameterError(f"{fn}: duration: {describe(duration)} s, but the reference ({type(trajectory).__name__}) is "
+                             f"defined on [{describe(span[0])}, {describe(span[1])}] s only; expected a run within it (a shorter "
                              f"duration, or a reference that covers [0, duration])")
 
 
@@ -466,8 +467,8 @@ def check_water(plant: VehicleParams, disturbance, fn: str = "simulate") -> None
             continue
         seen.add(id(d))
         if isinstance(d, TetherDrag) and d.rho != plant.rho:
-            raise ParameterError(f"{fn}: disturbance.rho: the tether's water, {d.rho!r} kg/m^3, is not the vehicle's "
-                                 f"rho = {plant.rho!r} kg/m^3; expected one water per run (TetherDrag(..., "
+            raise ParameterError(f"{fn}: disturbance.rho: the tether's water, {describe(d.rho)} kg/m^3, is not the vehicle's "
+                                 f"rho = {describe(plant.rho)} kg/m^3; expected one water per run (TetherDrag(..., "
                                  f"rho=plant.rho))")
         parts = getattr(d, "parts", None)
         if isinstance(parts, (list, tuple)):
@@ -603,14 +604,14 @@ def run_timing(duration, dt, control_rate, record_dt, *, max_samples: int | None
     unit = "dt" if continuous else "the control period"
     rec_every = _count("simulation.record_dt", record_dt, period, "control period")
     if rec_every < 1 or abs(rec_every * period - record_dt) > 1e-9 * record_dt:
-        raise ParameterError(f"simulation.record_dt: expected a multiple of {unit} ({period:g} s), got {record_dt!r} s")
+        raise ParameterError(f"simulation.record_dt: expected a multiple of {unit} ({period:g} s), got {describe(record_dt)} s")
     n_periods = _count("simulation.duration", duration, period, "control period")
     if n_periods < 1 or abs(n_periods * period - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(f"simulation.duration: expected a multiple of the "
-                             f"{'step dt' if continuous else 'control period'} {period:g} s, got {duration!r} s")  # :g: "40"
+                             f"{'step dt' if continuous else 'control period'} {period:g} s, got {describe(duration)} s")  # :g: "40"
     if n_periods % rec_every:
-        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {duration!r} s (so that the "
-                             f"final state is recorded), got {record_dt!r} s")  # :g had read 5e+06 for 5000000.01
+        raise ParameterError(f"simulation.record_dt: expected a divisor of the duration {describe(duration)} s (so that the "
+                             f"final state is recorded), got {describe(record_dt)} s")  # :g had read 5e+06 for 5000000.01
     timing = RunTiming(duration, dt, period, n_sub, n_periods, rec_every, record_dt, continuous)
     check_run_size(duration, dt, record_dt, timing.n_steps, timing.n_samples, max_samples=max_samples)
     return timing

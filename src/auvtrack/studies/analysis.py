@@ -16,7 +16,7 @@ __all__ = ["summarize", "report", "figure"]
 def _check_dataset(name: str, ds, needs: str = "done") -> None:
     """ConfigError unless ``ds`` is a study dataset (``open_results``) holding ``needs``."""
     if not (hasattr(ds, "data_vars") and hasattr(ds, "sizes")) or needs not in ds.data_vars:
-        raise ConfigError(f"{name}: expected a study dataset (auvtrack.studies.open_results) with a {needs!r} "
+        raise ConfigError(f"{name}: expected a study dataset (auvtrack.studies.open_results) with a {describe(needs)} "
                           f"variable, got {describe(ds)}")
 
 
@@ -37,7 +37,7 @@ class _Columns:
                 raise
             except Exception as exc:
                 where = self._ds.encoding.get("source", "(in memory)")
-                raise ResultFileError(f"study store {str(where)!r}: variable {self._prefix + name!r} cannot be read "
+                raise ResultFileError(f"study store {describe(str(where))}: variable {describe(self._prefix + name)} cannot be read "
                                       f"({type(exc).__name__}: {describe(str(exc), 200)}); the store is damaged: "
                                       f"remove it and run the study again") from None
         return self._cache[name]

@@ -81,7 +81,7 @@ def check_attributes(path: Path, attrs: dict, layout: dict) -> None:
     n, chunk = layout[""][0], layout[""][1]
     for key, value in (("runs", n), ("chunk_size", chunk)):
         if attrs[key] != value:
-            raise _damaged(path, f"attribute {key} = {attrs[key]!r} contradicts .layout.json ({value} "
+            raise _damaged(path, f"attribute {key} = {describe(attrs[key])} contradicts .layout.json ({value} "
                                  f"{'runs' if key == 'runs' else 'runs per chunk'})")
     text = attrs["study_toml"]
     if not text:  # a study built from a dict (study_from_dict) has no text
@@ -98,7 +98,7 @@ def check_attributes(path: Path, attrs: dict, layout: dict) -> None:
                        ("attitude_tolerance_deg", "attitude_tolerance_deg")):
         value = table.get(field, StudyMeta.model_fields[field].default)
         if attrs[key] != value:
-            raise _damaged(path, f"attribute {key} = {attrs[key]!r} contradicts study_toml ({field} = {value!r})")
+            raise _damaged(path, f"attribute {key} = {describe(attrs[key])} contradicts study_toml ({field} = {describe(value)})")
 
 
 def _read_json(path: Path, file: Path, what: str):
@@ -179,7 +179,7 @@ def check_metadata(path: Path, layout: dict, attrs: dict) -> None:
         if g:
             got = _read_json(path, path / g / ".zattrs", f"{g}/.zattrs")
             if got != gattrs or meta.get(f"{g}/.zattrs") != gattrs:
-                raise _damaged(path, f"group {g!r}: attributes {describe(got)} differ from .layout.json's "
+                raise _damaged(path, f"group {describe(g)}: attributes {describe(got)} differ from .layout.json's "
                                      f"{describe(gattrs)} (or from their copy in .zmetadata)")
         for v in variables:
             where = f"array {prefix + v.name!r}"
@@ -241,7 +241,7 @@ def damaged_chunks(path: Path, layout: dict, group: str, required: set[int], pre
     for v in variables:
         folder = path / prefix / v.name
         if not folder.is_dir():
-            raise _damaged(path, f"array {prefix + v.name!r} is missing")
+            raise _damaged(path, f"array {describe(prefix + v.name)} is missing")
         z = json.loads((folder / ".zarray").read_text())
         codec = numcodecs.get_codec(dict(z["compressor"]))
         nbytes = int(np.prod([chunk, *v.tail])) * np.dtype(v.dtype).itemsize
@@ -253,10 +253,10 @@ def damaged_chunks(path: Path, layout: dict, group: str, required: set[int], pre
         for k in sorted(wanted):
             f = folder / f"{k}{tail}"
             if f.is_dir():
-                raise ResultFileError(f"store {str(path)!r}: chunk file {prefix}{v.name}/{k}{tail} is a folder; "
+                raise ResultFileError(f"store {describe(str(path))}: chunk file {prefix}{v.name}/{k}{tail} is a folder; "
                                       f"remove that folder (the chunk is then computed again on resume)")
             if f.exists() and not f.is_file():  # a FIFO had hung both readers
-                raise ResultFileError(f"store {str(path)!r}: chunk file {prefix}{v.name}/{k}{tail} is not a regular "
+                raise ResultFileError(f"store {describe(str(path))}: chunk file {prefix}{v.name}/{k}{tail} is not a regular "
                                       f"file; remove it (the chunk is then computed again on resume)")
             if not f.exists():
                 if k in required:  # (a chunk not finished may have no file yet)

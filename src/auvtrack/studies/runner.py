@@ -666,7 +666,7 @@ def _client(scheduler: str | None):
             warnings.warn(f"dask.distributed is not installed ({exc}); running serially in this process "
                           f"(pip install 'auvtrack[scale]')", RuntimeWarning, stacklevel=3)
             return None, None, "serial (no dask)"
-        raise ConfigError(f"scheduler {scheduler!r}: needs dask.distributed: pip install 'auvtrack[scale]'") from None
+        raise ConfigError(f"scheduler {describe(scheduler)}: needs dask.distributed: pip install 'auvtrack[scale]'") from None
     if scheduler is None:
         configured = dask.config.get("scheduler-address", None) or dask.config.get("scheduler_address", None)
         if configured:
@@ -678,7 +678,7 @@ def _client(scheduler: str | None):
     try:
         return Client(scheduler, timeout="20s"), None, scheduler
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ConfigError(f"scheduler {scheduler!r}: cannot connect ({exc})") from None
+        raise ConfigError(f"scheduler {describe(scheduler)}: cannot connect ({exc})") from None
 
 
 def _store_attributes(study, meta, fp, fpn, compare: bool = False) -> dict:
@@ -727,9 +727,12 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
     what = "store" if store is not None else "out"
     path = as_path("store", store, kind="folder") if store is not None else out_path / f"{meta.name}.zarr"
     if not path.parent.is_dir():
-        raise ResultFileError(f"{what}: folder {str(path.parent)!r} does not exist")
+        raise ResultFileError(f"{what}: folder {describe(str(path.parent))} does not exist")
     if not os.access(path.parent, os.W_OK):
-        raise ResultFileError(f"{what}: folder {str(path.parent)!r} is not writable")
+        raise ResultFileError(f"{what}: folder {describe(str(path.parent))} is not writable")
+    if path.is_symlink() and not path.exists():  # dangling or a loop: the final rename had failed on it
+        raise ResultFileError(f"store {describe(str(path))}: is a symbolic link to nothing (dangling or a loop); "
+                              f"expected a store folder or a new name")
     st = StudyStore(path)
     fp, fpn = study.fingerprint(), study.fingerprint(include_chunking=False)
     early = None
@@ -737,7 +740,7 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
         early = _client(scheduler)
     if st.exists():
         if not path.is_dir():
-            raise ResultFileError(f"store {str(path)!r}: exists and is not a folder")
+            raise ResultFileError(f"store {describe(str(path))}: exists and is not a folder")
         from .store import _layout_to_json
 
         st.check_compatible(fp, fpn, meta.chunk_size, expected=_store_attributes(study, meta, fp, fpn, compare=True),
@@ -746,7 +749,7 @@ def run_study(study: Study, out: str | Path = ".", *, runs: int | None = None, c
         st.validate()  # attributes, layout and array metadata against each other: ResultFileError naming them
         st.clean_temporaries()
         if not (path / ".progress").is_dir():
-            raise ResultFileError(f"store {str(path)!r}: its .progress folder is missing (the record of finished "
+            raise ResultFileError(f"store {describe(str(path))}: its .progress folder is missing (the record of finished "
                                   f"chunks); remove the store and run the study again")
         # a chunk file missing or damaged (truncated...): computed again, to the same numbers
         for key, what in sorted(st.incomplete_chunks(st.done_chunks(), st.is_done("saddles")).items()):

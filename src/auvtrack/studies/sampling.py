@@ -130,7 +130,7 @@ def _set(d: dict, path: str, value: Any, apply: str = "set", origin: str = "") -
         if nxt is None:
             nxt = cur[k] = {}
         if not isinstance(nxt, dict):
-            raise ConfigError(f"{origin}{path}: {k!r} is not a table in the base scenario")
+            raise ConfigError(f"{origin}{path}: {describe(k)} is not a table in the base scenario")
         cur = nxt
     if isinstance(value, np.ndarray):
         value = value.tolist()
@@ -355,7 +355,7 @@ def _check_cell_use(study: Study, sc, cell: int, origin: str) -> None:
             continue  # levels pair each type with its own values; the others' values are placeholders
         for name in names:
             if _unused_parameter(name, kind):
-                raise ConfigError(f"{origin}: vary[{i}].parameter: {name} is not used by controller.type = {kind!r} "
+                raise ConfigError(f"{origin}: vary[{i}].parameter: {name} is not used by controller.type = {describe(kind)} "
                                   f"(grid cell {cell}): its runs would all ignore the varied value. Expected a "
                                   f"parameter of that law, or parameters = ['controller.type', '{name}'] with "
                                   f"levels pairing each type with its values")
@@ -364,7 +364,7 @@ def _check_cell_use(study: Study, sc, cell: int, origin: str) -> None:
                   if "controller.type" in ([v.parameter] if v.parameter is not None else v.parameters)), None)
         where = f"vary[{i}] gives" if i is not None else "has"
         raise ConfigError(f"{origin}: saddles: the saddles of Lemma 1 are critical points of the geometric law's "
-                          f"attitude potential; grid cell {cell} {where} controller.type = {kind!r}, which has none. "
+                          f"attitude potential; grid cell {cell} {where} controller.type = {describe(kind)}, which has none. "
                           f"Expected controller.type = 'geometric' in every cell or no [saddles] table")
 
 

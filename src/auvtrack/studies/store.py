@@ -87,9 +87,9 @@ class StudyStore:
         try:
             a = json.loads((self.path / ".zattrs").read_text())
         except (OSError, ValueError) as exc:
-            raise ResultFileError(f"store {str(self.path)!r}: not a study store ({exc})") from None
+            raise ResultFileError(f"store {describe(str(self.path))}: not a study store ({exc})") from None
         if not isinstance(a, dict):
-            raise ResultFileError(f"store {str(self.path)!r}: not a study store (.zattrs holds a "
+            raise ResultFileError(f"store {describe(str(self.path))}: not a study store (.zattrs holds a "
                                   f"{type(a).__name__}, expected a table)")
         return a
 
@@ -109,7 +109,7 @@ class StudyStore:
         a = self.attrs()
         fmt = a.get("auvtrack_study_format")
         if _int(fmt) and 0 < fmt < FORMAT_VERSION:
-            raise ResultFileError(f"store {str(self.path)!r}: written by an older auvtrack (study store format {fmt}, "
+            raise ResultFileError(f"store {describe(str(self.path))}: written by an older auvtrack (study store format {fmt}, "
                                   f"this version writes {FORMAT_VERSION} with the thruster summaries); it is still "
                                   f"readable, but cannot be resumed: give another --out or remove it")
         self.check_format(a)
@@ -131,13 +131,13 @@ class StudyStore:
             return
         if a["study_fingerprint_numbers"] == numbers:
             if a["chunk_size"] != chunk_size:
-                raise ConfigError(f"{chunk_key}: {chunk_size}, but the store {str(self.path)!r} was started with "
+                raise ConfigError(f"{chunk_key}: {chunk_size}, but the store {describe(str(self.path))} was started with "
                                   f"chunk_size {a['chunk_size']}; resume with that (or remove the store)")
-            raise ResultFileError(f"{where}: attribute study_fingerprint = {a['study_fingerprint']!r} contradicts its "
+            raise ResultFileError(f"{where}: attribute study_fingerprint = {describe(a['study_fingerprint'])} contradicts its "
                                   f"study_fingerprint_numbers and chunk_size {chunk_size}, which are this study's "
                                   f"(fingerprint {fingerprint}); the store is damaged: remove it and run the study "
                                   f"again")
-        raise ConfigError(f"store {str(self.path)!r}: holds another study (name {a.get('study_name')!r}, "
+        raise ConfigError(f"store {describe(str(self.path))}: holds another study (name {describe(a.get('study_name'))}, "
                           f"{a.get('runs')} runs, fingerprint {a.get('study_fingerprint_numbers')}); it is not "
                           f"resumed: give another --out or remove the store")
 
@@ -145,11 +145,11 @@ class StudyStore:
         """``auvtrack_study_format`` is one of ``readable``, else a ResultFileError."""
         fmt = a.get("auvtrack_study_format")
         if "auvtrack_study_format" not in a:
-            raise ResultFileError(f"store {str(self.path)!r}: not an auvtrack study store (no attribute "
+            raise ResultFileError(f"store {describe(str(self.path))}: not an auvtrack study store (no attribute "
                                   f"auvtrack_study_format); give another --out or remove it")
         if not (_int(fmt) and fmt in readable):
             newer = " (a newer auvtrack?)" if _int(fmt) and fmt > FORMAT_VERSION else ""
-            raise ResultFileError(f"store {str(self.path)!r}: not an auvtrack study store of format "
+            raise ResultFileError(f"store {describe(str(self.path))}: not an auvtrack study store of format "
                                   f"{' or '.join(map(str, readable))}: attribute auvtrack_study_format = "
                                   f"{describe(fmt)}{newer}; give another --out or remove it")
 
@@ -168,7 +168,7 @@ class StudyStore:
 
     def create(self, groups: dict, attrs: dict, initial: dict[str, np.ndarray] | None = None) -> None:
         if self.path.exists():
-            raise ResultFileError(f"store {str(self.path)!r}: already exists")
+            raise ResultFileError(f"store {describe(str(self.path))}: already exists")
         tmp = self.path.with_name(f".{self.path.name}.creating.{os.getpid()}")
         self.clean_temporaries()  # also a creating folder a killed sweep left
         shutil.rmtree(tmp, ignore_errors=True)
@@ -196,7 +196,7 @@ class StudyStore:
         try:
             return json.loads((self.path / ".layout.json").read_text())
         except (OSError, ValueError) as exc:
-            raise ResultFileError(f"store {str(self.path)!r}: damaged .layout.json ({exc}); remove the store "
+            raise ResultFileError(f"store {describe(str(self.path))}: damaged .layout.json ({exc}); remove the store "
                                   f"and run the study again") from None
 
     def layout(self) -> dict:
@@ -208,7 +208,7 @@ class StudyStore:
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             problem = f"{type(exc).__name__}: {exc}"
         if problem:
-            raise ResultFileError(f"store {str(self.path)!r}: damaged .layout.json ({problem}); remove the store "
+            raise ResultFileError(f"store {describe(str(self.path))}: damaged .layout.json ({problem}); remove the store "
                                   f"and run the study again") from None
         return out
 
@@ -288,7 +288,7 @@ class StudyStore:
                     ck = ".".join([str(k)] + ["0"] * (len(meta[1]) - 1))
                     if (dest / name / ck).is_dir() or not (dest / name).is_dir():
                         what = "is a folder" if (dest / name / ck).is_dir() else "has no array folder"
-                        raise ResultFileError(f"store {str(self.path)!r}: chunk file {where}{name}/{ck} {what}; "
+                        raise ResultFileError(f"store {describe(str(self.path))}: chunk file {where}{name}/{ck} {what}; "
                                               f"nothing of {key} was written (remove it, or the store)")
             for name, data in arrays.items():
                 tmp.mkdir(exist_ok=True)
@@ -318,10 +318,10 @@ def _read_array_meta(root: Path, group: str, name: str):
     try:
         z = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
-        raise ResultFileError(f"store {str(root)!r}: array {name!r}: unreadable metadata ({exc})") from None
+        raise ResultFileError(f"store {describe(str(root))}: array {describe(name)}: unreadable metadata ({exc})") from None
     if z.get("zarr_format") != 2 or z.get("filters") or z.get("order", "C") != "C" or \
             z.get("dimension_separator", ".") != ".":
-        raise ResultFileError(f"store {str(root)!r}: array {name!r}: expected a Zarr 2 array in C "
+        raise ResultFileError(f"store {describe(str(root))}: array {describe(name)}: expected a Zarr 2 array in C "
                               f"order without filters, got {z}")
     dt = np.dtype(z["dtype"])
     fill = z.get("fill_value")
@@ -338,7 +338,7 @@ def _encoded_chunks(name: str, meta, start: int, data):
     a = np.asarray(data).astype(dt, copy=False)
     c0 = chunks[0]
     if start % c0 or a.shape[1:] != chunks[1:]:
-        raise ValueError(f"store write {name!r}: rows {start}.. of shape {a.shape} do not align with the "
+        raise ValueError(f"store write {describe(name)}: rows {start}.. of shape {a.shape} do not align with the "
                          f"chunks {chunks}")
     for k in range(start // c0, -(-(start + len(a)) // c0)):
         part = a[k * c0 - start:(k + 1) * c0 - start]
@@ -414,9 +414,9 @@ def open_results(path: str | Path, group: str | None = None, completed_only: boo
     if group is not None and (not isinstance(group, str) or group not in GROUPS):
         raise ConfigError(f"group: expected None or one of {GROUPS}, got {describe(group)}")
     if not (p / ".zattrs").is_file():
-        raise ResultFileError(f"store {str(p)!r}: not a study store (no .zattrs)")
+        raise ResultFileError(f"store {describe(str(p))}: not a study store (no .zattrs)")
     if group is not None and not (p / group / ".zgroup").is_file():
-        raise ResultFileError(f"store {str(p)!r}: has no {group!r} group (the study has no saddle runs)")
+        raise ResultFileError(f"store {describe(str(p))}: has no {describe(group)} group (the study has no saddle runs)")
     from .integrity import damaged_chunks
 
     st = StudyStore(p)
@@ -424,11 +424,11 @@ def open_results(path: str | Path, group: str | None = None, completed_only: boo
     done = {"": st.done_chunks(), "saddles": {0} if st.is_done("saddles") else set()}
     for g in lay:
         for k, why in sorted(damaged_chunks(p, lay, g, done.get(g, set()), present=True).items()):
-            raise ResultFileError(f"store {str(p)!r}: chunk file {why}; resume the sweep to compute it again")
+            raise ResultFileError(f"store {describe(str(p))}: chunk file {why}; resume the sweep to compute it again")
     try:
         ds = xr.open_zarr(str(p), group=group, consolidated=True)
     except Exception as exc:  # noqa: BLE001 - a damaged store: zarr and xarray raise many kinds
-        raise ResultFileError(f"store {str(p)!r}: cannot be read ({type(exc).__name__}: {exc})") from None
+        raise ResultFileError(f"store {describe(str(p))}: cannot be read ({type(exc).__name__}: {exc})") from None
     if completed_only and group is None:
         ds = ds.isel(run=np.flatnonzero(ds["done"].values == 1))
     return ds

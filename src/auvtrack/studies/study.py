@@ -54,7 +54,7 @@ class StudyMeta(_Section):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
     runs: int | None = Field(default=None, ge=1, le=MAX_RUNS)  # default: the number of grid cells
-    seed: int = Field(default=0, ge=0)
+    seed: int = Field(default=0, ge=0, lt=2**128)  # SeedSequence entropy size (validation.SEED_LIMIT)
     chunk_size: int = Field(default=500, ge=1, le=MAX_CHUNK_SIZE)
     trajectories_every: int = Field(default=0, ge=0)  # keep every n-th recorded row (0: summaries only)
     position_tolerance: float = Field(default=0.05, gt=0, le=1e5)  # m, settling / convergence (POSITION_LIMIT)
@@ -168,12 +168,12 @@ def _check_entry(i: int, v: VarySpec, sc_dict: dict) -> None:
                               f"got {describe(name)}")
         sec = name.split(".")[0]
         if sec in ("scenario", "output"):
-            raise ConfigError(f"{key}.parameter: {name!r} cannot be varied")
+            raise ConfigError(f"{key}.parameter: {describe(name)} cannot be varied")
         if name == "initial.attitude":
             if v.distribution not in ("haar",):
                 raise ConfigError(f"{key}.distribution: initial.attitude takes distribution = 'haar'")
         elif v.distribution == "haar":
-            raise ConfigError(f"{key}.distribution: 'haar' is only for parameter = 'initial.attitude', got {name!r}")
+            raise ConfigError(f"{key}.distribution: 'haar' is only for parameter = 'initial.attitude', got {describe(name)}")
         elif name in INITIAL_PARAMETERS and v.distribution == "grid":
             raise ConfigError(f"{key}.distribution: {name} takes a random distribution (uniform, normal), "
                               f"not a grid")
@@ -186,9 +186,9 @@ def _check_entry(i: int, v: VarySpec, sc_dict: dict) -> None:
     allowed = need | ({"mean"} if v.distribution == "normal" else set()) | {"apply"}
     given = {k for k in ("low", "high", "mean", "std", "values", "levels", "apply") if k in v.model_fields_set}
     for k in sorted(need - given):
-        raise ConfigError(f"{key}.{k}: missing required key (distribution = {v.distribution!r})")
+        raise ConfigError(f"{key}.{k}: missing required key (distribution = {describe(v.distribution)})")
     for k in sorted(given - allowed):
-        raise ConfigError(f"{key}.{k}: not used with distribution = {v.distribution!r}; keys used: {sorted(need)}")
+        raise ConfigError(f"{key}.{k}: not used with distribution = {describe(v.distribution)}; keys used: {sorted(need)}")
     if v.distribution == "log_uniform":
         lows = v.low if isinstance(v.low, tuple) else (v.low,)
         if min(lows) <= 0:
@@ -302,7 +302,7 @@ def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".
     controller = base.get("controller", {}).get("type", "geometric") if isinstance(base.get("controller"), dict) else None
     if st.saddles is not None and st.saddles.enabled and controller not in (None, "geometric"):
         raise ConfigError(f"{origin}: saddles: the saddles of Lemma 1 are critical points of the geometric law's "
-                          f"attitude potential; base.controller.type = {controller!r} has none. Expected "
+                          f"attitude potential; base.controller.type = {describe(controller)} has none. Expected "
                           f"controller.type = 'geometric' or no [saddles] table")
     seen = set()
     for i, v in enumerate(st.vary):
@@ -310,7 +310,7 @@ def study_from_dict(data: dict, origin: str = "<study>", folder: str | Path = ".
         _check_scale(f"{origin}: vary[{i}]", v, base)
         for name in ([v.parameter] if v.parameter else v.parameters):
             if name in seen:
-                raise ConfigError(f"{origin}: vary[{i}].parameter: {name!r} is varied twice")
+                raise ConfigError(f"{origin}: vary[{i}].parameter: {describe(name)} is varied twice")
             seen.add(name)
     if st.study.runs is None and st.random_entries:
         raise ConfigError(f"{origin}: study.runs: missing required key (the study has random [[vary]] entries)")
@@ -340,7 +340,7 @@ def resolve_base(base: dict, folder: str, origin: str) -> dict:
         if not p.exists() and not Path(ref).suffix and "/" not in ref:
             p = bundled_scenario_path(ref, must_exist=False)
             if not p.is_file():
-                raise InputFileError(f"{origin}: base.scenario {ref!r}: no such file and no bundled scenario of that "
+                raise InputFileError(f"{origin}: base.scenario {describe(ref)}: no such file and no bundled scenario of that "
                                      f"name (bundled: {bundled_scenarios()})")
         from ..io.files import MAX_SCENARIO_BYTES, parse_toml, read_text
 
@@ -405,17 +405,17 @@ def bundled_study_path(name: str) -> Path:
 
 def load_study(path: str | PathLike) -> Study:
     """Read and validate a study file, or a bundled study by name (``almost_global``)."""
-    from ..io.files import check_utf8_name, read_text
+    from ..io.files import as_path, read_text
 
     if not isinstance(path, (str, PathLike)) or str(path) == "":
         raise ConfigError(f"study: expected a file path or a bundled study name, got {describe(path)} "
                           f"(bundled: {bundled_studies()})")
-    p = Path(path)
-    check_utf8_name(p, "study", InputFileError)  # NUL, too long: before p.exists() raises
-    if not p.exists() and not p.suffix and "/" not in str(path):
-        cand = bundled_study_path(str(path))
+    # a str, or a PathLike giving one (not bytes or an int); NUL, too long: before p.exists() raises
+    p = as_path("study", path, error=InputFileError)
+    if not p.exists() and not p.suffix and "/" not in str(p):
+        cand = bundled_study_path(str(p))
         if not cand.is_file():
-            raise InputFileError(f"study {str(path)!r}: no such file and no bundled study of that name "
+            raise InputFileError(f"study {describe(str(p))}: no such file and no bundled study of that name "
                                  f"(bundled: {bundled_studies()})")
         p = cand
     text = read_text(p, "study", MAX_STUDY_BYTES)

@@ -82,7 +82,9 @@ def check_sample_time(traj: object, t: object) -> object:
         if -MAX_TIME <= t <= MAX_TIME:
             return t
     elif isinstance(t, numbers.Real) and not isinstance(t, NOT_NUMBERS):
-        if -MAX_TIME <= t <= MAX_TIME:
+        # compared as a float: np.float16 casts MAX_TIME to its own inf, so float16 inf had passed
+        x = float(t) if isinstance(t, np.floating) else t
+        if -MAX_TIME <= x <= MAX_TIME:
             return t
     elif isinstance(t, np.ndarray) and t.ndim == 0 and t.dtype.kind in "iuf":  # np.array(1.0): a number
         return check_sample_time(traj, t.item())
@@ -235,17 +237,16 @@ def _hook_method(owner: object, hook: str, form: str):
     return fn
 
 
-def call_hook(owner: object, hook: str, *args):
-    """``owner.<hook>(*args)``, a reference's optional hook (``time_span``,
+def call_hook(owner: object, hook: str):
+    """``owner.<hook>()``, a reference's optional hook without arguments (``time_span``,
     ``peak_turn_times``, ``turn_rate_bound``, ``min_horizontal_speed``), or a ParameterError
     naming ``<Class>.<hook>`` when the subclass made it something else than such a method:
     a value, a property, a function of other arguments (``staticmethod(abs)``)."""
-    form = f"{hook}({', '.join('t_end' for _ in args)})"
-    fn = _hook_method(owner, hook, form)
-    if not _binds(fn, args):
-        raise ParameterError(f"{type(owner).__name__}.{hook}: expected a method {form}, got {describe(fn)}, "
+    fn = _hook_method(owner, hook, f"{hook}()")
+    if not _binds(fn, ()):
+        raise ParameterError(f"{type(owner).__name__}.{hook}: expected a method {hook}(), got {describe(fn)}, "
                              f"which takes other arguments")
-    return fn(*args)
+    return fn()
 
 
 def call_position_bound(trajectory: "Trajectory", t_end: float):

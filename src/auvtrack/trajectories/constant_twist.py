@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ParameterError
+from ..errors import ParameterError, describe
 from ..geometry import exp_se3, rot_z
 from ..validation import as_bool, as_float, as_rotation, as_vector, set_field
 from .base import MAX_COORDINATE, MAX_RATE, MIN_SPEED, ReferenceSample, Trajectory, check_limit
@@ -118,11 +118,11 @@ class ConstantTwist(Trajectory):
         check_limit("speed", v, MAX_RATE, "m/s")
         if abs(v) < MIN_SPEED:
             raise ParameterError(f"speed: expected |speed| >= MIN_SPEED = {MIN_SPEED:g} m/s on a circle or helix (slower "
-                                 f"is station keeping: radius and clockwise unused), got {v!r}")
+                                 f"is station keeping: radius and clockwise unused), got {describe(v)}")
         check_limit("climb_rate", w, MAX_RATE, "m/s")
         if not abs(v / r) <= MAX_RATE:  # a subnormal radius: name the arguments, not the derived omega_r
             raise ParameterError(f"radius, speed: expected a yaw rate speed / radius of at most MAX_RATE = "
-                                 f"{MAX_RATE:g} rad/s, got speed = {v!r} m/s over radius = {r!r} m")
+                                 f"{MAX_RATE:g} rad/s, got speed = {describe(v)} m/s over radius = {describe(r)} m")
         R0 = rot_z(psi)
         # centre of curvature on the starboard (+y) side for a right turn
         p0 = c - sign * r * R0[:, 1]

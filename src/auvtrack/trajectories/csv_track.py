@@ -128,8 +128,8 @@ class CsvTrajectory(Trajectory):
         if bad.size:
             i = int(bad[0]) + 1
             raise ConfigError(
-                f"t: expected strictly increasing times, got t[{i}]={float(t[i])!r} "
-                f"after t[{i - 1}]={float(t[i - 1])!r}"
+                f"t: expected strictly increasing times, got t[{i}]={describe(float(t[i]))} "
+                f"after t[{i - 1}]={describe(float(t[i - 1]))}"
             )
         check_limit("t", t, MAX_TIME, "s")
         gaps = np.diff(t)
@@ -138,7 +138,7 @@ class CsvTrajectory(Trajectory):
             i = int(np.argmin(gaps)) + 1
             raise ParameterError(
                 f"t: expected knots at least {1.0 / MAX_RATE:g} s apart (a time scale of at most MAX_RATE = "
-                f"{MAX_RATE:g} 1/s), got t[{i}]={float(t[i])!r} after t[{i - 1}]={float(t[i - 1])!r}")
+                f"{MAX_RATE:g} 1/s), got t[{i}]={describe(float(t[i]))} after t[{i - 1}]={describe(float(t[i - 1]))}")
         n = t.size
         p = real_values("p_n", self.p_n, "positions [m]")
         if p.shape != (n, 3):
@@ -169,8 +169,8 @@ class CsvTrajectory(Trajectory):
                 i = int(np.argmax(~(rate <= MAX_RATE)))
                 got, most = apart(float(rate[i]), MAX_RATE)  # 1.001e6 had read "1e+06 ... at most 1e+06"
                 raise ParameterError(
-                    f"{key}: rows {i} and {i + 1} are {got} {unit} apart (t = {float(t[i])!r} to "
-                    f"{float(t[i + 1])!r} s); expected at most MAX_RATE = {most} {unit} between knots")
+                    f"{key}: rows {i} and {i + 1} are {got} {unit} apart (t = {describe(float(t[i]))} to "
+                    f"{describe(float(t[i + 1]))} s); expected at most MAX_RATE = {most} {unit} between knots")
         set_field(self, "t", readonly(t))
         set_field(self, "p_n", readonly(p))
         set_field(self, "R_nr", readonly(R))
@@ -209,7 +209,7 @@ class CsvTrajectory(Trajectory):
         if not np.all(knot_rates <= limit):
             i = int(np.argmax(~(knot_rates <= limit)))
             raise ConfigError(
-                f"R_nr: the attitude spline's angular rate at row {i} (t = {float(t[i])!r} s) is "
+                f"R_nr: the attitude spline's angular rate at row {i} (t = {describe(float(t[i]))} s) is "
                 f"{float(knot_rates[i]):.3g} rad/s, more than {limit:.3g} rad/s (min(MAX_RATE, {_MAX_RATE_GAIN:g} x "
                 f"the steepest step between rows, {steepest:.3g} rad/s)): scipy's RotationSpline did not converge "
                 f"for these knots; expected more evenly spaced knot times or attitudes sampled more densely")
@@ -324,7 +324,7 @@ class CsvTrajectory(Trajectory):
                     ) from None
                 if not math.isfinite(data[r - 1, c]):
                     raise ConfigError(
-                        f"{path}: data row {r}, column {header[c]}: expected a finite number, got {cell.strip()!r}"
+                        f"{path}: data row {r}, column {header[c]}: expected a finite number, got {describe(cell.strip())}"
                     )
         col = {h: data[:, i] for i, h in enumerate(header)}
         if data.shape[0] < _MIN_ROWS:

@@ -359,14 +359,14 @@ class CurveTrajectory(Trajectory):
         if not self.pitch.max_abs < MAX_PITCH:
             raise ConfigError(
                 "pitch: expected |offset| + |amplitude| < 1.396 rad (80 deg) and rate = 0 "
-                f"(away from gimbal lock), got offset={self.pitch.offset!r}, "
-                f"amplitude={self.pitch.amplitude!r}, rate={self.pitch.rate!r}"
+                f"(away from gimbal lock), got offset={describe(self.pitch.offset)}, "
+                f"amplitude={describe(self.pitch.amplitude)}, rate={describe(self.pitch.rate)}"
             )
         set_field(self, "yaw_offset", as_float("yaw_offset", self.yaw_offset))
         check_limit("yaw_offset", self.yaw_offset, MAX_COORDINATE, "rad")
         if self.yaw is not None and self.yaw_offset != 0.0:
             raise ConfigError(
-                f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {self.yaw_offset!r}"
+                f"yaw_offset: expected 0 with a prescribed yaw (put it in yaw.offset), got {describe(self.yaw_offset)}"
             )
         slowest = (hook_value(self.curve, "min_horizontal_speed", call_hook(self.curve, "min_horizontal_speed"))
                    if self.yaw is None else None)
@@ -396,7 +396,7 @@ class CurveTrajectory(Trajectory):
         h2 = dx * dx + dy * dy
         if h2 < 1e-18:
             raise ConfigError(
-                f"yaw: the path tangent is undefined at t={t!r} s (horizontal speed {math.sqrt(h2):.3g} m/s); "
+                f"yaw: the path tangent is undefined at t={describe(t)} s (horizontal speed {math.sqrt(h2):.3g} m/s); "
                 "expected a prescribed yaw for a path that stops or moves vertically"
             )
         c = dx * ddp[1] - dy * ddp[0]
@@ -524,11 +524,11 @@ def helix_with_attitude(
     check_limit("radius", r, MAX_COORDINATE, "m")
     if V < MIN_SPEED:  # the tangent yaw's floor (CurveTrajectory), named by this argument
         raise ParameterError(f"speed: expected at least MIN_SPEED = {MIN_SPEED:g} m/s (the yaw follows the path "
-                             f"tangent), got {V!r}")
+                             f"tangent), got {describe(V)}")
     w = V / r if as_bool("clockwise", clockwise) else -V / r
     if not (0.0 < abs(w) <= MAX_RATE):  # the rate V/r under- or overflows (5e-324 m/s, or m)
-        raise ParameterError(f"speed / radius: {V!r} m/s on a radius of {r!r} m gives an angular rate V/r = "
-                             f"{abs(w)!r} rad/s; expected a positive rate of at most MAX_RATE = {MAX_RATE:g} rad/s "
+        raise ParameterError(f"speed / radius: {describe(V)} m/s on a radius of {describe(r)} m gives an angular rate V/r = "
+                             f"{describe(abs(w))} rad/s; expected a positive rate of at most MAX_RATE = {MAX_RATE:g} rad/s "
                              f"(speed and radius of similar scale)")
     curve = Helix(r, w, climb_rate, center, z0)
     return _tangent_yaw_with_oscillations(curve, roll_amplitude, roll_frequency, pitch_amplitude,

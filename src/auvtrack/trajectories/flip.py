@@ -18,7 +18,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParameterError
+from ..errors import ParameterError, describe
 from ..geometry import cross, exp_so3
 from ..validation import as_float, as_rotation, as_vector, set_field
 from .base import MAX_COORDINATE, MAX_RATE, MAX_TIME, ReferenceSample, Trajectory, check_limit, check_sample_time
@@ -115,12 +115,12 @@ class AttitudeFlip(Trajectory):
         check_limit("t_start", self.t_start, MAX_TIME, "s")
         if not 1.0 / T <= MAX_RATE:
             raise ParameterError(f"duration: expected at least {1.0 / MAX_RATE:g} s (a time scale 1 / duration of at "
-                                 f"most MAX_RATE = {MAX_RATE:g} 1/s), got {T!r}")
+                                 f"most MAX_RATE = {MAX_RATE:g} 1/s), got {describe(T)}")
         for what, peak, unit in (("rate", _DS_PEAK * th / T, "rad/s"),
                                  ("angular acceleration", _DDS_PEAK * th / T / T, "rad/s^2")):
             if not peak <= MAX_RATE:
                 raise ParameterError(
-                    f"theta_final: a rotation of {self.theta_final!r} rad in duration = {T!r} s peaks at a {what} of "
+                    f"theta_final: a rotation of {describe(self.theta_final)} rad in duration = {describe(T)} s peaks at a {what} of "
                     f"{peak:.6g} {unit}; expected at most MAX_RATE = {MAX_RATE:g} {unit} (a smaller theta_final or "
                     f"a longer duration)")
         check_limit("velocity_n", self.velocity_n, MAX_RATE, "m/s")

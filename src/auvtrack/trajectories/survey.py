@@ -76,7 +76,7 @@ def lawnmower_waypoints(origin: ArrayLike, length: float, width: float, line_spa
             raise ConfigError(f"{name}: expected at most {MAX_COORDINATE:g} m, got {value:.3g} m")
     for name, value in (("length", length), ("line_spacing", spacing)):
         if value < MIN_LEG:  # a leg of the mission (5e-324 m had been "waypoint 1 repeats waypoint 0")
-            raise ConfigError(f"{name}: expected at least {MIN_LEG:g} m (a mission's shortest leg), got {value!r} m")
+            raise ConfigError(f"{name}: expected at least {MIN_LEG:g} m (a mission's shortest leg), got {describe(value)} m")
     ratio = width / spacing  # inf for a subnormal spacing: compare before converting to int
     if not math.isfinite(ratio) or 2 * (ratio + 1) > MAX_WAYPOINTS + 2:
         raise ConfigError(f"line_spacing: {spacing:g} m gives more than {MAX_WAYPOINTS // 2} lines over "

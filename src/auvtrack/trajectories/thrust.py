@@ -109,7 +109,7 @@ class ThrustSchedule(Trajectory):
         check_limit("omega0", self.omega0, MAX_RATE, "rad/s")
         T = as_float("duration", self.duration, positive=True)
         if T > MAX_DURATION:  # DOP853 with rtol 1e-11 over 1e308 s never ends
-            raise ConfigError(f"duration: expected at most {MAX_DURATION:g} s (integrated at construction), got {T!r}")
+            raise ConfigError(f"duration: expected at most {MAX_DURATION:g} s (integrated at construction), got {describe(T)}")
         set_field(self, "duration", T)
         times, wrenches, clean = self._check_schedule(self.schedule, T)
         set_field(self, "schedule", clean)
@@ -144,21 +144,21 @@ class ThrustSchedule(Trajectory):
             for key, value, unit in (("force_b", wrenches[-1][0], "N"), ("torque_b", wrenches[-1][1], "N m")):
                 check_limit(f"schedule[{i}].{key}", value, MAX_THRUST, unit, " (models.params.MAX_THRUST per axis)")
         if times[0] != 0.0:
-            raise ConfigError(f"schedule[0].t: expected the first switch time to be 0.0 s, got {times[0]!r}")
+            raise ConfigError(f"schedule[0].t: expected the first switch time to be 0.0 s, got {describe(times[0])}")
         for i in range(1, len(times)):
             if not times[i] > times[i - 1]:
                 raise ConfigError(
-                    f"schedule[{i}].t: expected strictly increasing switch times, got {times[i]!r} "
-                    f"after {times[i - 1]!r}"
+                    f"schedule[{i}].t: expected strictly increasing switch times, got {describe(times[i])} "
+                    f"after {describe(times[i - 1])}"
                 )
             if not apart_in_time(times[i], times[i - 1], 1.0 / MAX_RATE):  # as CSV knots (1e-9 s had been taken)
                 raise ConfigError(
                     f"schedule[{i}].t: expected switch times at least {1.0 / MAX_RATE:g} s apart (a time scale of at "
-                    f"most MAX_RATE = {MAX_RATE:g} 1/s), got {times[i]!r} after {times[i - 1]!r}")
+                    f"most MAX_RATE = {MAX_RATE:g} 1/s), got {describe(times[i])} after {describe(times[i - 1])}")
         if not apart_in_time(T, times[-1], 1.0 / MAX_RATE):  # 1e-9 s before the end had been taken: it never acts
             raise ConfigError(
-                f"schedule[{len(times) - 1}].t: expected a switch time below duration={T!r} by at least "
-                f"{1.0 / MAX_RATE:g} s, got {times[-1]!r}"
+                f"schedule[{len(times) - 1}].t: expected a switch time below duration={describe(T)} by at least "
+                f"{1.0 / MAX_RATE:g} s, got {describe(times[-1])}"
             )
         clean = tuple((t, f, tau) for t, (f, tau) in zip(times, wrenches))
         return np.array(times), tuple(wrenches), clean

@@ -326,7 +326,7 @@ class WaypointMission(Trajectory):
         dirs = legs / lengths[:, None]
         vmax = as_float("max_speed", self.max_speed, positive=True)
         if vmax < MIN_SPEED:
-            raise ConfigError(f"max_speed: expected at least {MIN_SPEED:g} m/s, got {vmax!r}")
+            raise ConfigError(f"max_speed: expected at least {MIN_SPEED:g} m/s, got {describe(vmax)}")
         amax = as_float("max_acceleration", self.max_acceleration, positive=True)
         tol = as_float("tolerance", self.tolerance, positive=True)
         radius = None if self.turn_radius is None else as_float("turn_radius", self.turn_radius, positive=True)
@@ -338,13 +338,13 @@ class WaypointMission(Trajectory):
                                          ("max_lateral_acceleration", alat, MIN_SPEED, "m/s^2"),
                                          ("max_yaw_rate", wmax, MIN_SPEED, "rad/s")):
             if value is not None and value < floor:
-                raise ConfigError(f"{name}: expected at least {floor:g} {unit}, got {value!r}")
+                raise ConfigError(f"{name}: expected at least {floor:g} {unit}, got {describe(value)}")
         for name, value, ceiling, unit in (("max_speed", vmax, MAX_RATE, "m/s"), ("max_acceleration", amax, MAX_RATE, "m/s^2"),
                                            ("max_lateral_acceleration", alat, MAX_RATE, "m/s^2"),
                                            ("max_yaw_rate", wmax, MAX_RATE, "rad/s"), ("tolerance", tol, MAX_COORDINATE, "m"),
                                            ("turn_radius", radius, MAX_COORDINATE, "m")):
             if value is not None and value > ceiling:  # beyond: the timing's squares and products overflow
-                raise ConfigError(f"{name}: expected at most {ceiling:g} {unit}, got {value!r}")
+                raise ConfigError(f"{name}: expected at most {ceiling:g} {unit}, got {describe(value)}")
         if self.speeds is None:
             v_leg = np.full(n - 1, vmax)
         else:
@@ -487,9 +487,9 @@ class WaypointMission(Trajectory):
                 s0 += dist
         if not t <= MAX_TIME:  # each limit has its floor, yet a long path at the slowest ones takes longer
             raise ConfigError(
-                f"max_speed: the mission's {s:.6g} m take {t:.6g} s within these limits (max_speed = {vmax!r} m/s, "
-                f"max_acceleration = {amax!r} m/s^2, max_lateral_acceleration = {alat!r} m/s^2, max_yaw_rate = "
-                f"{wmax!r} rad/s, speeds); expected a mission of at most {MAX_TIME:g} s: raise the limits or "
+                f"max_speed: the mission's {s:.6g} m take {t:.6g} s within these limits (max_speed = {describe(vmax)} m/s, "
+                f"max_acceleration = {describe(amax)} m/s^2, max_lateral_acceleration = {describe(alat)} m/s^2, max_yaw_rate = "
+                f"{describe(wmax)} rad/s, speeds); expected a mission of at most {MAX_TIME:g} s: raise the limits or "
                 f"shorten the path")
         set_field(self, "_timing", timing)
         set_field(self, "_t_starts", [tm.t0 for tm in timing])
@@ -754,12 +754,12 @@ class WaypointMission(Trajectory):
 
         margin = as_float("margin", margin, positive=True)
         if not 0.01 <= margin <= 1.0:
-            raise ConfigError(f"margin: expected a fraction of the thrust limits in [0.01, 1], got {margin!r}")
+            raise ConfigError(f"margin: expected a fraction of the thrust limits in [0.01, 1], got {describe(margin)}")
         dt = as_float("dt", dt, positive=True)
         dt_min = self._t_end / MAX_FEASIBILITY_SAMPLES
         if dt < dt_min:  # the check costs one allocation per sample: refuse instead of hanging
             raise ConfigError(f"dt: expected a sampling step >= {dt_min:.6g} s (the mission's {self._t_end:.6g} s "
-                              f"in at most {MAX_FEASIBILITY_SAMPLES} samples), got {dt!r}")
+                              f"in at most {MAX_FEASIBILITY_SAMPLES} samples), got {describe(dt)}")
         v_c = None if current is None else as_vector("current", current)
         if layout is not None and not isinstance(layout, ThrusterLayout):
             raise ArgumentTypeError(f"layout: expected a ThrusterLayout or None, got {describe(layout)}")

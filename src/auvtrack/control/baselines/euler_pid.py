@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import GainError
+from ...errors import GainError, describe
 from ...models.params import VehicleParams
 from ...trajectories.base import ReferenceSample
 from ...validation import as_float, as_vector, set_field
@@ -133,7 +133,7 @@ class EulerPIDController:
         set_field(self, "integral_limit", lim)
         c = as_float("EulerPIDController.cos_pitch_min", self.cos_pitch_min, positive=True)
         if c >= 1.0:
-            raise GainError(f"EulerPIDController.cos_pitch_min: expected a number in (0, 1), got {c!r}")
+            raise GainError(f"EulerPIDController.cos_pitch_min: expected a number in (0, 1), got {describe(c)}")
         set_field(self, "cos_pitch_min", c)
 
     @classmethod
@@ -150,7 +150,7 @@ class EulerPIDController:
         a, b = as_float("pole_pos", pole_pos, positive=True), as_float("pole_att", pole_att, positive=True)
         for name, pole in (("pole_pos", a), ("pole_att", b)):
             if not MIN_POLE <= pole <= MAX_POLE:  # a^3 m overflows for a = 1e308 and vanishes for 5e-324
-                raise GainError(f"{name}: expected a pole in [{MIN_POLE:g}, {MAX_POLE:g}] 1/s, got {pole!r}")
+                raise GainError(f"{name}: expected a pole in [{MIN_POLE:g}, {MAX_POLE:g}] 1/s, got {describe(pole)}")
         m, j = np.diag(params.M), np.diag(params.J)
         g = dict(kp_pos=3 * a * a * m, kd_pos=3 * a * m, ki_pos=a ** 3 * m,
                  kp_att=3 * b * b * j, kd_att=3 * b * j, ki_att=b ** 3 * j)

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import GainError
+from ...errors import GainError, describe
 from ...geometry import matrix_to_quat_wxyz
 from ...models.params import VehicleParams
 from ...trajectories.base import ReferenceSample
@@ -117,7 +117,7 @@ class QuaternionController:
         for name in ("kp_pos", "kd_pos", "kp_att", "kd_att"):
             set_field(self, name, spd_matrix(f"QuaternionController.{name}", getattr(self, name)))
         if not isinstance(self.shortest_path, (bool, np.bool_)):
-            raise GainError(f"QuaternionController.shortest_path: expected True or False, got {self.shortest_path!r}")
+            raise GainError(f"QuaternionController.shortest_path: expected True or False, got {describe(self.shortest_path)}")
         set_field(self, "shortest_path", bool(self.shortest_path))
         set_field(self, "renormalise",
                   as_float("QuaternionController.renormalise", self.renormalise, nonnegative=True))

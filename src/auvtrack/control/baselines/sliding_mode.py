@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import GainError
+from ...errors import GainError, describe
 from ...geometry import cross, dexp_inv_so3, log_so3
 from ...models.params import VehicleParams
 from ...models.plant import nominal_wrench
@@ -105,7 +105,7 @@ class SlidingModeController:
             set_field(self, name, _positive3(f"SlidingModeController.{name}", getattr(self, name)))
         if not isinstance(self.switching, str) or self.switching not in _SWITCHING:
             raise GainError(
-                f"SlidingModeController.switching: expected one of {sorted(_SWITCHING)}, got {self.switching!r}")
+                f"SlidingModeController.switching: expected one of {sorted(_SWITCHING)}, got {describe(self.switching)}")
 
     @classmethod
     def default_gains(cls, params: VehicleParams, **overrides) -> "SlidingModeController":
