@@ -251,3 +251,26 @@ def test_library_calls_with_bad_arguments_raise_auvtrack_errors(finished):
     res = run_study(study, ref.parent, scheduler="serial", progress=False)
     with pytest.raises(ConfigError, match="group: expected None or one of"):
         res.dataset(group=np.ones(2))
+
+
+@pytest.mark.parametrize("name", [".zattrs", ".layout.json", ".zmetadata"])
+def test_a_store_metadata_file_nested_too_deep_or_a_device_is_refused(store, name):
+    """Sixteenth fuzz run: a bare RecursionError, and a link to /dev/zero read until the memory
+    ran out (.zattrs must be a file to be a store at all: its link is refused as no store)."""
+    (store / name).write_text("[" * 200_000 + "]" * 200_000)
+    with pytest.raises(ResultFileError, match="nested too deeply"):
+        open_results(store)
+    (store / name).unlink()
+    (store / name).symlink_to("/dev/zero")
+    with pytest.raises(ResultFileError, match="not a regular file" if name != ".zattrs" else "no .zattrs"):
+        open_results(store)
+
+
+def test_an_oversized_chunk_file_is_refused_unread(store):
+    """A 2 GB sparse chunk had been read whole (2 GB of memory) before it was refused."""
+    chunk = store / "V_final" / "0"
+    assert chunk.is_file()
+    with open(chunk, "r+b") as fh:
+        fh.truncate(1 << 30)  # sparse: no disk used
+    with pytest.raises(ResultFileError, match="more than any encoding"):
+        open_results(store)

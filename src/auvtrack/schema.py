@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["Variable", "RESULT_VARIABLES", "RUN_VARIABLES", "DIM_SIZES", "MAX_SAMPLES", "sample_shape"]
+__all__ = ["Variable", "RESULT_VARIABLES", "RUN_VARIABLES", "DIM_SIZES", "MAX_SAMPLES", "MAX_THRUSTERS",
+           "sample_shape"]
 
 
 class Variable(NamedTuple):
@@ -33,6 +34,10 @@ DIM_SIZES = {"axis": 3, "row": 3, "col": 3}
 #: most time samples one run records, and so one results file holds (``simulate`` refuses a
 #: run that would record more; a reader refuses a file that declares more)
 MAX_SAMPLES = 5_000_000
+
+#: most thrusters a results file declares (vehicles have a few to a dozen; a 143 kB file declaring
+#: 4 million had been read to 1.2 GB before it was refused)
+MAX_THRUSTERS = 1000
 
 RESULT_VARIABLES: dict[str, Variable] = {
     "p_n": Variable("m", "NED", "vehicle position (paper: b)", V3),

@@ -8,6 +8,7 @@ float array so that the frozen dataclasses stay immutable.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -20,7 +21,22 @@ from .geometry.so3 import _has_bool, _is_text
 from .conventions import NOT_NUMBERS
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
-           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array", "as_callback", "is_iterable"]
+           "real_array", "as_bool", "as_int", "as_text", "as_series", "shaped_array", "as_callback", "is_iterable", "take_items", "MAX_ITEMS"]
+
+
+#: most items a list argument is read to: an endless iterator (``itertools.count()``) had filled
+#: the memory, and ``list()`` in C does not stop for Ctrl-C (sixteenth fuzz run)
+MAX_ITEMS = 1_000_000
+
+
+def take_items(name: str, value: Any, limit: int = MAX_ITEMS) -> list:
+    """The items of the iterable ``value`` as a list, reading at most ``limit + 1`` of them:
+    more is a ConfigError naming ``name``. A value that is not iterable raises TypeError, for
+    the caller's own message."""
+    items = list(itertools.islice(value, limit + 1))
+    if len(items) > limit:
+        raise ConfigError(f"{name}: expected at most {limit} items, got more (an endless iterator?)")
+    return items
 
 
 def is_iterable(value: Any, *, sized: bool = False) -> bool:

@@ -38,8 +38,9 @@ from . import checks
 from .checks import check_protocol_call
 from .errors import TrackingErrors, _tracking_errors
 from .gains import GeometricGains, check_gains, morse_gradient_max
-from ..validation import as_float, real_array, shaped_array
+from ..validation import as_float, real_array, shaped_array, take_items
 from ..conventions import NOT_NUMBERS
+from ..geometry.so3 import _is_text
 from .lyapunov import (_dissipation_rate, _lyapunov_function, _lyapunov_rate, attitude_potential_argument,
                        dissipation_rate,
                        lyapunov_function, lyapunov_rate)
@@ -70,7 +71,7 @@ def printed_forms(value: Any) -> frozenset[str]:
         raise ParameterError(f"GeometricController.printed: expected a list of names from {sorted(PRINTED_FORMS)}, "
                              f"got {describe(value)}")
     try:
-        names = list(value)
+        names = take_items("GeometricController.printed", value)
     except TypeError:
         raise ParameterError(f"GeometricController.printed: expected a list of names from {sorted(PRINTED_FORMS)}, "
                              f"got {describe(value)}") from None
@@ -238,7 +239,8 @@ def linearised_rate(Minv: NDArray, Jinv: NDArray, gains: GeometricGains) -> floa
 
 def _bound(name: str, value: Any) -> float:
     try:
-        if isinstance(value, (*NOT_NUMBERS, str, bytes)):  # float(b"1") is 1.0: bytes are no bound
+        # float(b"1") is 1.0 and float(np.complex128(1+5j)) drops the 5j: text and complex are no bound
+        if isinstance(value, (*NOT_NUMBERS, complex, np.complexfloating)) or _is_text(value):
             raise TypeError
         x = float(value)
     except OverflowError:  # float(10**400): beyond the float range, but a bound all the same (inf)

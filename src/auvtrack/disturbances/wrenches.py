@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from ..errors import ConfigError, ParameterError, describe
 from ..geometry import cross
 from ..models.params import RHO_RANGE
-from ..validation import as_float, as_vector, readonly, shaped_array
+from ..validation import as_float, as_vector, readonly, shaped_array, take_items
 from .base import check_call_time
 from .currents import ConstantCurrent, DepthProfileCurrent, GaussMarkovCurrent, _g, _magnitude, _norm3, _ratio
 
@@ -218,7 +218,7 @@ class StepWrench(_Bounded):
 
     def __post_init__(self) -> None:
         try:
-            items = list(self.steps)
+            items = take_items("disturbance.steps", self.steps)
         except TypeError:
             raise ConfigError(f"disturbance.steps: expected a list of (t, force_b, torque_b), got {describe(self.steps)}") from None
         if not items:
@@ -462,7 +462,7 @@ class SumOfWrenches:
 
     def __post_init__(self) -> None:
         try:
-            parts = tuple(self.parts)
+            parts = tuple(take_items("disturbance.parts", self.parts))
         except TypeError:
             raise ConfigError(f"disturbance.parts: expected a list of wrench disturbances, got {describe(self.parts)}") from None
         if not parts:

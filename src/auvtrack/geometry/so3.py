@@ -29,6 +29,7 @@ every axis) is NaN for the same reason (it had raised a bare "math domain error"
 from __future__ import annotations
 
 import math
+from collections import UserString
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -83,9 +84,11 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
 
 
 def _is_text(x: object) -> bool:
-    """A str, bytes, bytearray or memoryview of bytes: text, never numbers (numpy reads
-    ``bytearray(b"abc")`` as 97, 98, 99; fifteenth fuzz run)."""
-    return isinstance(x, (str, bytes, bytearray)) or (isinstance(x, memoryview) and x.format in ("B", "b", "c"))
+    """A str, bytes, bytearray, ``collections.UserString`` or memoryview of bytes: text, never
+    numbers (numpy reads ``bytearray(b"abc")`` as 97, 98, 99, and ``float(UserString("1"))``
+    is 1.0; fifteenth and sixteenth fuzz runs)."""
+    return (isinstance(x, (str, bytes, bytearray, UserString))
+            or (isinstance(x, memoryview) and x.format in ("B", "b", "c")))
 
 
 def _has_bool(x: object) -> bool:

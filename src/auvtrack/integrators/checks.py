@@ -16,7 +16,7 @@ from ..errors import ArgumentTypeError, DimensionError, ParameterError, describe
 from ..validation import as_float, as_int, real_array
 from ..conventions import NOT_NUMBERS
 
-__all__ = ["MAX_FIXED_STEPS", "ROTATION_TOL", "check_field", "check_real", "check_steps", "check_rotation",
+__all__ = ["MAX_FIXED_STEPS", "ROTATION_TOL", "check_field", "checked_field", "check_real", "check_steps", "check_rotation",
            "check_state_vector"]
 
 #: steps of one ``integrate_fixed`` call at most: 1e7 numpy RKMK4 steps are already minutes
@@ -32,6 +32,25 @@ def check_field(fn: str, field: Any) -> None:
     if isinstance(field, type) or not callable(field):
         raise ArgumentTypeError(f"{fn}: field: expected a vector field field(t, R, z) -> (omega, dz), "
                                 f"got {describe(field)}")
+
+
+def checked_field(fn: str, field: Any, n: int):
+    """``field`` wrapped so that each of its returns is checked: a pair ``(omega (3,), dz (n,))``
+    of real numbers, else an ArgumentTypeError / DimensionError naming ``fn``'s ``field`` (a
+    field returning None or strings had raised a bare TypeError inside a step)."""
+    def checked(t, R, z):
+        out = field(t, R, z)
+        try:
+            om, dz = out
+            om, dz = real_array(om), real_array(dz)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError(f"{fn}: field: expected (omega (3,), dz ({n},)), real numbers, from "
+                                    f"field(t, R, z), got {describe(out)}") from None
+        if om.shape != (3,) or dz.shape != (n,):
+            raise DimensionError(f"{fn}: field: expected (omega (3,), dz ({n},)) from field(t, R, z), got shapes "
+                                 f"{om.shape} and {dz.shape}")
+        return om, dz
+    return checked
 
 
 def check_real(fn: str, name: str, value: Any, *, positive: bool = False, nonzero: bool = False) -> float:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import dexp_inv_so3, exp_so3
-from .checks import check_field, check_real, check_rotation, check_state_vector, check_steps
+from .checks import check_field, check_real, check_rotation, check_state_vector, check_steps, checked_field
 
 __all__ = ["VectorField", "rkmk4_step", "rkmk4_step_unchecked", "integrate_fixed", "RK4_STABILITY_LIMIT"]
 
@@ -44,7 +44,8 @@ def rkmk4_step(field: VectorField, t: float, R: NDArray, z: NDArray, h: float) -
     fn = "rkmk4_step"
     check_field(fn, field)
     t, h = check_real(fn, "t", t), check_real(fn, "h", h, nonzero=True)
-    return rkmk4_step_unchecked(field, t, check_rotation(fn, "R", R), check_state_vector(fn, "z", z), h)
+    z = check_state_vector(fn, "z", z)
+    return rkmk4_step_unchecked(checked_field(fn, field, len(z)), t, check_rotation(fn, "R", R), z, h)
 
 
 def rkmk4_step_unchecked(field: VectorField, t: float, R: NDArray, z: NDArray, h: float
@@ -80,6 +81,7 @@ def integrate_fixed(field: VectorField, t0: float, R0: NDArray, z0: NDArray, h: 
     n_steps = check_steps(fn, n_steps)
     R = np.array(check_rotation(fn, "R0", R0), dtype=float)
     z = np.array(check_state_vector(fn, "z0", z0), dtype=float)
+    field = checked_field(fn, field, len(z))
     t = t0
     for k in range(n_steps):
         R, z = rkmk4_step_unchecked(field, t, R, z, h)

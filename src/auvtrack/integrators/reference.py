@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentTypeError, DimensionError, ParameterError, SimulationError, describe
 from ..geometry import hat
 from ..validation import as_series
-from .checks import check_field, check_real, check_rotation, check_state_vector, check_steps
+from .checks import check_field, check_real, check_rotation, check_state_vector, check_steps, checked_field
 from .lie_rk4 import VectorField
 
 __all__ = ["integrate_reference", "METHODS", "MAX_EVALUATIONS", "RTOL_MIN", "ATOL_MIN"]
@@ -87,6 +87,7 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
 
     n = len(z0)
     count = [0, t0]
+    checked = checked_field(fn, field, n)
 
     def rhs(t, y):
         if count[0] >= max_evaluations:
@@ -94,10 +95,7 @@ def integrate_reference(field: VectorField, t0: float, R0: NDArray, z0: NDArray,
         count[0] += 1
         count[1] = t
         R = y[:9].reshape(3, 3)
-        om, dz = field(t, R, y[9:])
-        if np.shape(om) != (3,) or np.shape(dz) != (n,):  # else a scipy error from deep inside
-            raise DimensionError(f"{fn}: field: expected (omega (3,), dz ({n},)) from field(t, R, z), got shapes "
-                                 f"{np.shape(om)} and {np.shape(dz)}")
+        om, dz = checked(t, R, y[9:])  # else a scipy error from deep inside
         return np.concatenate([(R @ hat(om)).ravel(), dz])
 
     y0 = np.concatenate([np.asarray(R0, float).ravel(), np.asarray(z0, float)])

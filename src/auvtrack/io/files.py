@@ -165,6 +165,9 @@ def as_path(what: str, value: object, *, error: type = ResultFileError, kind: st
         raise error(f"{what}: expected a {kind} path, got an empty string")
     if kind == "file" and raw.endswith(("/", os.sep)):  # Path drops the /: "r.nc/" had written the file r.nc
         raise error(f"{what} {describe(raw)}: ends in '/', which names a folder; expected a file name")
+    if kind == "file" and os.path.basename(raw) in (".", ".."):  # "t.csv/." is t.csv to Path, a folder to the OS
+        raise error(f"{what} {describe(raw)}: ends in '/{os.path.basename(raw)}', which names a folder; expected a "
+                    f"file name")
     p = Path(raw)
     check_utf8_name(p, what, error)
     return p
@@ -239,18 +242,22 @@ def parse_toml(text: str, origin: str) -> dict:
 #: the count (40,000 parts took 85 s); auvtrack's files nest a few levels
 MAX_KEY_PARTS = 64
 
-#: a key (before ``=``) or a table header (up to a ``]`` or ``,``: an array's row is none), at
-#: the start of a line
-_KEY_LINE = re.compile(r"^[ \t]*(\[\[?[ \t]*[A-Za-z0-9_\-\"'][^\],\n]*|[A-Za-z0-9_\-\"'][^=\n]*=)", re.M)
+#: what is not TOML's own syntax: strings (multi-line first) and comments, blanked out before
+#: the dotted keys are counted (a description's line of 70 dots had been taken for a key)
+_STRINGS_AND_COMMENTS = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
+#: a run of dotted key parts (a quoted part is blanked to "")
+_DOTTED = re.compile(r'(?:(?:[A-Za-z0-9_-]+|"")[ \t]*\.[ \t]*)+(?:[A-Za-z0-9_-]+|"")')
 
 
 def _check_dotted_keys(text: str, origin: str) -> None:
-    """ConfigError naming the line of a key or table header of more than
-    :data:`MAX_KEY_PARTS` dotted parts (counted by its dots, quoted ones included)."""
+    """ConfigError naming the line of a key (or table header) of more than
+    :data:`MAX_KEY_PARTS` dotted parts. Outside strings and comments such a run can only be
+    a key: no TOML value holds more than one dot (``1.5``, ``1979-05-27T07:32:00.999``)."""
     if text.count(".") <= MAX_KEY_PARTS:
         return
-    for m in _KEY_LINE.finditer(text):
-        if m[1].count(".") >= MAX_KEY_PARTS:
-            line = text.count("\n", 0, m.start()) + 1
-            raise ConfigError(f"{origin}: line {line}: a key of {m[1].count('.') + 1} dotted parts (counted by its "
-                              f"dots); expected at most {MAX_KEY_PARTS}")
+    syntax = _STRINGS_AND_COMMENTS.sub(lambda m: '""' + "\n" * m[0].count("\n"), text)  # lines kept
+    for m in _DOTTED.finditer(syntax):
+        parts = m[0].count(".") + 1
+        if parts > MAX_KEY_PARTS:
+            line = syntax.count("\n", 0, m.start()) + 1
+            raise ConfigError(f"{origin}: line {line}: a key of {parts} dotted parts; expected at most {MAX_KEY_PARTS}")

@@ -18,8 +18,8 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import ConfigError, InputFileError, ResultFileError, describe
-from ..schema import MAX_SAMPLES, RESULT_VARIABLES, RUN_VARIABLES, sample_shape
-from ..validation import is_iterable
+from ..schema import MAX_SAMPLES, MAX_THRUSTERS, RESULT_VARIABLES, RUN_VARIABLES, sample_shape
+from ..validation import is_iterable, take_items
 from .files import as_path, check_input_file
 from .writer import FORMAT, ResultWriter, global_attributes, variable_attributes
 from ..conventions import NOT_NUMBERS
@@ -115,6 +115,8 @@ def _check_shapes(ds, label: str, n: int) -> None:
     numeric type, and a file with thrusters has all of theirs (the thrusts, their limits):
     one file is complete or not for every command, whatever variables a command reads."""
     n_thr = ds.dimensions["thruster"].size if "thruster" in ds.dimensions else 0
+    if n_thr > MAX_THRUSTERS:
+        raise ResultFileError(f"{label}: declares {n_thr} thrusters, more than the {MAX_THRUSTERS} a results file holds")
     bad = []
     for name, var in RESULT_VARIABLES.items():
         if name not in ds.variables:
@@ -170,7 +172,10 @@ def read_result(path: str | Path, *, variables: Iterable[str] | None = None, max
         check_input_file(path, "results file")  # also the UTF-8 and length checks of the name
     except InputFileError as exc:
         raise ResultFileError(str(exc)) from None
-    wanted = list(RESULT_VARIABLES) if variables is None else list(variables)
+    try:
+        wanted = list(RESULT_VARIABLES) if variables is None else take_items(f"{label}: variables", variables)
+    except ConfigError as exc:  # an endless iterator of names
+        raise ResultFileError(str(exc)) from None
     if not all(isinstance(name, str) for name in wanted):
         raise ResultFileError(f"{label}: variables: expected names (strings), got {describe(wanted)}")
     wanted = list(dict.fromkeys(wanted))

@@ -96,7 +96,11 @@ def check_metadata(owner: str, metadata: Any) -> dict[str, Any]:
         if key in _INFO_NUMBERS:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ConfigError(f"{where}: expected a number, got {describe(value)}")
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # dt = 10**400
+                raise ParameterError(f"{where}: expected a number within the float range, got an integer of "
+                                     f"{int_digits(value)} digits") from None
             if value < 0.0:
                 raise ParameterError(f"{where}: expected a non-negative number (or NaN: not known), got {describe(value)}")
         elif key in RUN_INFO_KEYS:
@@ -110,6 +114,12 @@ def check_metadata(owner: str, metadata: Any) -> dict[str, Any]:
                                  f"got {describe(value)}")
         if isinstance(value, str) and "\0" in value:
             raise ConfigError(f"{where}: expected text without NUL characters (netCDF drops them)")
+        for text in (key, value) if isinstance(value, str) else (key,):
+            try:
+                text.encode("utf-8")
+            except UnicodeEncodeError:  # a lone surrogate: refused only when saved, by a codec, unnamed
+                raise ConfigError(f"{where}: expected text in UTF-8 (what a results file stores), got "
+                                  f"{describe(text)}") from None
         out[key] = value
     return out
 

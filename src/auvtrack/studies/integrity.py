@@ -26,6 +26,7 @@ import json
 import math
 import os
 import re
+import stat
 import tomllib
 from pathlib import Path
 
@@ -101,9 +102,29 @@ def check_attributes(path: Path, attrs: dict, layout: dict) -> None:
             raise _damaged(path, f"attribute {key} = {describe(attrs[key])} contradicts study_toml ({field} = {describe(value)})")
 
 
-def _read_json(path: Path, file: Path, what: str):
+#: largest metadata file of a store read (a study's are kilobytes; one linked to /dev/zero had
+#: been read until the memory ran out)
+MAX_METADATA_BYTES = 64 << 20
+
+
+def read_json(file: Path):
+    """The JSON of a store's metadata file: a regular file (symbolic links followed) of at most
+    :data:`MAX_METADATA_BYTES`, nested as deeply as Python's parser reaches. Otherwise OSError
+    or ValueError (the callers' messages name the store and the file)."""
+    st = os.stat(file)
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{file.name} is not a regular file (a FIFO, socket or device)")
+    if st.st_size > MAX_METADATA_BYTES:
+        raise ValueError(f"{file.name} is {st.st_size} bytes, more than {MAX_METADATA_BYTES}")
     try:
         return json.loads(file.read_text())
+    except RecursionError:  # deeply nested arrays: json's own recursion
+        raise ValueError(f"{file.name} is nested too deeply") from None
+
+
+def _read_json(path: Path, file: Path, what: str):
+    try:
+        return read_json(file)
     except (OSError, ValueError) as exc:
         raise _damaged(path, f"{what}: unreadable ({exc})") from None
 
@@ -207,7 +228,12 @@ def chunk_problem(file: Path, nbytes: int, codec) -> str | None:
     other codec's, by decoding it (a consistent header over bytes that do not decompress
     had passed, and numcodecs' RuntimeError reached the user at the first read)."""
     try:
-        size = file.stat().st_size
+        st = file.stat()
+        size = st.st_size
+        if not stat.S_ISREG(st.st_mode):
+            return "not a regular file (a FIFO, socket or device)"
+        if size > nbytes + nbytes // 8 + 1024:  # no codec's encoding is that much larger: not read whole
+            return f"{size} bytes, more than any encoding of {nbytes} bytes"
         with open(file, "rb") as fh:
             head = fh.read()
     except OSError as exc:
@@ -242,7 +268,10 @@ def damaged_chunks(path: Path, layout: dict, group: str, required: set[int], pre
         folder = path / prefix / v.name
         if not folder.is_dir():
             raise _damaged(path, f"array {describe(prefix + v.name)} is missing")
-        z = json.loads((folder / ".zarray").read_text())
+        try:
+            z = read_json(folder / ".zarray")
+        except (OSError, ValueError) as exc:
+            raise _damaged(path, f"array {describe(prefix + v.name)}: unreadable .zarray ({exc})") from None
         codec = numcodecs.get_codec(dict(z["compressor"]))
         nbytes = int(np.prod([chunk, *v.tail])) * np.dtype(v.dtype).itemsize
         tail = ".0" * len(v.tail)

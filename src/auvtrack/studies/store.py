@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, ResultFileError, describe
+from .integrity import read_json
 
 __all__ = ["Var", "StudyStore", "open_results", "FORMAT_VERSION"]
 
@@ -85,7 +86,7 @@ class StudyStore:
 
     def attrs(self) -> dict:
         try:
-            a = json.loads((self.path / ".zattrs").read_text())
+            a = read_json(self.path / ".zattrs")
         except (OSError, ValueError) as exc:
             raise ResultFileError(f"store {describe(str(self.path))}: not a study store ({exc})") from None
         if not isinstance(a, dict):
@@ -194,7 +195,7 @@ class StudyStore:
 
     def _layout_json(self):
         try:
-            return json.loads((self.path / ".layout.json").read_text())
+            return read_json(self.path / ".layout.json")
         except (OSError, ValueError) as exc:
             raise ResultFileError(f"store {describe(str(self.path))}: damaged .layout.json ({exc}); remove the store "
                                   f"and run the study again") from None
@@ -316,7 +317,7 @@ def _read_array_meta(root: Path, group: str, name: str):
 
     path = (root / group / name if group else root / name) / ".zarray"
     try:
-        z = json.loads(path.read_text())
+        z = read_json(path)
     except (OSError, ValueError) as exc:
         raise ResultFileError(f"store {describe(str(root))}: array {describe(name)}: unreadable metadata ({exc})") from None
     if z.get("zarr_format") != 2 or z.get("filters") or z.get("order", "C") != "C" or \

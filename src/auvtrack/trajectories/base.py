@@ -86,7 +86,8 @@ def check_sample_time(traj: object, t: object) -> object:
         x = float(t) if isinstance(t, np.floating) else t
         if -MAX_TIME <= x <= MAX_TIME:
             return t
-    elif isinstance(t, np.ndarray) and t.ndim == 0 and t.dtype.kind in "iuf":  # np.array(1.0): a number
+    elif (isinstance(t, np.ndarray) and t.ndim == 0 and t.dtype.kind in "iuf"  # np.array(1.0): a number
+          and not np.ma.getmaskarray(t).any()):  # np.ma.masked: no time (item() is the hidden value)
         return check_sample_time(traj, t.item())
     else:
         raise ConfigError(f"{_owner(traj)}: t: expected a finite time in s (a real number), got {describe(t)}")

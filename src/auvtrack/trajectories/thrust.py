@@ -20,7 +20,7 @@ from ..errors import ConfigError, SimulationError, describe
 from ..geometry import project_so3
 from ..models.params import MAX_THRUST, VehicleParams
 from ..models.plant import body_accelerations, pack_state, plant_rhs, unpack_state
-from ..validation import as_float, as_rotation, as_vector, check_time, readonly, set_field
+from ..validation import as_float, as_rotation, as_vector, check_time, readonly, set_field, take_items
 from .base import MAX_COORDINATE, MAX_RATE, ReferenceSample, Trajectory, apart_in_time, check_limit
 
 __all__ = ["ThrustSchedule"]
@@ -120,7 +120,7 @@ class ThrustSchedule(Trajectory):
     @staticmethod
     def _check_schedule(schedule: Any, T: float):
         try:
-            rows = list(schedule)
+            rows = take_items("schedule", schedule)
         except TypeError:
             raise ConfigError(
                 f"schedule: expected a sequence of (t, force_b, torque_b), got {describe(schedule)}"
