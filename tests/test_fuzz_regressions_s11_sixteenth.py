@@ -49,7 +49,7 @@ def test_dots_in_strings_comments_and_values_are_no_key(text):
 
 @pytest.mark.parametrize("text", [
     "x = { " + ".".join(["a"] * 100_000) + " = 1 }\n", "x = [{ " + ".".join(["a"] * 100_000) + " = 1 }]\n",
-    '["","' + '.a' * 100_000 + "]\n", ".".join(['"q.q"'] * 100_000) + " = 1\n"],
+    '[","' + '.a' * 100_000 + "]\n", ".".join(['"q.q"'] * 100_000) + " = 1\n"],
     ids=["inline", "inline_row", "quoted_header", "quoted_parts"])
 def test_long_dotted_keys_in_every_form_are_refused_at_once(text):
     """Inline tables and quoted parts had slipped past the limit: 54-64 s for 200 KB."""
@@ -144,3 +144,87 @@ def test_a_file_name_ending_in_a_dot_part_names_a_folder(name):
     """Path("t.csv/.") is t.csv, while the system sees a folder: the file had been read."""
     with pytest.raises(ConfigError, match="which names a folder; expected a file name"):
         as_path("trajectory.file", name, error=ConfigError)
+
+
+# -- the seventeenth run (on cc38c57) -------------------------------------------------------------------
+@pytest.mark.parametrize("text", [
+    'description = "' + "." * 70 + '"\ndt = 5e-' + "0" * 40_000 + "3\n",
+    'd = "' + "." * 70 + '"\n' + "a" * 100_000 + " = 1\n"], ids=["zeros", "long_bare_key"])
+def test_the_dotted_key_scan_is_linear(text):
+    """A long run of key characters without a dot had made the scan quadratic (20 s for 80 kB)."""
+    start = time.perf_counter()
+    parse_toml(text, "s.toml")
+    assert time.perf_counter() - start < 2.0
+
+
+def test_an_escaped_triple_quote_does_not_end_a_multi_line_string():
+    text = 'description = """\nsee \\""" ' + ".".join(["a"] * 70) + ' = 1\n"""\nx = 1\n'
+    assert parse_toml(text, "s.toml")["x"] == 1
+
+
+@pytest.mark.parametrize("value", [range(10**18), range(10**20)], ids=["1e18", "1e20"])
+def test_a_huge_lazy_sequence_is_refused_by_name(value):
+    """np.asarray(range(10**18)) had raised a bare MemoryError."""
+    from auvtrack.geometry import exp_so3
+
+    with pytest.raises(ConfigError, match="more than 10000000 items"):
+        exp_so3(value)
+    with pytest.raises(ConfigError, match="p_n"):
+        auvtrack.VehicleState.make(p_n=value)
+
+
+@pytest.mark.parametrize("call", [
+    lambda p: save_result(RESULT_SHORT(), p, compress=np.timedelta64(1, "s")),
+    lambda p: __import__("auvtrack.io", fromlist=["ResultWriter"]).ResultWriter(p, expected_samples=np.timedelta64(1, "s"))],
+    ids=["compress", "expected_samples"])
+def test_a_timedelta64_is_no_count(tmp_path, call):
+    with pytest.raises(ResultFileError, match="expected"):
+        call(tmp_path / "r.nc")
+
+
+def RESULT_SHORT():
+    return auvtrack.simulate(VEH, CTRL, StationKeeping([0, 0, 0]), STATE, 0.1, dt=0.01, control_rate=50.0)
+
+
+@pytest.mark.parametrize("args", [["plot", "r.nc", "-o", "fig.png/."], ["plot", "r.nc/."]], ids=["output", "input"])
+def test_cli_names_ending_in_a_dot_part_are_refused(tmp_path, monkeypatch, args):
+    """plot -o fig.png/. had written fig.png; plot r.nc/. had read r.nc."""
+    from auvtrack import cli
+
+    monkeypatch.chdir(tmp_path)
+    save_result(RESULT_SHORT(), tmp_path / "r.nc")
+    assert cli.main(args) == cli.EXIT_CONFIG  # argparse's usage error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc"]
+
+
+def test_a_csv_quaternion_whose_norm_overflows_is_named(tmp_path):
+    """Cells past ~1.3e154 overflowed the norm to inf: scipy's bare "Found zero norm quaternions"."""
+    from auvtrack.trajectories import CsvTrajectory
+
+    (tmp_path / "t.csv").write_text("t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1e300,0,0,0\n" + "".join(f"{k},{k},0,0,1,0,0,0\n" for k in range(1, 6)))
+    with pytest.raises(ConfigError, match=r"data row 1: qw, qx, qy, qz: expected a quaternion whose norm is a finite"):
+        CsvTrajectory.from_csv(tmp_path / "t.csv")
+
+
+def test_a_depth_profile_header_past_csvs_field_limit_is_named(tmp_path):
+    """csv's own _csv.Error had escaped: a traceback, exit 1."""
+    from auvtrack.disturbances import DepthProfileCurrent
+
+    (tmp_path / "p.csv").write_text('"' + "d" * 200_000 + '",north,east,down\n0,0,0,0\n10,0,0,0\n')
+    with pytest.raises(ConfigError, match=r"line 1: not a CSV header row"):
+        DepthProfileCurrent.from_csv(tmp_path / "p.csv")
+
+
+def test_a_study_with_many_invalid_levels_is_refused_at_once():
+    """The problem lines were de-duplicated with a list's `in`: 170,000 levels had not ended in 60 s."""
+    from auvtrack.studies import parse_study
+
+    from scenario_text import study_head  # tests/scenario_text.py
+
+    text = study_head("many", 4, 5, 2) + '[[vary]]\nparameter = "controller.K"\nlevels = [' + \
+        ", ".join(["-1.0"] * 100_000) + "]\n"
+    start = time.perf_counter()
+    with pytest.raises(ConfigError) as info:
+        parse_study(text)
+    assert time.perf_counter() - start < 10.0
+    assert len(str(info.value).splitlines()) <= 22

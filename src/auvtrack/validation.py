@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from .errors import ArgumentTypeError, ConfigError, DimensionError, ParameterError, describe
 from .geometry import is_rotation, project_so3
-from .geometry.so3 import _has_bool, _is_text
+from .geometry.so3 import MAX_LAZY_ITEMS, _has_bool, _is_text, _too_long
 from .conventions import NOT_NUMBERS
 
 __all__ = ["as_float", "as_vector", "as_rotation", "as_seed", "spd_matrix", "readonly", "check_time", "set_field",
@@ -64,10 +64,12 @@ def real_array(value: Any) -> NDArray[np.float64]:
         raise TypeError(f"not a number: {type(value).__name__}")
     if isinstance(value, np.ma.MaskedArray) and np.ma.getmaskarray(value).any():  # asarray uses hidden values
         raise TypeError("a masked array with masked entries")
+    if _too_long(value):
+        raise TypeError(f"a sequence of more than {MAX_LAZY_ITEMS} items")
     try:
         a = np.asarray(value)
-    except (ValueError, OverflowError) as exc:  # ragged nesting; an int beyond int64 and float
-        raise TypeError(str(exc)) from None
+    except (ValueError, OverflowError, MemoryError) as exc:  # ragged nesting; int beyond int64; range(10**18)
+        raise TypeError(str(exc) or type(exc).__name__) from None
     if a.dtype.kind not in "iuf":
         raise TypeError(f"not real numbers (dtype {a.dtype})")
     if a.dtype.kind in "iu" and isinstance(value, (list, tuple)) and _has_bool(value):

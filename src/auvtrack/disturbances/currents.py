@@ -653,7 +653,10 @@ class DepthProfileCurrent:
         if len(lines) > MAX_CSV_ROWS + 1:
             raise ConfigError(f"{origin}: {len(lines) - 1} data rows, more than the limit of {MAX_CSV_ROWS}")
         head_no, head = lines[0]
-        header = [h.strip().lower() for h in next(csv.reader(io.StringIO(head)))]
+        try:
+            header = [h.strip().lower() for h in next(csv.reader(io.StringIO(head)))]
+        except csv.Error as exc:  # a field past csv's 131,072-character limit
+            raise ConfigError(f"{origin}: line {head_no}: not a CSV header row ({exc})") from None
         unknown = [h for h in header if h not in _CSV_COLUMNS]
         if unknown:
             raise ConfigError(

@@ -74,13 +74,34 @@ def _real(x: ArrayLike, name: str, what: str) -> NDArray[np.float64]:
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
     if isinstance(x, np.ma.MaskedArray) and np.ma.getmaskarray(x).any():  # asarray uses the hidden values
         raise ConfigError(f"{name}: expected {what} (real numbers), got a masked array with masked entries")
+    if _too_long(x):
+        raise ConfigError(f"{name}: expected {what} (real numbers), got a sequence of more than {MAX_LAZY_ITEMS} items")
     try:
         a = np.asarray(x)
-    except ValueError:  # ragged nesting
+    except (ValueError, MemoryError, OverflowError):  # ragged nesting; a lazy sequence too large to hold
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}") from None
     if a.dtype.kind not in "iuf":
         raise ConfigError(f"{name}: expected {what} (real numbers), got {describe(x)}")
     return np.asarray(a, dtype=float)
+
+
+#: most items of a lazy sequence (a ``range``, a user's Sequence: anything sized that is not a
+#: list, tuple or array) converted to an array: ``range(10**18)`` had raised a bare MemoryError,
+#: and a Sequence of length 1e12 had run for ever
+MAX_LAZY_ITEMS = 10_000_000
+
+
+def _too_long(x: object) -> bool:
+    """``x`` is a sized object other than a list, tuple or ndarray with more than
+    :data:`MAX_LAZY_ITEMS` items (or a length that does not fit an index)."""
+    if isinstance(x, (list, tuple, np.ndarray)) or not hasattr(type(x), "__len__"):
+        return False
+    try:
+        return len(x) > MAX_LAZY_ITEMS
+    except OverflowError:  # len(range(10**20))
+        return True
+    except Exception:  # noqa: BLE001 - no usable length: numpy decides
+        return False
 
 
 def _is_text(x: object) -> bool:

@@ -242,11 +242,53 @@ def parse_toml(text: str, origin: str) -> dict:
 #: the count (40,000 parts took 85 s); auvtrack's files nest a few levels
 MAX_KEY_PARTS = 64
 
-#: what is not TOML's own syntax: strings (multi-line first) and comments, blanked out before
-#: the dotted keys are counted (a description's line of 70 dots had been taken for a key)
-_STRINGS_AND_COMMENTS = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
-#: a run of dotted key parts (a quoted part is blanked to "")
-_DOTTED = re.compile(r'(?:(?:[A-Za-z0-9_-]+|"")[ \t]*\.[ \t]*)+(?:[A-Za-z0-9_-]+|"")')
+#: a run of dotted key parts (a quoted part is blanked to ""), from a part's start: the lookbehind
+#: and the possessive parts keep the scan linear (a 40,000-character bare run had taken 20 s)
+_DOTTED = re.compile(r'(?<![A-Za-z0-9_-])(?:(?:[A-Za-z0-9_-]++|"")[ \t]*+\.[ \t]*+)+(?:[A-Za-z0-9_-]++|"")')
+_SPECIAL = re.compile(r"[\"'#]")
+
+
+def _end_of_basic(text: str, k: int, close: str, limit: int) -> int:
+    """The index after the first ``close`` at or after ``k`` (before ``limit``) not escaped
+    by an odd run of backslashes; ``limit`` if there is none (unterminated)."""
+    while True:
+        j = text.find(close, k, limit)
+        if j < 0:
+            return limit
+        slashes = len(text[k:j]) - len(text[k:j].rstrip("\\"))
+        if slashes % 2 == 0:
+            return j + len(close)
+        k = j + 1
+
+
+def _toml_syntax(text: str) -> str:
+    """``text`` with every string (multi-line ones included, escapes honoured) blanked to
+    ``""`` and every comment removed, its newlines kept (so line numbers stay): one linear
+    pass. What is left is keys, headers, numbers, dates and punctuation."""
+    out, i, n = [], 0, len(text)
+    while True:
+        m = _SPECIAL.search(text, i)
+        if m is None:
+            out.append(text[i:])
+            return "".join(out)
+        k = m.start()
+        out.append(text[i:k])
+        eol = text.find("\n", k)
+        eol = n if eol < 0 else eol
+        c = text[k]
+        if c == "#":
+            i = eol
+            continue
+        if text.startswith(c * 3, k):  # a multi-line string: literal ones have no escapes
+            end = text.find(c * 3, k + 3) if c == "'" else _end_of_basic(text, k + 3, c * 3, n)
+            end = n if end < 0 else (end + 3 if c == "'" else end)
+            while text.startswith(c, end) and end < n:  # up to two quotes of the content close it
+                end += 1
+        else:
+            end = text.find(c, k + 1, eol) if c == "'" else _end_of_basic(text, k + 1, c, eol)
+            end = eol if end < 0 else (end + 1 if c == "'" else end)
+        out.append('""' + "\n" * text.count("\n", k, end))
+        i = end
 
 
 def _check_dotted_keys(text: str, origin: str) -> None:
@@ -255,7 +297,7 @@ def _check_dotted_keys(text: str, origin: str) -> None:
     a key: no TOML value holds more than one dot (``1.5``, ``1979-05-27T07:32:00.999``)."""
     if text.count(".") <= MAX_KEY_PARTS:
         return
-    syntax = _STRINGS_AND_COMMENTS.sub(lambda m: '""' + "\n" * m[0].count("\n"), text)  # lines kept
+    syntax = _toml_syntax(text)
     for m in _DOTTED.finditer(syntax):
         parts = m[0].count(".") + 1
         if parts > MAX_KEY_PARTS:

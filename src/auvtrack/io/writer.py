@@ -33,6 +33,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
+from ..conventions import NOT_NUMBERS
 from ..errors import ArgumentTypeError, AuvtrackError, ConfigError, ResultFileError, describe
 from ..schema import DIM_SIZES, RESULT_VARIABLES, RUN_VARIABLES
 from ..validation import as_callback, is_iterable
@@ -118,7 +119,7 @@ def _label(path: Path) -> str:
 def _compression_level(compress: bool | int) -> int:
     if isinstance(compress, bool):
         return 4 if compress else 0
-    if isinstance(compress, (int, np.integer)) and 0 <= int(compress) <= 9:
+    if isinstance(compress, (int, np.integer)) and not isinstance(compress, NOT_NUMBERS) and 0 <= int(compress) <= 9:
         return int(compress)
     raise ResultFileError(f"compress: expected False, True or a zlib level 0-9, got {describe(compress)}")
 
@@ -161,7 +162,7 @@ class ResultWriter:
         if self.path.is_dir():
             raise ResultFileError(f"{_label(self.path)}: is a directory, expected a file name")
         self._level = _compression_level(compress)
-        if expected_samples is not None and (isinstance(expected_samples, bool)
+        if expected_samples is not None and (isinstance(expected_samples, NOT_NUMBERS)
                                              or not isinstance(expected_samples, (int, np.integer))
                                              or expected_samples < 0):
             raise ResultFileError(f"expected_samples: expected a non-negative integer, got {describe(expected_samples)}")

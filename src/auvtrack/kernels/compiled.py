@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..conventions import NOT_NUMBERS
 from ..errors import ArgumentTypeError, NotCompiledError, ParameterError, describe
 from ..validation import as_callback
 
@@ -216,7 +217,7 @@ def simulate_compiled_chunks(plant, controller, trajectory, initial, duration: f
     >>> [len(p.t) for p in pieces], [p.status for p in pieces]
     ([40, 40, 21], ['running', 'running', 'completed'])
     """
-    if isinstance(chunk_records, bool) or not isinstance(chunk_records, (int, np.integer)) or chunk_records < 1:
+    if isinstance(chunk_records, NOT_NUMBERS) or not isinstance(chunk_records, (int, np.integer)) or chunk_records < 1:
         raise ParameterError(f"chunk_records: expected a positive integer (samples per piece), got "
                              f"{describe(chunk_records)}")
     _check_progress("simulate_compiled_chunks", progress)

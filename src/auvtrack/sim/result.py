@@ -176,7 +176,7 @@ class RunInfo:
                     raise ArgumentTypeError(f"RunInfo.bounds: expected a tuple of DeclaredBound, got {describe(v)}")
                 object.__setattr__(self, "bounds", tuple(v))
             elif f.name in _INFO_NUMBERS:
-                if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                if isinstance(v, NOT_NUMBERS) or not isinstance(v, (int, float, np.integer, np.floating)):
                     raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number, got {describe(v)}")
                 if isinstance(v, int) and abs(v) >= 2 ** 1024:  # float(10**400): a bare OverflowError
                     raise ArgumentTypeError(f"RunInfo.{f.name}: expected a number in the float range, got an integer "
@@ -279,7 +279,7 @@ class ThrusterUse:
             object.__setattr__(self, name, tuple(float(v) for v in vals))
         for name, hi in (("saturated_fraction", 1.0), ("peak_use", math.inf)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            if isinstance(v, NOT_NUMBERS) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise ArgumentTypeError(f"ThrusterUse.{name}: expected a number, got {describe(v)}")
             if not (0.0 <= v <= hi or v != v):
                 raise ParameterError(f"ThrusterUse.{name}: expected a number in [0, {hi:g}] (or NaN), got {describe(v)}")

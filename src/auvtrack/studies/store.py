@@ -426,6 +426,13 @@ def open_results(path: str | Path, group: str | None = None, completed_only: boo
     for g in lay:
         for k, why in sorted(damaged_chunks(p, lay, g, done.get(g, set()), present=True).items()):
             raise ResultFileError(f"store {describe(str(p))}: chunk file {why}; resume the sweep to compute it again")
+    for meta in (p / ".zgroup", p / ".zmetadata", *((p / group / ".zgroup",) if group else ())):
+        try:  # what zarr reads itself: a FIFO .zgroup had hung the open, a link to /dev/zero filled the memory
+            if os.path.lexists(meta):
+                read_json(meta)
+        except (OSError, ValueError) as exc:
+            raise ResultFileError(f"store {describe(str(p))}: {meta.name} is unreadable ({exc}); resume the sweep "
+                                  f"in a new folder") from None
     try:
         ds = xr.open_zarr(str(p), group=group, consolidated=True)
     except Exception as exc:  # noqa: BLE001 - a damaged store: zarr and xarray raise many kinds

@@ -373,11 +373,14 @@ def _format(exc: ValidationError, origin: str) -> str:
             lines.append(f"{key}: missing required key")
         else:
             lines.append(f"{key}: {err['msg']} (got {describe(err.get('input'))})")
-    seen = []
-    for ln in lines:
-        if ln not in seen:
-            seen.append(ln)
+    seen = list(dict.fromkeys(lines))  # in order, once each: a list's `in` had been quadratic (170,000 levels)
+    if len(seen) > _MAX_LISTED:
+        seen = seen[:_MAX_LISTED] + [f"... and {len(seen) - _MAX_LISTED} more"]
     return f"{origin}: invalid study:\n  " + "\n  ".join(seen)
+
+
+#: most problems a study's message lists (10,000 invalid levels had printed 10,001 lines)
+_MAX_LISTED = 20
 
 
 def parse_study(text: str, origin: str = "<study>", folder: str | Path = ".") -> Study:

@@ -333,7 +333,12 @@ class CsvTrajectory(Trajectory):
         p = np.stack([col["x"], col["y"], col["z"]], axis=1)
         if att_cols is _QUAT_COLUMNS:
             q = np.stack([col[h] for h in _QUAT_COLUMNS], axis=1)
-            norms = np.linalg.norm(q, axis=1)
+            with np.errstate(over="ignore"):
+                norms = np.linalg.norm(q, axis=1)
+            if not np.all(np.isfinite(norms)):  # cells past ~1.3e154: the norm overflows, scipy's "zero norm"
+                r = int(np.argmax(~np.isfinite(norms))) + 1
+                raise ConfigError(f"{path}: data row {r}: qw, qx, qy, qz: expected a quaternion whose norm is a "
+                                  f"finite number, got {describe(q[r - 1].tolist())}")
             if np.any(norms < 1e-9):
                 r = int(np.argmax(norms < 1e-9)) + 1
                 raise ConfigError(
