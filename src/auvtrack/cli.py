@@ -62,7 +62,9 @@ def _input_arg(text: str) -> str:
     (``Path("s.toml/")`` is ``s.toml``, so ``run s.toml/`` had run the file)."""
     if text == "":
         raise argparse.ArgumentTypeError("expected a file, got ''")
-    if text.endswith(("/", os.sep)) or os.path.basename(text) in (".", ".."):  # Path("r.nc/.") is r.nc
+    from .io.files import folder_ending
+
+    if folder_ending(text):  # Path("s.toml/.") is s.toml
         raise argparse.ArgumentTypeError(f"{describe(text)}: a trailing slash names a folder; expected a file")
     return text
 
@@ -70,7 +72,9 @@ def _input_arg(text: str) -> str:
 def _output_file_arg(text: str) -> Path:
     """An output *file* option (``--results``, ``--figure``, plot's ``-o``): not empty, no
     trailing slash (``r.nc/`` names a folder, yet ``Path`` drops the slash)."""
-    if (text.endswith(("/", os.sep)) and text.strip("/" + os.sep)) or os.path.basename(text) in (".", ".."):
+    from .io.files import folder_ending
+
+    if folder_ending(text) and text.strip("/" + os.sep):  # "/" alone: the root, refused as a folder later
         raise argparse.ArgumentTypeError(f"{describe(text)}: a trailing slash names a folder; expected a file name")
     return _path_arg(text)
 

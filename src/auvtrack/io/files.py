@@ -147,6 +147,15 @@ def check_utf8_name(path: Path, what: str, error: type = ResultFileError) -> Non
                     f"{len(os.fsencode(text))} bytes")
 
 
+def folder_ending(name: str) -> str | None:
+    """The ending that makes ``name`` a folder to the system although ``Path(name)`` drops
+    it: ``"/"`` (``r.nc/``), ``"/."`` or ``"/.."`` (``t.csv/.``); None for a file name."""
+    if name.endswith(("/", os.sep)):
+        return "/"
+    base = os.path.basename(name)
+    return "/" + base if base in (".", "..") else None
+
+
 def as_path(what: str, value: object, *, error: type = ResultFileError, kind: str = "file") -> Path:
     """``value`` as a Path if it is a path a library call can take: a non-empty ``str`` or
     ``os.PathLike`` giving a ``str`` (not bytes, None or a number), spelled in UTF-8
@@ -163,11 +172,9 @@ def as_path(what: str, value: object, *, error: type = ResultFileError, kind: st
         raise error(f"{what}: expected a {kind} path (a str or os.PathLike), got {describe(value)}")
     if raw == "":
         raise error(f"{what}: expected a {kind} path, got an empty string")
-    if kind == "file" and raw.endswith(("/", os.sep)):  # Path drops the /: "r.nc/" had written the file r.nc
-        raise error(f"{what} {describe(raw)}: ends in '/', which names a folder; expected a file name")
-    if kind == "file" and os.path.basename(raw) in (".", ".."):  # "t.csv/." is t.csv to Path, a folder to the OS
-        raise error(f"{what} {describe(raw)}: ends in '/{os.path.basename(raw)}', which names a folder; expected a "
-                    f"file name")
+    ending = folder_ending(raw) if kind == "file" else None
+    if ending:  # Path drops it: "r.nc/" had written the file r.nc, "t.csv/." had read t.csv
+        raise error(f"{what} {describe(raw)}: ends in '{ending}', which names a folder; expected a file name")
     p = Path(raw)
     check_utf8_name(p, what, error)
     return p
